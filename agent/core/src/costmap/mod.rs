@@ -1,0 +1,60 @@
+//! The layered costmap (SPEC §4) with Nav2's cost values.
+//!
+//! Layers: [`static_layer`] (the map), [`obstacle_layer`] (laser marking and ray-traced clearing,
+//! with decay), [`inflation`]. [`footprint_cost`] reads the result at a chair pose.
+//! This module knows nothing about where scans come from or how often they arrive.
+
+pub mod footprint_cost;
+pub mod inflation;
+pub mod layered;
+pub mod obstacle_layer;
+pub mod static_layer;
+
+pub use layered::LayeredCostmap;
+
+use nalgebra::Point2;
+
+use crate::map::GridGeometry;
+
+/// Nav2 cost of a free cell.
+pub const FREE: u8 = 0;
+/// Highest cost of an inflated (near-obstacle) cell.
+pub const MAX_INFLATED: u8 = 252;
+/// Nav2 cost of a cell within the inscribed radius of an obstacle.
+pub const INSCRIBED: u8 = 253;
+/// Nav2 cost of an obstacle cell.
+pub const LETHAL: u8 = 254;
+/// Nav2 cost of a cell with no information.
+pub const NO_INFORMATION: u8 = 255;
+
+/// A grid of Nav2 costs (0 free … 252 inflated, 253 inscribed, 254 lethal, 255 unknown).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Costmap {
+    pub geometry: GridGeometry,
+    /// one cost per cell, row-major, row 0 at the bottom
+    pub cells: Vec<u8>,
+}
+
+impl Costmap {
+    pub fn filled(geometry: GridGeometry, cost: u8) -> Self {
+        Self {
+            geometry,
+            cells: vec![cost; geometry.cell_count()],
+        }
+    }
+
+    pub fn get(&self, ix: usize, iy: usize) -> Option<u8> {
+        if ix >= self.geometry.width || iy >= self.geometry.height {
+            return None;
+        }
+        self.cells.get(self.geometry.index(ix, iy)).copied()
+    }
+
+    /// The cost at a map-frame point; outside the grid counts as [`NO_INFORMATION`].
+    pub fn cost_at(&self, point_in_world: Point2<f64>) -> u8 {
+        self.geometry
+            .cell_of(point_in_world)
+            .and_then(|(ix, iy)| self.get(ix, iy))
+            .unwrap_or(NO_INFORMATION)
+    }
+}

@@ -1,0 +1,1 @@
+//! Collision queries for the emergency layer. (being written)

@@ -1,0 +1,1 @@
+//! Fail-safes (SPEC §10). (being written)

@@ -1,0 +1,1 @@
+//! Message and recording types.
