@@ -407,6 +407,19 @@ impl Config {
         let e = &raw.emergency;
         let brake_decel_mps2 = positive("emergency.brake_decel_mps2", e.brake_decel_mps2)?;
         let brake_decel_radps2 = positive("emergency.brake_decel_radps2", e.brake_decel_radps2)?;
+        // The layer assumes the chair can brake at these rates; the motors must allow them.
+        check(
+            "emergency.brake_decel_mps2",
+            brake_decel_mps2,
+            "≤ robot.accel_limit_mps2",
+            brake_decel_mps2 <= limits.accel_limit_mps2,
+        )?;
+        check(
+            "emergency.brake_decel_radps2",
+            brake_decel_radps2,
+            "≤ robot.angular_accel_limit_radps2",
+            brake_decel_radps2 <= limits.angular_accel_limit_radps2,
+        )?;
         let emergency = EmergencyConfig {
             enabled: e.enabled,
             brake_decel_mps2,

@@ -176,7 +176,10 @@ fn signed_area(points: &[Point2<f64>]) -> f64 {
 
 /// Unit normal pointing out of a counter-clockwise polygon's edge `a → b`.
 fn outward_normal(a: Point2<f64>, b: Point2<f64>) -> nalgebra::Vector2<f64> {
-    let d = (b - a).normalize();
+    // `Footprint::new` rejects repeated vertices, so an edge is never of zero length.
+    let d = (b - a)
+        .try_normalize(0.0)
+        .unwrap_or_else(nalgebra::Vector2::x);
     nalgebra::Vector2::new(d.y, -d.x)
 }
 

@@ -1,1 +1,222 @@
-//! Collision queries for the emergency layer. (being written)
+//! Collision queries for the emergency layer (SPEC §4, last item).
+//!
+//! A pose is in collision when the footprint's cost is lethal (or unknown, when unknown space
+//! counts as an obstacle), or when a current laser point lies inside the footprint polygon
+//! (exact test with parry2d). [`CollisionWorld`] is the one question the emergency layer asks,
+//! so it can be tested against hand-made worlds.
+
+use nalgebra::Point2;
+
+use crate::costmap::footprint_cost::footprint_cost;
+use crate::costmap::{Costmap, LETHAL, NO_INFORMATION};
+use crate::footprint::Footprint;
+use crate::geometry::Pose;
+
+/// Anything the emergency layer can ask "is the footprint at this pose in collision?".
+pub trait CollisionWorld {
+    fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool;
+}
+
+/// Laser returns in the map frame, bucketed in a uniform grid so that a footprint only looks
+/// at the points near it.
+#[derive(Debug, Clone, Default)]
+pub struct LaserPoints {
+    bucket_m: f64,
+    min_x: f64,
+    min_y: f64,
+    columns: usize,
+    rows: usize,
+    /// `starts[b]..starts[b + 1]` indexes `points` for bucket `b`
+    starts: Vec<u32>,
+    points: Vec<Point2<f64>>,
+}
+
+/// Edge length of one bucket: about half a footprint, so a footprint touches a few buckets.
+const BUCKET_M: f64 = 0.25;
+
+impl LaserPoints {
+    /// Buckets the finite points; non-finite points are dropped.
+    pub fn new(points: impl IntoIterator<Item = Point2<f64>>) -> Self {
+        let points: Vec<Point2<f64>> = points
+            .into_iter()
+            .filter(|p| p.x.is_finite() && p.y.is_finite())
+            .collect();
+        if points.is_empty() {
+            return Self::default();
+        }
+        let (mut min_x, mut min_y) = (f64::INFINITY, f64::INFINITY);
+        let (mut max_x, mut max_y) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in &points {
+            min_x = min_x.min(p.x);
+            min_y = min_y.min(p.y);
+            max_x = max_x.max(p.x);
+            max_y = max_y.max(p.y);
+        }
+        // Far-away points (a scan is a few tens of metres wide at most) keep the grid small;
+        // a pathological spread falls back to coarser buckets.
+        let span = (max_x - min_x).max(max_y - min_y);
+        let bucket_m = BUCKET_M.max(span / 512.0);
+        let columns = ((max_x - min_x) / bucket_m).floor() as usize + 1;
+        let rows = ((max_y - min_y) / bucket_m).floor() as usize + 1;
+        let mut this = Self {
+            bucket_m,
+            min_x,
+            min_y,
+            columns,
+            rows,
+            starts: vec![0; columns * rows + 1],
+            points: Vec::with_capacity(points.len()),
+        };
+        let bucket_of: Vec<usize> = points.iter().map(|p| this.bucket_index(*p)).collect();
+        for &b in &bucket_of {
+            this.starts[b + 1] += 1;
+        }
+        for b in 0..columns * rows {
+            this.starts[b + 1] += this.starts[b];
+        }
+        let mut fill: Vec<u32> = this.starts.clone();
+        this.points = vec![Point2::origin(); points.len()];
+        for (p, &b) in points.iter().zip(&bucket_of) {
+            this.points[fill[b] as usize] = *p;
+            fill[b] += 1;
+        }
+        this
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &Point2<f64>> {
+        self.points.iter()
+    }
+
+    fn bucket_index(&self, p: Point2<f64>) -> usize {
+        let c = (((p.x - self.min_x) / self.bucket_m).floor() as usize).min(self.columns - 1);
+        let r = (((p.y - self.min_y) / self.bucket_m).floor() as usize).min(self.rows - 1);
+        r * self.columns + c
+    }
+
+    /// Whether any point lies inside (or on) `footprint` placed at `pose`.
+    pub fn any_inside(&self, footprint: &Footprint, pose: &Pose) -> bool {
+        if self.points.is_empty() {
+            return false;
+        }
+        let reach = footprint.circumscribed_radius_m();
+        let reach_sq = reach * reach;
+        let inscribed_sq = footprint.inscribed_radius_m().powi(2);
+        let to_bucket = |v: f64, min: f64, count: usize| -> Option<usize> {
+            let b = ((v - min) / self.bucket_m).floor();
+            if b < 0.0 {
+                Some(0)
+            } else if b >= count as f64 {
+                None
+            } else {
+                Some(b as usize)
+            }
+        };
+        let below = |v: f64, min: f64| v - min < 0.0;
+        // Buckets overlapping the footprint's bounding circle.
+        if below(pose.x + reach, self.min_x) || below(pose.y + reach, self.min_y) {
+            return false;
+        }
+        let (Some(c0), Some(r0)) = (
+            to_bucket(pose.x - reach, self.min_x, self.columns),
+            to_bucket(pose.y - reach, self.min_y, self.rows),
+        ) else {
+            return false;
+        };
+        let c1 = to_bucket(pose.x + reach, self.min_x, self.columns).unwrap_or(self.columns - 1);
+        let r1 = to_bucket(pose.y + reach, self.min_y, self.rows).unwrap_or(self.rows - 1);
+        for r in r0..=r1 {
+            let first = r * self.columns + c0;
+            let last = r * self.columns + c1;
+            let (Some(&from), Some(&to)) = (self.starts.get(first), self.starts.get(last + 1))
+            else {
+                continue;
+            };
+            for p in self.points.get(from as usize..to as usize).unwrap_or(&[]) {
+                let d_sq = (p.x - pose.x).powi(2) + (p.y - pose.y).powi(2);
+                if d_sq > reach_sq {
+                    continue;
+                }
+                if d_sq < inscribed_sq || footprint.contains_point_in_chair(pose.point_in_chair(*p))
+                {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
+/// The obstacles one tick knows: the master costmap and the newest laser points.
+#[derive(Debug, Clone, Copy)]
+pub struct Obstacles<'a> {
+    pub costmap: &'a Costmap,
+    pub laser_points: &'a LaserPoints,
+    /// whether [`NO_INFORMATION`] cells count as obstacles
+    pub unknown_is_lethal: bool,
+}
+
+impl CollisionWorld for Obstacles<'_> {
+    fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
+        let cost = footprint_cost(self.costmap, footprint, pose);
+        cost == LETHAL
+            || (self.unknown_is_lethal && cost == NO_INFORMATION)
+            || self.laser_points.any_inside(footprint, pose)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn chair() -> Footprint {
+        Footprint::rectangle(-0.24, 0.48, -0.25, 0.25).expect("rectangle")
+    }
+
+    #[test]
+    fn empty_cloud_never_collides() {
+        assert!(!LaserPoints::new([]).any_inside(&chair(), &Pose::default()));
+    }
+
+    #[test]
+    fn point_just_inside_and_just_outside_the_front_edge() {
+        let f = chair();
+        let pose = Pose::new(1.0, 1.0, std::f64::consts::FRAC_PI_2);
+        // facing +y: the front edge is at y = 1.48
+        let inside = LaserPoints::new([Point2::new(1.0, 1.479)]);
+        let outside = LaserPoints::new([Point2::new(1.0, 1.481)]);
+        assert!(inside.any_inside(&f, &pose));
+        assert!(!outside.any_inside(&f, &pose));
+        let beside = LaserPoints::new([Point2::new(1.26, 1.2)]);
+        assert!(!beside.any_inside(&f, &pose));
+    }
+
+    #[test]
+    fn non_finite_points_are_dropped() {
+        let cloud = LaserPoints::new([Point2::new(f64::NAN, 0.0), Point2::new(0.1, 0.0)]);
+        assert_eq!(cloud.len(), 1);
+    }
+
+    proptest! {
+        /// The bucketed query agrees with testing every point exactly.
+        #[test]
+        fn bucketed_query_matches_brute_force(
+            pts in proptest::collection::vec((-4.0..4.0f64, -4.0..4.0f64), 0..200),
+            x in -5.0..5.0f64, y in -5.0..5.0f64, th in -3.2..3.2f64,
+        ) {
+            let f = chair();
+            let pose = Pose::new(x, y, th);
+            let points: Vec<Point2<f64>> = pts.iter().map(|&(a, b)| Point2::new(a, b)).collect();
+            let brute = points.iter().any(|p| f.contains_point_in_chair(pose.point_in_chair(*p)));
+            prop_assert_eq!(LaserPoints::new(points).any_inside(&f, &pose), brute);
+        }
+    }
+}

@@ -1,32 +1,64 @@
-//! The emergency layer (SPEC §9, thesis §6.4.8 and §7.1). (algorithm being written)
+//! The emergency layer (SPEC §9; thesis §6.4.8, §7.1): forward-simulate the commanded arc,
+//! find the first pose in collision, and brake so the chair can always stop before it.
+//!
+//! It runs after the mode supervisor on every tick, in every mode. It only ever scales the
+//! incoming command down along its own arc (or replaces it by zero), so it can never make a
+//! command more dangerous. It knows nothing about where obstacles come from: it asks a
+//! [`CollisionWorld`].
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::EmergencyConfig;
+use crate::footprint::Footprint;
 use crate::geometry::{Pose, Twist};
+use crate::kinematics::{ArcSampling, transition};
+use crate::safety::collision::CollisionWorld;
 
-/// How strongly the emergency layer changed the command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+/// How strongly a safety rule changed the command.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Intervention {
     /// the command passed unchanged
     #[default]
     None,
-    /// the command was scaled down so the chair can stop before the obstacle
+    /// the command was scaled down
     Slow,
     /// the command was replaced by zero (full brake)
     Stop,
 }
 
-/// Why the layer intervened.
+/// Why a safety rule intervened (a closed vocabulary, STYLE 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InterventionReason {
-    /// an obstacle on the commanded arc, far enough to stop gently
+    /// an obstacle on the commanded arc, far enough to slow down gently
     ObstacleAhead,
     /// an obstacle on the commanded arc inside the braking distance
     CannotStopInTime,
-    /// the footprint already touches an obstacle; only moves away from it are allowed
+    /// the padded footprint already touches an obstacle and the command does not move it clear
     InContact,
+    /// the newest laser scan is older than `failsafe.laser_creep_after_s`: creep speed only
+    LaserStale,
+    /// the newest laser scan is older than `failsafe.laser_stop_after_s`, or there is none
+    LaserLost,
+    /// a command component was not finite or exceeded the speed limits
+    InvalidCommand,
+}
+
+impl InterventionReason {
+    /// The reason in plain words, for people.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            Self::ObstacleAhead => "obstacle ahead: slowing so the chair can stop in time",
+            Self::CannotStopInTime => "obstacle too close to stop gently: full brake",
+            Self::InContact => "an obstacle is touching the safety margin: only moves away from it",
+            Self::LaserStale => "laser data is late: creeping at reduced speed",
+            Self::LaserLost => "no recent laser data: stopped",
+            Self::InvalidCommand => "an invalid command was replaced",
+        }
+    }
 }
 
 /// What the emergency layer decided on one tick, with what it simulated (SPEC §9 step 4).
@@ -36,7 +68,7 @@ pub struct EmergencyDecision {
     pub command: Twist,
     pub intervention: Intervention,
     pub reason: Option<InterventionReason>,
-    /// the forward-simulated poses of the incoming command (decimated for display)
+    /// the forward-simulated poses of the incoming command, decimated for display
     pub simulated: Vec<Pose>,
     /// the last pose before the first collision
     pub safe_pose: Option<Pose>,
@@ -44,4 +76,419 @@ pub struct EmergencyDecision {
     pub collision_pose: Option<Pose>,
     /// where the incoming command would take the chair in 1 s
     pub pose_after_1s: Option<Pose>,
+}
+
+/// Publish about one simulated pose per this many metres (or radians), not all of them.
+const DISPLAY_SPACING: f64 = 0.15;
+/// A command component smaller than this is treated as zero.
+const EPSILON: f64 = 1e-9;
+/// When the padded footprint starts in collision, a command counts as moving clear if the
+/// footprint is clear within this much travel (or this many radians of turn).
+const ESCAPE_WITHIN: f64 = 0.15;
+
+/// The emergency layer: its parameters and the padded footprint it checks.
+#[derive(Debug, Clone)]
+pub struct EmergencyLayer {
+    config: EmergencyConfig,
+    padded: Footprint,
+    /// the speed a command that moves clear of a contact is limited to, m/s
+    escape_speed_mps: f64,
+}
+
+/// What the simulation of the commanded arc found.
+enum ArcCheck {
+    /// no collision within the horizon (after coming clear, if it started in contact)
+    Clear { escaping: bool },
+    /// sample `first_hit` (1-based: sample 0 is the start pose) is the first in collision
+    Hit { first_hit: usize, escaping: bool },
+    /// the padded footprint starts in collision and this arc does not bring it clear
+    Stuck,
+}
+
+impl EmergencyLayer {
+    /// `padded` is the footprint already grown by the configured padding.
+    pub fn new(config: EmergencyConfig, padded: Footprint, escape_speed_mps: f64) -> Self {
+        Self {
+            config,
+            padded,
+            escape_speed_mps,
+        }
+    }
+
+    pub fn config(&self) -> &EmergencyConfig {
+        &self.config
+    }
+
+    /// The padded footprint the layer checks.
+    pub fn footprint(&self) -> &Footprint {
+        &self.padded
+    }
+
+    /// Decides the command for one tick.
+    ///
+    /// `velocity` is the chair's current velocity `(v0, ω0)`, `incoming` the command `(v_c, ω_c)`
+    /// and `tick_s` the control period `τ`.
+    pub fn check(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+    ) -> EmergencyDecision {
+        let pose_after_1s = Some(transition(*pose, incoming, 1.0));
+        if !self.config.enabled || incoming.is_zero() {
+            return EmergencyDecision {
+                command: incoming,
+                pose_after_1s,
+                ..EmergencyDecision::default()
+            };
+        }
+        let c = &self.config;
+        let (v0, w0) = (velocity.v_mps.abs(), velocity.w_radps.abs());
+        let (vc, wc) = (incoming.v_mps.abs(), incoming.w_radps.abs());
+        // eq. 7.1a–d
+        let t_v = v0.max(vc) / c.brake_decel_mps2;
+        let t_w = w0.max(wc) / c.brake_decel_radps2;
+        let d_stop = v0 * v0 / (2.0 * c.brake_decel_mps2);
+        let theta_stop = w0 * w0 / (2.0 * c.brake_decel_radps2);
+        let horizon_s = (2.0 * t_v.max(t_w)).max(c.min_horizon_s);
+
+        let sampling = ArcSampling::new(incoming, horizon_s, c.pose_spacing_m, c.pose_spacing_rad);
+        let sample = |i: usize| transition(*pose, incoming, sampling.dt_s * i as f64);
+        let check = self.check_arc(world, pose, sampling, &sample);
+
+        let display_every = {
+            let per_sample = (vc.max(wc) * sampling.dt_s).max(EPSILON);
+            ((DISPLAY_SPACING / per_sample).floor() as usize).max(1)
+        };
+        let last_shown = match check {
+            ArcCheck::Clear { .. } => sampling.steps,
+            ArcCheck::Hit { first_hit, .. } => first_hit,
+            ArcCheck::Stuck => 0,
+        };
+        let simulated: Vec<Pose> = (0..last_shown)
+            .step_by(display_every)
+            .chain(std::iter::once(last_shown))
+            .map(&sample)
+            .collect();
+        let mut decision = EmergencyDecision {
+            command: Twist::ZERO,
+            intervention: Intervention::Stop,
+            reason: Some(InterventionReason::CannotStopInTime),
+            simulated,
+            safe_pose: None,
+            collision_pose: None,
+            pose_after_1s,
+        };
+
+        let (first_hit, escaping) = match check {
+            ArcCheck::Clear { escaping } => {
+                decision.command = incoming;
+                (decision.intervention, decision.reason) = (Intervention::None, None);
+                return self.limit_escape(decision, escaping);
+            }
+            ArcCheck::Stuck => {
+                decision.reason = Some(InterventionReason::InContact);
+                decision.collision_pose = Some(*pose);
+                return decision;
+            }
+            ArcCheck::Hit {
+                first_hit,
+                escaping,
+            } => (first_hit, escaping),
+        };
+        let safe_index = first_hit - 1;
+        decision.safe_pose = Some(sample(safe_index));
+        decision.collision_pose = Some(sample(first_hit));
+
+        // Arc length and turned angle to the safe pose.
+        let elapsed_s = sampling.dt_s * safe_index as f64;
+        let d_s = vc * elapsed_s;
+        let theta_s = wc * elapsed_s;
+        let translating = vc > EPSILON;
+        let rotating = wc > EPSILON;
+        if (translating && d_s <= d_stop) || (rotating && theta_s <= theta_stop) {
+            // §7.1.2: the chair cannot stop before the safe pose even at full braking.
+            return decision;
+        }
+
+        // Cap each component so the chair can always stop at the safe pose: the thesis'
+        // constant deceleration from the current speed (eq. 7.7, 7.8) or the gentle profile
+        // `√(2·a_g·d_s)`, whichever is larger, never above the incoming command. Both
+        // components are scaled by the same factor so the chair stays on the same arc.
+        let cap = |current: f64, remaining: f64, gentle: f64| -> f64 {
+            let thesis = current - current * current / (2.0 * remaining) * tick_s;
+            thesis.max((2.0 * gentle * remaining).sqrt())
+        };
+        let mut factor: f64 = 1.0;
+        if translating {
+            factor = factor.min(cap(v0, d_s, c.gentle_decel_mps2) / vc);
+        }
+        if rotating {
+            factor = factor.min(cap(w0, theta_s, c.gentle_decel_radps2) / wc);
+        }
+        let factor = factor.clamp(0.0, 1.0);
+        decision.command = incoming.scaled(factor);
+        (decision.intervention, decision.reason) = if factor < 1.0 {
+            (Intervention::Slow, Some(InterventionReason::ObstacleAhead))
+        } else {
+            (Intervention::None, None)
+        };
+        self.limit_escape(decision, escaping)
+    }
+
+    /// Walks the arc for the first colliding sample. A padded footprint that already collides
+    /// at the start must come clear within [`ESCAPE_WITHIN`] of travel (metres, or radians of
+    /// turn, whichever is larger); the collision that counts is then the first one after that.
+    fn check_arc(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        sampling: ArcSampling,
+        sample: &impl Fn(usize) -> Pose,
+    ) -> ArcCheck {
+        let collides = |i: usize| world.is_in_collision(&self.padded, &sample(i));
+        let escaping = collides(0);
+        let first_clear = if escaping {
+            let travel = |p: Pose| {
+                p.distance_to(pose)
+                    .max(crate::geometry::angle_diff(p.theta, pose.theta).abs())
+            };
+            let clear = (1..=sampling.steps)
+                .take_while(|&i| travel(sample(i)) <= ESCAPE_WITHIN)
+                .find(|&i| !collides(i));
+            match clear {
+                Some(i) => i,
+                None => return ArcCheck::Stuck,
+            }
+        } else {
+            1
+        };
+        match (first_clear..=sampling.steps).find(|&i| collides(i)) {
+            Some(first_hit) => ArcCheck::Hit {
+                first_hit,
+                escaping,
+            },
+            None => ArcCheck::Clear { escaping },
+        }
+    }
+
+    /// A command that moves the footprint clear of a contact goes at escape speed at most.
+    fn limit_escape(&self, mut decision: EmergencyDecision, escaping: bool) -> EmergencyDecision {
+        if !escaping {
+            return decision;
+        }
+        let speed = decision.command.v_mps.abs();
+        if speed > self.escape_speed_mps {
+            decision.command = decision.command.scaled(self.escape_speed_mps / speed);
+            decision.intervention = Intervention::Slow;
+            decision.reason = Some(InterventionReason::InContact);
+        }
+        decision
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use nalgebra::Point2;
+    use proptest::prelude::*;
+
+    /// Discs as obstacles: exact polygon-versus-disc test.
+    struct Discs(Vec<(Point2<f64>, f64)>);
+
+    impl CollisionWorld for Discs {
+        fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
+            self.0
+                .iter()
+                .any(|(c, r)| footprint.signed_distance_in_chair(pose.point_in_chair(*c)) < *r)
+        }
+    }
+
+    /// Everything at `x ≥ wall_x` is solid: exact for a convex polygon by its vertices.
+    struct WallAtX(f64);
+
+    impl CollisionWorld for WallAtX {
+        fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
+            footprint.vertices_at(pose).any(|v| v.x >= self.0)
+        }
+    }
+
+    fn layer() -> (EmergencyLayer, Config) {
+        let config = Config::default();
+        (
+            EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1),
+            config,
+        )
+    }
+
+    /// SPEC §9 case 2: at 1.0 m/s with a wall 0.6 m ahead of the footprint's front, gentle
+    /// braking cannot avoid it: the first command out is zero.
+    #[test]
+    fn spec9_case2_fast_toward_close_wall_brakes_fully() {
+        let (layer, config) = layer();
+        let wall = WallAtX(0.48 + 0.6);
+        let d = layer.check(
+            &wall,
+            &Pose::default(),
+            Twist::new(1.0, 0.0),
+            Twist::new(1.0, 0.0),
+            config.tick_s(),
+        );
+        assert_eq!(d.command, Twist::ZERO);
+        assert_eq!(d.intervention, Intervention::Stop);
+        assert_eq!(d.reason, Some(InterventionReason::CannotStopInTime));
+        let safe = d.safe_pose.expect("a safe pose");
+        // the padded front (0.53) may reach the wall at x = 0.55; the safe pose is the sample before
+        assert!(safe.x < 0.55 && safe.x > 0.55 - 0.031, "safe pose {safe:?}");
+        assert!(d.collision_pose.expect("collision pose").x >= 0.55);
+    }
+
+    #[test]
+    fn at_rest_far_from_wall_passes_full_command() {
+        let (layer, config) = layer();
+        let d = layer.check(
+            &WallAtX(3.0),
+            &Pose::default(),
+            Twist::ZERO,
+            Twist::new(1.0, 0.0),
+            config.tick_s(),
+        );
+        // horizon 4 s: the wall is on it, but the gentle profile √(2·0.25·2.44) > 1 m/s
+        assert_eq!(d.command, Twist::new(1.0, 0.0));
+        assert_eq!(d.intervention, Intervention::None);
+        assert!(d.collision_pose.is_some());
+    }
+
+    #[test]
+    fn slowing_keeps_the_arc() {
+        let (layer, config) = layer();
+        let incoming = Twist::new(0.6, 0.4);
+        let discs = Discs(vec![(Point2::new(1.2, 0.37), 0.1)]);
+        let d = layer.check(
+            &discs,
+            &Pose::default(),
+            Twist::new(0.6, 0.4),
+            incoming,
+            config.tick_s(),
+        );
+        assert_eq!(d.intervention, Intervention::Slow, "{d:?}");
+        let ratio_in = incoming.w_radps / incoming.v_mps;
+        let ratio_out = d.command.w_radps / d.command.v_mps;
+        assert!((ratio_in - ratio_out).abs() < 1e-12);
+        assert!(d.command.v_mps < incoming.v_mps);
+    }
+
+    #[test]
+    fn disabled_layer_passes_everything() {
+        let (_, mut config) = layer();
+        config.emergency.enabled = false;
+        let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
+        let d = layer.check(
+            &WallAtX(0.6),
+            &Pose::default(),
+            Twist::new(1.0, 0.0),
+            Twist::new(1.0, 0.0),
+            0.02,
+        );
+        assert_eq!(d.command, Twist::new(1.0, 0.0));
+    }
+
+    /// The padded footprint already overlaps a disc: moving into it is refused, backing away
+    /// is allowed at escape speed.
+    #[test]
+    fn contact_allows_only_moves_away() {
+        let (layer, config) = layer();
+        // the disc's edge is 3 cm in front of the unpadded front (0.48), inside the padding
+        let discs = Discs(vec![(Point2::new(0.51 + 0.2, 0.0), 0.2)]);
+        let forward = layer.check(
+            &discs,
+            &Pose::default(),
+            Twist::ZERO,
+            Twist::new(0.5, 0.0),
+            config.tick_s(),
+        );
+        assert_eq!(forward.command, Twist::ZERO);
+        assert_eq!(forward.reason, Some(InterventionReason::InContact));
+        let back = layer.check(
+            &discs,
+            &Pose::default(),
+            Twist::ZERO,
+            Twist::new(-0.5, 0.0),
+            config.tick_s(),
+        );
+        assert!(
+            back.command.v_mps < 0.0 && back.command.v_mps >= -0.1 - 1e-12,
+            "{back:?}"
+        );
+    }
+
+    /// Ideal chair: velocity follows the command within the acceleration limits.
+    fn follow(config: &Config, velocity: Twist, cmd: Twist, dt: f64) -> Twist {
+        let l = &config.robot.limits;
+        let step = |v: f64, target: f64, a: f64| v + (target - v).clamp(-a * dt, a * dt);
+        Twist::new(
+            step(velocity.v_mps, cmd.v_mps, l.accel_limit_mps2),
+            step(velocity.w_radps, cmd.w_radps, l.angular_accel_limit_radps2),
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// STYLE 11: closed loop over random worlds, start poses and held joystick commands,
+        /// the unpadded footprint never touches an obstacle.
+        #[test]
+        fn closed_loop_never_collides(
+            discs in proptest::collection::vec((-4.0..4.0f64, -4.0..4.0f64, 0.05..0.6f64), 1..8),
+            th in -3.2..3.2f64,
+            v in -0.5..1.0f64, w in -0.8..0.8f64,
+        ) {
+            let (layer, config) = layer();
+            let world = Discs(discs.iter().map(|&(x, y, r)| (Point2::new(x, y), r)).collect());
+            let mut pose = Pose::new(0.0, 0.0, th);
+            prop_assume!(!world.is_in_collision(layer.footprint(), &pose));
+            let footprint = config.robot.footprint.clone();
+            let dt = config.tick_s();
+            let mut velocity = Twist::ZERO;
+            for _ in 0..(6.0 / dt) as usize {
+                let d = layer.check(&world, &pose, velocity, Twist::new(v, w), dt);
+                velocity = follow(&config, velocity, d.command, dt);
+                pose = transition(pose, velocity, dt);
+                prop_assert!(!world.is_in_collision(&footprint, &pose), "contact at {pose:?}");
+            }
+        }
+
+        /// Whatever leaves the layer can brake (at the braking deceleration, on the same arc)
+        /// to rest without the footprint meeting an obstacle (the padding covers the gaps
+        /// between the 3 cm / 2° samples).
+        #[test]
+        fn output_can_always_brake_before_the_obstacle(
+            discs in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64, 0.05..0.4f64), 1..4),
+            th in -3.2..3.2f64,
+            v0 in -0.5..1.0f64, w0 in -0.8..0.8f64, v in -0.5..1.0f64, w in -0.8..0.8f64,
+        ) {
+            let (layer, config) = layer();
+            let world = Discs(discs.iter().map(|&(x, y, r)| (Point2::new(x, y), r)).collect());
+            let pose = Pose::new(0.0, 0.0, th);
+            prop_assume!(!world.is_in_collision(layer.footprint(), &pose));
+            let d = layer.check(&world, &pose, Twist::new(v0, w0), Twist::new(v, w), config.tick_s());
+            let out = d.command;
+            prop_assert!(out.v_mps.abs() <= v.abs() + 1e-12 && out.w_radps.abs() <= w.abs() + 1e-12);
+            if out.is_zero() { return Ok(()); }
+            // the braking path on the output's arc, for the longer of the two stops
+            let c = &config.emergency;
+            let t_brake = (out.v_mps.abs() / c.brake_decel_mps2).max(out.w_radps.abs() / c.brake_decel_radps2);
+            let steps = 200;
+            for i in 1..=steps {
+                let t = t_brake * i as f64 / steps as f64;
+                // distance along the arc under a constant deceleration to zero at t_brake
+                let s = t - t * t / (2.0 * t_brake);
+                let p = transition(pose, out, s);
+                prop_assert!(!world.is_in_collision(&config.robot.footprint, &p), "braking path meets obstacle at {p:?} (out {out:?})");
+            }
+        }
+    }
 }

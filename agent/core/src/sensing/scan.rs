@@ -34,12 +34,14 @@ impl LaserScan {
 
     /// The map-frame points of every real return.
     pub fn hit_points(&self) -> impl Iterator<Item = Point2<f64>> + '_ {
-        self.ranges.iter().enumerate().filter_map(move |(i, &r)| {
-            self.is_hit(r).then(|| {
+        self.ranges
+            .iter()
+            .enumerate()
+            .filter(|&(_, &r)| self.is_hit(r))
+            .map(move |(i, &r)| {
                 let a = self.beam_angle(i);
                 self.sensor_pose
                     .point_in_world(Point2::new(r * a.cos(), r * a.sin()))
             })
-        })
     }
 }
