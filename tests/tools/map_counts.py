@@ -19,6 +19,7 @@ nav2_map_server map_io.cpp), not from the Rust code, using Pillow and PyYAML:
 Needs: pip install pillow pyyaml
 """
 
+import collections
 import json
 import math
 import os
@@ -41,11 +42,11 @@ def resolve_image(yaml_path, image):
     return os.path.join(folder, os.path.basename(image))
 
 
-def pixels(img):
-    """Yields (colour_values, alpha_or_None, max_value) for every pixel."""
+def pixel_histogram(img):
+    """Returns ({(colour_values, alpha_or_None): pixel_count}, max_value)."""
     if img.mode == "P":
         img = img.convert("RGBA" if "transparency" in img.info else "RGB")
-    if img.mode in ("1",):
+    if img.mode == "1":
         img = img.convert("L")
     mode = img.mode
     if mode in ("L", "LA", "RGB", "RGBA"):
@@ -54,15 +55,17 @@ def pixels(img):
         max_value = 65535
     else:
         raise SystemExit(f"map_counts.py: unsupported Pillow mode {mode}")
-    bands = len(img.getbands())
     has_alpha = mode in ("LA", "RGBA")
-    colour = bands - 1 if has_alpha else bands
+    colour = len(img.getbands()) - (1 if has_alpha else 0)
     # Pillow 12.1 added get_flattened_data and deprecated getdata
     flat = img.get_flattened_data() if hasattr(img, "get_flattened_data") else img.getdata()
-    for value in flat:
+    histogram = {}
+    for value, n in collections.Counter(flat).items():
         if not isinstance(value, tuple):
             value = (value,)
-        yield value[:colour], (value[colour] if has_alpha else None), max_value
+        key = (value[:colour], value[colour] if has_alpha else None)
+        histogram[key] = histogram.get(key, 0) + n
+    return histogram, max_value
 
 
 def classify(colour, alpha, max_value, meta):
@@ -98,10 +101,11 @@ def main():
         meta = yaml.safe_load(f)
     with Image.open(resolve_image(yaml_path, meta["image"])) as img:
         counts = {"free": 0, "occupied": 0, "unknown": 0, "other": 0}
-        for colour, alpha, max_value in pixels(img):
+        histogram, max_value = pixel_histogram(img)
+        for (colour, alpha), n in histogram.items():
             value = classify(colour, alpha, max_value, meta)
             key = {0: "free", 100: "occupied", -1: "unknown"}.get(value, "other")
-            counts[key] += 1
+            counts[key] += n
         print(json.dumps({"width": img.width, "height": img.height, **counts}))
 
 

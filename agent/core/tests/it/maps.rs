@@ -176,6 +176,8 @@ fn willow_garage_walls_are_unknown_under_trinary_rules() {
         ),
     );
     let scale = load(&scale_yaml);
+    let (rust, python) = (counts(&scale), python_counts(&scale_yaml));
+    assert_eq!(rust, python, "willow in scale mode: rust vs python");
     let walls_in_scale = scale
         .data
         .iter()
