@@ -9,8 +9,8 @@ nav2_map_server map_io.cpp), not from the Rust code, using Pillow and PyYAML:
 
   * image path relative to the YAML's folder; an absolute path that does not
     exist falls back to the file of the same name beside the YAML;
-  * shade = mean of the colour channels / max value (255, or 65535 for 16-bit);
-    in trinary mode an alpha channel is averaged in as one more channel;
+  * shade = mean of R, G, B (grey counts three times) / max value (255, or
+    65535 for 16-bit); in trinary mode alpha is averaged in as a fourth channel;
   * p = 1 - shade (p = shade when negate), computed as (max*n - sum) / (max*n);
   * trinary: p > occupied_thresh -> 100, p < free_thresh -> 0, else -1;
     scale: translucent -> -1, between thresholds -> rint(100 * ratio);
@@ -73,6 +73,8 @@ def classify(colour, alpha, max_value, meta):
     negate = bool(meta["negate"])
     occ_t = float(meta["occupied_thresh"])
     free_t = float(meta["free_thresh"])
+    if len(colour) == 1:  # map_server (via ImageMagick) reads grey as R = G = B
+        colour = colour * 3
     total = sum(colour)
     full = max_value * len(colour)
     if mode == "raw":

@@ -11,8 +11,9 @@
 //!   exist (a path from the machine that saved the map) falls back to the file of the same name
 //!   beside the YAML — our addition, Nav2 fails there;
 //! - the grey level of a pixel is the mean of its colour samples (R, G, B for colour images);
-//!   in `trinary` mode an alpha channel, where present, is averaged in as a fourth sample
-//!   (opaque = white), as Nav2 does "to preserve existing behavior";
+//!   a grey sample counts as R = G = B, as ImageMagick reads it for Nav2. In `trinary` mode an
+//!   alpha channel, where present, is averaged in as a fourth sample (opaque = white), as Nav2
+//!   does "to preserve existing behavior", so grey+alpha weighs alpha 1/4, not 1/2;
 //! - the occupancy probability is `p = (max − mean) / max` (`p = mean / max` with `negate`), with
 //!   `max` = 255 for 8-bit images — ROS 1's `occ = (255 − color_avg) / 255.0`. It is computed
 //!   from integers with one rounding, so a grey level exactly on a threshold compares as
@@ -36,7 +37,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use thiserror::Error;
 
-use super::image::{ImageError, MapImage, read_image};
+use super::image::{ImageError, MapImage, PixelLayout, pixel_samples, read_image};
 use super::{GridGeometry, OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OCCUPANCY_UNKNOWN, OccupancyGrid};
 use crate::geometry::Pose;
 
@@ -354,8 +355,7 @@ struct CellRules {
     negate: bool,
     occupied_thresh: f64,
     free_thresh: f64,
-    colour_channels: usize,
-    has_alpha: bool,
+    layout: PixelLayout,
     max_value: u32,
 }
 
@@ -366,28 +366,28 @@ impl CellRules {
             negate: metadata.negate,
             occupied_thresh: metadata.occupied_thresh,
             free_thresh: metadata.free_thresh,
-            colour_channels: image.layout().colour_channel_count(),
-            has_alpha: image.layout().has_alpha(),
+            layout: image.layout(),
             max_value: u32::from(image.max_value()),
         }
     }
 
     /// The cell value of one pixel's samples (colour channels, then alpha if any).
-    fn cell_value(&self, pixel: &[u16]) -> i8 {
-        let (colour, alpha) = pixel.split_at(self.colour_channels.min(pixel.len()));
-        let alpha = if self.has_alpha {
-            alpha.first().map(|&a| u32::from(a))
+    fn cell_value(&self, samples: &[u16]) -> i8 {
+        let pixel = pixel_samples(samples, self.layout);
+        // Nav2 always averages red, green and blue; a grey sample stands for all three.
+        let rgb_sum = if self.layout.colour_channel_count() == 1 {
+            3 * pixel.colour_sum
         } else {
-            None
+            pixel.colour_sum
         };
-        let colour_sum: u32 = colour.iter().map(|&v| u32::from(v)).sum();
-        let colour_full = self.colour_channels as u32 * self.max_value;
+        let rgb_full = 3 * self.max_value;
+        let alpha = pixel.alpha.map(u32::from);
         match self.mode {
             MapMode::Trinary => {
-                // Nav2 averages alpha in as one more channel in trinary mode.
+                // Nav2 averages alpha in as a fourth channel in trinary mode.
                 let (sum, full) = match alpha {
-                    Some(a) => (colour_sum + a, colour_full + self.max_value),
-                    None => (colour_sum, colour_full),
+                    Some(a) => (rgb_sum + a, rgb_full + self.max_value),
+                    None => (rgb_sum, rgb_full),
                 };
                 let p = self.probability(sum, full);
                 if self.occupied_thresh < p {
@@ -402,7 +402,7 @@ impl CellRules {
                 if alpha.is_some_and(|a| a != self.max_value) {
                     return OCCUPANCY_UNKNOWN;
                 }
-                let p = self.probability(colour_sum, colour_full);
+                let p = self.probability(rgb_sum, rgb_full);
                 if self.occupied_thresh < p {
                     OCCUPANCY_OCCUPIED
                 } else if p < self.free_thresh {
@@ -414,7 +414,7 @@ impl CellRules {
                 }
             }
             MapMode::Raw => {
-                let value = (f64::from(colour_sum) / f64::from(colour_full) * 255.0).round();
+                let value = (f64::from(rgb_sum) / f64::from(rgb_full) * 255.0).round();
                 if (0.0..=100.0).contains(&value) {
                     value as i8
                 } else {
@@ -462,7 +462,7 @@ pub fn load_map(yaml_path: &Path) -> Result<OccupancyGrid, MapError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::map::image::{PixelLayout, decode_image};
+    use crate::map::image::decode_image;
 
     const BASE: &str = "image: m.pgm\nresolution: 0.05\norigin: [1.5, -2, 0.25]\nnegate: 0\n\
                         occupied_thresh: 0.65\nfree_thresh: 0.196\n";
@@ -610,18 +610,19 @@ mod tests {
     fn scale_mode_makes_translucent_pixels_unknown_and_trinary_averages_alpha() {
         let scale = parse(&(BASE.to_owned() + "mode: scale\n")).expect("parses");
         let trinary = parse(BASE).expect("parses");
-        // grey+alpha: white opaque, white transparent, black half-transparent
+        // grey+alpha: white opaque, white transparent, black half-transparent, black opaque
         let image = MapImage::new(
-            3,
+            4,
             1,
             255,
             PixelLayout::GreyAlpha,
-            vec![255, 255, 255, 0, 0, 128],
+            vec![255, 255, 255, 0, 0, 128, 0, 255],
         )
         .expect("image");
-        assert_eq!(scale.occupancy_grid(&image).data, [0, -1, -1]);
-        // trinary: p = (510 − (g + a)) / 510 → 0, 0.5 (unknown), (510 − 128) / 510 = 0.749 (occupied)
-        assert_eq!(trinary.occupancy_grid(&image).data, [0, -1, 100]);
+        assert_eq!(scale.occupancy_grid(&image).data, [0, -1, -1, 100]);
+        // trinary: p = (1020 − (3g + a)) / 1020 → 0, 0.25 (unknown), 0.875, 0.75 (occupied);
+        // averaging grey and alpha as two channels would make opaque black p = 0.5, unknown
+        assert_eq!(trinary.occupancy_grid(&image).data, [0, -1, 100, 100]);
     }
 
     #[test]

@@ -381,6 +381,49 @@ fn origin_with_yaw_places_the_grid() {
     assert_eq!(grid.value_at(centre), Some(OCCUPANCY_FREE));
 }
 
+/// The alpha rules (trinary averages alpha in as a fourth channel, scale makes translucent
+/// pixels unknown) agree with the Python reference on grey+alpha and RGBA PNGs.
+#[test]
+fn png_alpha_rules_match_the_python_reference() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let levels = [0u8, 64, 128, 205, 255];
+    let grey_alpha: Vec<u8> = levels
+        .iter()
+        .flat_map(|&g| levels.iter().flat_map(move |&a| [g, a]))
+        .collect();
+    let rgba: Vec<u8> = levels
+        .iter()
+        .flat_map(|&g| levels.iter().flat_map(move |&a| [g, 255 - g, g / 2, a]))
+        .collect();
+    write(
+        dir.path(),
+        "la.png",
+        png_bytes(5, 5, png::ColorType::GrayscaleAlpha, &grey_alpha),
+    );
+    write(
+        dir.path(),
+        "rgba.png",
+        png_bytes(5, 5, png::ColorType::Rgba, &rgba),
+    );
+    for image in ["la.png", "rgba.png"] {
+        for mode in ["trinary", "scale", "raw"] {
+            let yaml_path = write(
+                dir.path(),
+                &format!("{image}.{mode}.yaml"),
+                yaml(image, &format!("mode: {mode}\n")),
+            );
+            let (rust, python) = (counts(&load(&yaml_path)), python_counts(&yaml_path));
+            assert_eq!(rust, python, "{image} in {mode} mode: rust vs python");
+        }
+    }
+    // opaque black grey+alpha is occupied: p = (1020 − (3·0 + 255)) / 1020 = 0.75
+    let opaque_black = png_bytes(1, 1, png::ColorType::GrayscaleAlpha, &[0, 255]);
+    assert_eq!(
+        load_synthetic("b.png", &opaque_black, "").data,
+        [OCCUPANCY_OCCUPIED]
+    );
+}
+
 /// Regression: grey 205 has p = 50/255 = 0.196078, above `free_thresh: 0.196` by 8e-5; comparing
 /// against a threshold converted to a pixel value (0.196·255 = 49.98 → 50) would call it free.
 #[test]
