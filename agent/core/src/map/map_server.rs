@@ -1,7 +1,7 @@
 //! Loader for ROS map_server maps: a YAML file naming a PGM or PNG image.
 //!
 //! The rules follow Nav2's `nav2_map_server/src/map_io.cpp` (`loadMapYaml` and
-//! `loadMapFromFile`, ros-navigation/navigation2) and, where Nav2 leaves a detail to
+//! `loadMapFromFile`, ros-navigation/navigation2 @ 000b462) and, where Nav2 leaves a detail to
 //! ImageMagick, ROS 1's `map_server/src/image_loader.cpp`:
 //!
 //! - keys `image`, `resolution`, `origin` (three numbers), `negate` (an integer, non-zero = true,
