@@ -12,7 +12,9 @@ use crate::geometry::Pose;
 /// Size, resolution and placement of a grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridGeometry {
+    /// number of cells along the grid's x axis
     pub width: usize,
+    /// number of cells along the grid's y axis
     pub height: usize,
     /// edge length of one square cell, metres
     pub resolution_m: f64,
@@ -21,6 +23,7 @@ pub struct GridGeometry {
 }
 
 impl GridGeometry {
+    /// `width × height`
     pub fn cell_count(&self) -> usize {
         self.width * self.height
     }
@@ -81,7 +84,8 @@ impl GridGeometry {
 
 /// An occupancy grid with `nav_msgs/OccupancyGrid` values, as map_server produces them:
 /// `-1` unknown, `0` free, `100` occupied, and in `scale` mode the values in between.
-/// In `raw` mode the values are the pixel values themselves (0–255) and are kept in `raw`.
+/// In `raw` mode pixel values 0–100 are kept as they are and every other value reads as `-1`
+/// (as Nav2's map_server does).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OccupancyGrid {
     pub geometry: GridGeometry,
@@ -105,6 +109,7 @@ impl OccupancyGrid {
         }
     }
 
+    /// The value of a cell, `None` outside the grid.
     pub fn get(&self, ix: usize, iy: usize) -> Option<i8> {
         if ix >= self.geometry.width || iy >= self.geometry.height {
             return None;
