@@ -44,7 +44,10 @@ fn bench_emergency(c: &mut Criterion) {
     let pose = Pose::new(1.0, 1.0, 0.0);
     let velocity = Twist::new(1.0, 0.0);
     let decision = layer.check(&obstacles, &pose, velocity, Twist::new(1.0, 0.0), 0.02);
-    assert!(decision.collision_pose.is_none(), "the benchmark corridor must be clear");
+    assert!(
+        decision.collision_pose.is_none(),
+        "the benchmark corridor must be clear"
+    );
 
     c.bench_function("emergency_check/straight_4s_720pts_clear", |b| {
         b.iter(|| {

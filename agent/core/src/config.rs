@@ -24,7 +24,13 @@ pub enum ConfigError {
     Footprint(#[from] FootprintError),
 }
 
-fn check(key: &'static str, value: f64, rule: &'static str, ok: bool) -> Result<f64, ConfigError> {
+/// `value` when finite and `ok`, else an error naming `key` and `rule`.
+pub(crate) fn check(
+    key: &'static str,
+    value: f64,
+    rule: &'static str,
+    ok: bool,
+) -> Result<f64, ConfigError> {
     if value.is_finite() && ok {
         Ok(value)
     } else {
@@ -32,15 +38,18 @@ fn check(key: &'static str, value: f64, rule: &'static str, ok: bool) -> Result<
     }
 }
 
-fn positive(key: &'static str, value: f64) -> Result<f64, ConfigError> {
+/// `value` when finite and > 0.
+pub(crate) fn positive(key: &'static str, value: f64) -> Result<f64, ConfigError> {
     check(key, value, "finite and > 0", value > 0.0)
 }
 
-fn non_negative(key: &'static str, value: f64) -> Result<f64, ConfigError> {
+/// `value` when finite and ≥ 0.
+pub(crate) fn non_negative(key: &'static str, value: f64) -> Result<f64, ConfigError> {
     check(key, value, "finite and ≥ 0", value >= 0.0)
 }
 
-fn within(
+/// `value` when finite and in `[lo, hi]`.
+pub(crate) fn within(
     key: &'static str,
     value: f64,
     lo: f64,

@@ -62,7 +62,11 @@ mod tests {
     #[test]
     fn value_is_the_sum_of_step_costs_along_a_straight_run() {
         // Numerically sum Δt·C(d) while d falls from 2.5 to 0 at 1 unit/s: equals V(2.5).
-        let h = Huber { c: 1.0, delta: 1.0, k: 0.2 };
+        let h = Huber {
+            c: 1.0,
+            delta: 1.0,
+            k: 0.2,
+        };
         let dt = 1e-5;
         let mut d: f64 = 2.5;
         let mut sum = 0.0;
@@ -70,7 +74,11 @@ mod tests {
             sum += h.step_cost(d, dt);
             d -= dt;
         }
-        assert!((sum - h.value(2.5)).abs() < 1e-4, "{sum} vs {}", h.value(2.5));
+        assert!(
+            (sum - h.value(2.5)).abs() < 1e-4,
+            "{sum} vs {}",
+            h.value(2.5)
+        );
     }
 
     #[test]

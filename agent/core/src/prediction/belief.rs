@@ -1,0 +1,361 @@
+//! The belief over goals, updated in log space (SPEC §6, eq. 6.9) with the additions SPEC §6
+//! asks for beyond the thesis: evidence scaled by elapsed time, a dead band, forgetting toward
+//! the prior, clipping, and goals that join or return starting from the prior.
+//!
+//! Invariants after every operation: no value is NaN; the probabilities of the reachable
+//! goals sum to 1 (when there is one); unreachable (indeterminate) goals have no mass; with
+//! two or more reachable goals each lies in `[min_belief, max_belief]`.
+
+use super::config::PredictionConfig;
+
+/// Belief over a fixed-order list of goals (the caller keeps the ids).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Belief {
+    /// log-probabilities; `NEG_INFINITY` for unreachable goals
+    log_b: Vec<f64>,
+    /// log of each goal's prior weight (not normalised)
+    log_prior: Vec<f64>,
+    reachable: Vec<bool>,
+}
+
+impl Belief {
+    /// A uniform belief over `n` goals, all reachable.
+    pub fn uniform(n: usize) -> Self {
+        let mut b = Self {
+            log_b: vec![0.0; n],
+            log_prior: vec![0.0; n],
+            reachable: vec![true; n],
+        };
+        b.normalize(None);
+        b
+    }
+
+    pub fn len(&self) -> usize {
+        self.log_b.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.log_b.is_empty()
+    }
+
+    /// The probability of goal `i`; `None` for an indeterminate goal or a bad index.
+    pub fn probability(&self, i: usize) -> Option<f64> {
+        if !*self.reachable.get(i)? {
+            return None;
+        }
+        self.log_b.get(i).map(|l| l.exp())
+    }
+
+    /// Every goal's probability, `None` for indeterminate ones.
+    pub fn probabilities(&self) -> Vec<Option<f64>> {
+        (0..self.len()).map(|i| self.probability(i)).collect()
+    }
+
+    /// The most probable reachable goal.
+    pub fn most_probable(&self) -> Option<usize> {
+        (0..self.len())
+            .filter(|&i| self.reachable[i])
+            .max_by(|&a, &b| self.log_b[a].total_cmp(&self.log_b[b]))
+    }
+
+    /// Adds a goal at the end, starting from the prior (its share of a uniform prior).
+    pub fn push_goal(&mut self, config: &PredictionConfig) {
+        self.log_prior.push(0.0);
+        self.log_b.push(self.prior_log_probability(self.len()));
+        self.reachable.push(true);
+        self.normalize(Some(config));
+    }
+
+    /// Removes goal `i`.
+    pub fn remove_goal(&mut self, i: usize, config: &PredictionConfig) {
+        if i < self.len() {
+            self.log_b.remove(i);
+            self.log_prior.remove(i);
+            self.reachable.remove(i);
+            self.normalize(Some(config));
+        }
+    }
+
+    /// Restarts goal `i` from its prior (a goal that was moved).
+    pub fn reset_goal(&mut self, i: usize, config: &PredictionConfig) {
+        if i < self.len() {
+            self.log_b[i] = self.prior_log_probability(i);
+            self.normalize(Some(config));
+        }
+    }
+
+    /// Sets the prior so goal `i` starts with probability `p` and the others share the rest
+    /// equally, and restarts the belief from that prior (take-over from autonomous mode).
+    pub fn favor(&mut self, i: usize, p: f64, config: &PredictionConfig) {
+        let n = self.len();
+        if i >= n || !(0.0..=1.0).contains(&p) {
+            return;
+        }
+        let others = if n > 1 {
+            (1.0 - p) / (n - 1) as f64
+        } else {
+            0.0
+        };
+        for j in 0..n {
+            self.log_prior[j] = if j == i { p.ln() } else { others.ln() };
+            self.log_b[j] = self.log_prior[j];
+        }
+        self.normalize(Some(config));
+    }
+
+    /// Marks which goals are reachable from the chair. A goal that becomes reachable again
+    /// starts from the prior; one that becomes unreachable loses its mass.
+    pub fn set_reachable(&mut self, reachable: &[bool], config: &PredictionConfig) {
+        let mut changed = false;
+        for (i, &r) in reachable.iter().enumerate().take(self.len()) {
+            if r != self.reachable[i] {
+                changed = true;
+                self.reachable[i] = r;
+                if r {
+                    self.log_b[i] = self.prior_log_probability(i);
+                }
+            }
+        }
+        if changed {
+            self.normalize(Some(config));
+        }
+    }
+
+    /// One update from the user's input after `elapsed_s` seconds.
+    ///
+    /// `evidence[i]` is `V_g(x) − Q_g(x, u)` for goal `i` over the prediction step `step_s`, or
+    /// `None` to leave it out (indeterminate). `informative` is false when the joystick is in
+    /// its dead band: the belief then only forgets.
+    pub fn update(
+        &mut self,
+        evidence: &[Option<f64>],
+        elapsed_s: f64,
+        informative: bool,
+        config: &PredictionConfig,
+    ) {
+        if !(elapsed_s.is_finite() && elapsed_s > 0.0) {
+            return;
+        }
+        let keep = (-(elapsed_s / config.forgetting_half_life_s) * std::f64::consts::LN_2).exp();
+        let prior = self.prior_log_probabilities();
+        let scale = elapsed_s / config.step_s;
+        for i in 0..self.len() {
+            if !self.reachable[i] {
+                continue;
+            }
+            let mut l = prior[i] + (self.log_b[i] - prior[i]) * keep;
+            if informative
+                && let Some(Some(e)) = evidence.get(i)
+                && e.is_finite()
+            {
+                l += e * scale;
+            }
+            self.log_b[i] = l;
+        }
+        self.normalize(Some(config));
+    }
+
+    /// Log of goal `i`'s normalised prior probability among the reachable goals.
+    fn prior_log_probability(&self, i: usize) -> f64 {
+        self.prior_log_probabilities()
+            .get(i)
+            .copied()
+            .unwrap_or(0.0)
+    }
+
+    fn prior_log_probabilities(&self) -> Vec<f64> {
+        let total = log_sum_exp(
+            self.log_prior
+                .iter()
+                .zip(&self.reachable)
+                .filter(|&(_, &r)| r)
+                .map(|(l, _)| *l),
+        );
+        self.log_prior.iter().map(|l| l - total).collect()
+    }
+
+    /// Normalises over the reachable goals with log-sum-exp, then clips (when a config is given
+    /// and two or more goals are reachable).
+    fn normalize(&mut self, config: Option<&PredictionConfig>) {
+        let reachable: Vec<usize> = (0..self.len()).filter(|&i| self.reachable[i]).collect();
+        for i in 0..self.len() {
+            if !self.reachable[i] || self.log_b[i].is_nan() {
+                self.log_b[i] = if self.reachable[i] {
+                    0.0
+                } else {
+                    f64::NEG_INFINITY
+                };
+            }
+        }
+        if reachable.is_empty() {
+            return;
+        }
+        let total = log_sum_exp(reachable.iter().map(|&i| self.log_b[i]));
+        if !total.is_finite() {
+            // every reachable goal underflowed or overflowed: restart from the prior
+            let prior = self.prior_log_probabilities();
+            for &i in &reachable {
+                self.log_b[i] = prior[i];
+            }
+        } else {
+            for &i in &reachable {
+                self.log_b[i] -= total;
+            }
+        }
+        if let Some(config) = config
+            && reachable.len() >= 2
+        {
+            let p: Vec<f64> = reachable.iter().map(|&i| self.log_b[i].exp()).collect();
+            let clipped = clip_simplex(&p, config.min_belief, config.max_belief);
+            for (&i, q) in reachable.iter().zip(clipped) {
+                self.log_b[i] = q.ln();
+            }
+        }
+    }
+}
+
+fn log_sum_exp(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let m = values.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + values.map(|v| (v - m).exp()).sum::<f64>().ln()
+}
+
+/// Clips a probability vector into `[lo, hi]` and keeps it summing to 1: goals above `hi` are
+/// held at `hi`, then goals below `lo` at `lo`, and the remaining mass is shared among the
+/// others in proportion to their probabilities (equally when they all have none), until no
+/// bound is violated. The bounds are relaxed to `lo ≤ 1/n ≤ hi` so a solution always exists.
+fn clip_simplex(p: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let n = p.len();
+    let lo = lo.min(1.0 / n as f64);
+    let hi = hi.max(1.0 / n as f64);
+    let mut fixed: Vec<Option<f64>> = vec![None; n];
+    let mut q = p.to_vec();
+    // each round fixes at least one more goal, so n + 1 rounds always suffice
+    for _ in 0..=n {
+        let free: Vec<usize> = (0..n).filter(|&i| fixed[i].is_none()).collect();
+        let mass = 1.0 - fixed.iter().flatten().sum::<f64>();
+        let weight: f64 = free.iter().map(|&i| p[i]).sum();
+        for (i, slot) in q.iter_mut().enumerate() {
+            *slot = match fixed[i] {
+                Some(v) => v,
+                None if weight > 0.0 => p[i] * mass / weight,
+                None => mass / free.len() as f64,
+            };
+        }
+        let high: Vec<usize> = free.iter().copied().filter(|&i| q[i] > hi).collect();
+        let low: Vec<usize> = free.iter().copied().filter(|&i| q[i] < lo).collect();
+        match (high.is_empty(), low.is_empty()) {
+            (false, _) => high.iter().for_each(|&i| fixed[i] = Some(hi)),
+            (true, false) => low.iter().for_each(|&i| fixed[i] = Some(lo)),
+            (true, true) => break,
+        }
+    }
+    let total: f64 = q.iter().sum();
+    q.iter().map(|v| v / total).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sum(b: &Belief) -> f64 {
+        b.probabilities().iter().flatten().sum()
+    }
+
+    #[test]
+    fn evidence_for_one_goal_moves_mass_to_it() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(2);
+        // 1 s of evidence 0.135 per 0.1 s step in favour of goal 0
+        for _ in 0..50 {
+            b.update(&[Some(0.0), Some(-0.135)], 0.02, true, &c);
+        }
+        let p0 = b.probability(0).expect("reachable");
+        // without forgetting: log-odds 1.35 → p = 0.794; forgetting pulls it back a little
+        assert!(p0 > 0.75 && p0 < 0.7943, "{p0}");
+        assert!((sum(&b) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn dead_band_input_only_forgets() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(2);
+        b.favor(0, 0.9, &c);
+        b.favor(0, 0.5, &c); // reset prior to uniform
+        b.update(&[Some(0.0), Some(-10.0)], 0.1, true, &c);
+        let before = b.probability(0).expect("p");
+        b.update(&[Some(0.0), Some(-10.0)], 5.0, false, &c);
+        let after = b.probability(0).expect("p");
+        assert!(after < before && after > 0.5, "{before} → {after}");
+    }
+
+    #[test]
+    fn clipping_bounds_a_runaway_goal() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(3);
+        for _ in 0..1000 {
+            b.update(&[Some(0.0), Some(-1.0), Some(-1.0)], 0.02, true, &c);
+        }
+        let p = b.probabilities();
+        assert!((p[0].expect("p") - 0.99).abs() < 1e-9, "{p:?}");
+        assert!(p[1].expect("p") >= 1e-3 - 1e-12);
+    }
+
+    #[test]
+    fn indeterminate_goal_has_no_mass_and_returns_at_the_prior() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(3);
+        b.set_reachable(&[true, false, true], &c);
+        assert_eq!(b.probability(1), None);
+        assert!((sum(&b) - 1.0).abs() < 1e-12);
+        for _ in 0..100 {
+            b.update(&[Some(0.0), Some(5.0), Some(-0.5)], 0.02, true, &c);
+        }
+        assert_eq!(b.probability(1), None);
+        b.set_reachable(&[true, true, true], &c);
+        assert!((b.probability(1).expect("back") - 1.0 / 3.0).abs() < 0.35);
+        assert!((sum(&b) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn favour_gives_the_high_prior() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(4);
+        b.favor(2, 0.8, &c);
+        assert!((b.probability(2).expect("p") - 0.8).abs() < 1e-12);
+        assert_eq!(b.most_probable(), Some(2));
+    }
+
+    proptest! {
+        /// Never NaN, always sums to 1 over reachable goals, always within the clip bounds.
+        #[test]
+        fn invariants_hold_under_any_evidence(
+            steps in proptest::collection::vec(
+                (proptest::collection::vec(prop_oneof![Just(None), (-1e6..1e6f64).prop_map(Some), Just(Some(f64::NAN)), Just(Some(f64::NEG_INFINITY))], 4),
+                 0.0..1.0f64, any::<bool>(), proptest::collection::vec(any::<bool>(), 4)),
+                1..40),
+        ) {
+            let c = PredictionConfig::default();
+            let mut b = Belief::uniform(4);
+            for (evidence, dt, informative, reachable) in steps {
+                b.set_reachable(&reachable, &c);
+                b.update(&evidence, dt, informative, &c);
+                let p = b.probabilities();
+                let live: Vec<f64> = p.iter().flatten().copied().collect();
+                prop_assert!(live.iter().all(|q| q.is_finite()));
+                if !live.is_empty() {
+                    prop_assert!((live.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{p:?}");
+                }
+                if live.len() >= 2 {
+                    prop_assert!(live.iter().all(|&q| q <= 0.99 + 1e-9 && q >= 1e-3 - 1e-12), "{p:?}");
+                }
+                for (i, r) in reachable.iter().enumerate() {
+                    prop_assert_eq!(p[i].is_some(), *r);
+                }
+            }
+        }
+    }
+}
