@@ -7,6 +7,7 @@
 //! This crate knows nothing about clocks, threads, networks or files other than map files:
 //! time comes in as numbers on the inputs, and everything it decides comes out as data.
 
+pub mod assistance;
 pub mod config;
 pub mod controller;
 pub mod costmap;
