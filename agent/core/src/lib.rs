@@ -13,10 +13,12 @@ pub mod controller;
 pub mod costmap;
 pub mod footprint;
 pub mod geometry;
+pub mod goals;
 pub mod kinematics;
 pub mod map;
 pub mod prediction;
 pub mod safety;
 pub mod sensing;
+pub mod supervisor;
 
 pub use geometry::{Pose, Twist};
