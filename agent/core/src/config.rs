@@ -74,6 +74,9 @@ pub struct RawConfig {
     pub costmap: RawCostmap,
     pub emergency: RawEmergency,
     pub failsafe: RawFailsafe,
+    pub prediction: crate::prediction::config::RawPredictionConfig,
+    pub assistance: crate::assistance::config::RawAssistanceConfig,
+    pub modes: crate::supervisor::RawModesConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -292,6 +295,9 @@ pub struct Config {
     pub costmap: CostmapConfig,
     pub emergency: EmergencyConfig,
     pub failsafe: FailsafeConfig,
+    pub prediction: crate::prediction::PredictionConfig,
+    pub assistance: crate::assistance::AssistanceConfig,
+    pub modes: crate::supervisor::ModesConfig,
 }
 
 impl Default for Config {
@@ -490,6 +496,9 @@ impl Config {
             costmap,
             emergency,
             failsafe,
+            prediction: crate::prediction::PredictionConfig::from_raw(&raw.prediction)?,
+            assistance: crate::assistance::AssistanceConfig::from_raw(&raw.assistance)?,
+            modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,
         })
     }
 
