@@ -14,6 +14,7 @@ pub mod footprint;
 pub mod geometry;
 pub mod kinematics;
 pub mod map;
+pub mod planner;
 pub mod safety;
 pub mod sensing;
 

@@ -1,0 +1,170 @@
+//! Planner settings in two steps (STYLE 10): [`RawPlannerConfig`] as written under
+//! `[planner]` in `config/agent.toml`, and [`PlannerConfig::from_raw`], which checks each value
+//! once and names the offending key.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::ConfigError;
+
+/// `[planner]` as written. Omitted keys take the defaults below.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawPlannerConfig {
+    /// weight of the costmap cost in the step cost `length × (1 + w_cost · cost/252)`;
+    /// default 1.0: a step through the most inflated cell (252) costs twice a free one
+    pub w_cost: f64,
+    /// whether unknown cells (cost 255) may be entered; default true (SPEC §5). With the
+    /// costmap's default `unknown_is_lethal = true` no 255 cells reach the planner anyway.
+    pub unknown_is_passable: bool,
+    /// cost per metre of entering an unknown cell, as a multiple of a free cell's; default 3.0,
+    /// dearer than any known passable cell with the default `w_cost` (at most 2.0)
+    pub unknown_factor: f64,
+    /// spacing of the targets along the path, metres; default 0.9 (the thesis' §6.4.6)
+    pub target_spacing_m: f64,
+    /// how far ahead along the path the prediction's look-ahead target lies, metres;
+    /// default 0.9 (SPEC §6)
+    pub lookahead_m: f64,
+    /// whether grid paths are shortened by cost-aware line-of-sight smoothing; default true
+    pub smooth_paths: bool,
+}
+
+impl Default for RawPlannerConfig {
+    fn default() -> Self {
+        Self {
+            w_cost: 1.0,
+            unknown_is_passable: true,
+            unknown_factor: 3.0,
+            target_spacing_m: 0.9,
+            lookahead_m: 0.9,
+            smooth_paths: true,
+        }
+    }
+}
+
+/// Validated planner settings; see [`RawPlannerConfig`] for the meaning and default of each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerConfig {
+    pub w_cost: f64,
+    /// cost multiplier of unknown cells, `None` when they are impassable
+    pub unknown_factor: Option<f64>,
+    pub target_spacing_m: f64,
+    pub lookahead_m: f64,
+    pub smooth_paths: bool,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        match Self::from_raw(&RawPlannerConfig::default()) {
+            Ok(config) => config,
+            Err(e) => panic!("the built-in planner defaults are invalid: {e}"),
+        }
+    }
+}
+
+fn within(
+    key: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    rule: &'static str,
+) -> Result<f64, ConfigError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(ConfigError::OutOfRange { key, value, rule })
+    }
+}
+
+impl PlannerConfig {
+    /// Checks every value; the error names the first offending key (`planner.…`).
+    pub fn from_raw(raw: &RawPlannerConfig) -> Result<Self, ConfigError> {
+        let w_cost = within("planner.w_cost", raw.w_cost, 0.0, 100.0, "in [0, 100]")?;
+        let unknown_factor = within(
+            "planner.unknown_factor",
+            raw.unknown_factor,
+            1.0,
+            1000.0,
+            "in [1, 1000]",
+        )?;
+        Ok(Self {
+            w_cost,
+            unknown_factor: raw.unknown_is_passable.then_some(unknown_factor),
+            target_spacing_m: within(
+                "planner.target_spacing_m",
+                raw.target_spacing_m,
+                0.05,
+                10.0,
+                "in [0.05, 10] m",
+            )?,
+            lookahead_m: within(
+                "planner.lookahead_m",
+                raw.lookahead_m,
+                0.05,
+                10.0,
+                "in [0.05, 10] m",
+            )?,
+            smooth_paths: raw.smooth_paths,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        let c = PlannerConfig::default();
+        assert!((c.w_cost - 1.0).abs() < 1e-12);
+        assert_eq!(c.unknown_factor, Some(3.0));
+        assert!((c.target_spacing_m - 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn out_of_range_value_names_its_key() {
+        let raw = RawPlannerConfig {
+            w_cost: -1.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            PlannerConfig::from_raw(&raw),
+            Err(ConfigError::OutOfRange {
+                key: "planner.w_cost",
+                ..
+            })
+        ));
+        let raw = RawPlannerConfig {
+            target_spacing_m: f64::NAN,
+            ..Default::default()
+        };
+        let err = PlannerConfig::from_raw(&raw).err().map(|e| e.to_string());
+        assert!(
+            err.as_deref()
+                .is_some_and(|e| e.contains("planner.target_spacing_m")),
+            "{err:?}"
+        );
+        let raw = RawPlannerConfig {
+            unknown_factor: 0.5,
+            ..Default::default()
+        };
+        assert!(matches!(
+            PlannerConfig::from_raw(&raw),
+            Err(ConfigError::OutOfRange {
+                key: "planner.unknown_factor",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn unknown_cells_can_be_made_impassable() {
+        let raw = RawPlannerConfig {
+            unknown_is_passable: false,
+            ..Default::default()
+        };
+        assert_eq!(
+            PlannerConfig::from_raw(&raw).map(|c| c.unknown_factor),
+            Ok(None)
+        );
+    }
+}

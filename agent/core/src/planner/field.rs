@@ -1,0 +1,534 @@
+//! The cost-to-go field of one goal over a costmap (SPEC §5), and what the prediction reads
+//! from it: the geodesic cost at a point (`d_trans`, SPEC §6), reachability (indeterminate
+//! goals), the steepest-descent path, its targets and the look-ahead target.
+
+use std::sync::Arc;
+
+use nalgebra::Point2;
+
+use super::config::PlannerConfig;
+use super::path::{self, GridPath};
+use super::search::{SearchGrid, cost_to_go};
+use super::targets::{pose_along, targets_along};
+use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
+use crate::geometry::Pose;
+
+/// Cost per metre of entering a cell, by its Nav2 cost: `1 + w_cost · cost/252` for 0–252,
+/// impassable (`None`) for inscribed 253 and lethal 254, `unknown_factor` for 255 (or
+/// impassable when unknown cells are).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostWeights {
+    table: [Option<f64>; 256],
+}
+
+impl CostWeights {
+    pub fn new(config: &PlannerConfig) -> Self {
+        let mut table = [None; 256];
+        for (cost, slot) in table.iter_mut().enumerate() {
+            *slot = match cost as u8 {
+                c @ 0..=MAX_INFLATED => Some(1.0 + config.w_cost * f64::from(c) / 252.0),
+                INSCRIBED | LETHAL => None,
+                NO_INFORMATION => config.unknown_factor,
+            };
+        }
+        Self { table }
+    }
+
+    /// The weight of a Nav2 cost, `None` if a cell of that cost is impassable.
+    pub fn of_cost(&self, cost: u8) -> Option<f64> {
+        self.table[usize::from(cost)]
+    }
+
+    /// The largest weight of a passable cost.
+    pub fn max_weight(&self) -> f64 {
+        self.table.iter().flatten().fold(1.0, |a, &b| a.max(b))
+    }
+}
+
+/// The cost-to-go field of one goal, with the costmap snapshot it was computed on.
+///
+/// Values are `f64` metres-equivalent (a free cell costs its length; see [`CostWeights`]),
+/// one per cell, `f64::INFINITY` where the goal cannot be reached (impassable cells, closed
+/// rooms, outside the grid). The search is [`cost_to_go`]: exact 8-connected Dijkstra without
+/// corner cutting — a diagonal move needs both cells beside it passable, in the costmap as in
+/// the octile mode, since a chair cannot squeeze between two diagonal obstacles either.
+/// A goal in an impassable cell or outside the grid gives an all-infinite field.
+#[derive(Debug, Clone)]
+pub struct CostField {
+    costmap: Arc<Costmap>,
+    weights: CostWeights,
+    config: PlannerConfig,
+    goal: Pose,
+    values_m: Vec<f64>,
+}
+
+impl CostField {
+    /// Computes the field of `goal` over `costmap`. Pure and synchronous: the runtime runs it
+    /// off the control tick.
+    pub fn compute(costmap: Arc<Costmap>, goal: Pose, config: &PlannerConfig) -> Self {
+        let weights = CostWeights::new(config);
+        let grid = search_grid(&costmap);
+        let goal_index = costmap
+            .geometry
+            .cell_of(goal.position())
+            .map(|(ix, iy)| costmap.geometry.index(ix, iy));
+        let values_m = match goal_index {
+            Some(g) => cost_to_go(grid, g, cell_weight(&costmap, &weights)),
+            None => vec![f64::INFINITY; grid.cell_count()],
+        };
+        Self {
+            costmap,
+            weights,
+            config: *config,
+            goal,
+            values_m,
+        }
+    }
+
+    pub fn goal(&self) -> Pose {
+        self.goal
+    }
+
+    pub fn costmap(&self) -> &Costmap {
+        &self.costmap
+    }
+
+    pub fn config(&self) -> &PlannerConfig {
+        &self.config
+    }
+
+    /// One value per cell, row-major, row 0 at the bottom (the costmap's layout).
+    pub fn values_m(&self) -> &[f64] {
+        &self.values_m
+    }
+
+    /// The value of cell `(ix, iy)`, infinite outside the grid.
+    pub fn cell_value(&self, ix: usize, iy: usize) -> f64 {
+        let g = &self.costmap.geometry;
+        if ix >= g.width || iy >= g.height {
+            return f64::INFINITY;
+        }
+        self.values_m
+            .get(g.index(ix, iy))
+            .copied()
+            .unwrap_or(f64::INFINITY)
+    }
+
+    /// The value of the cell containing a map-frame point, infinite outside the grid.
+    pub fn cell_value_at(&self, point_in_world: Point2<f64>) -> f64 {
+        match self.costmap.geometry.cell_of(point_in_world) {
+            Some((ix, iy)) => self.cell_value(ix, iy),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// The cost to go from a map-frame point (`d_trans`, SPEC §6): bilinear between the four
+    /// cell centres around the point, so it changes smoothly as the chair moves. It is infinite
+    /// when the cell containing the point is; corners that are infinite, or differ from that
+    /// cell by more than one diagonal step could (they lie across an obstacle), are left out
+    /// and the remaining weights renormalised.
+    pub fn value_at(&self, point_in_world: Point2<f64>) -> f64 {
+        let own = self.cell_value_at(point_in_world);
+        if !own.is_finite() {
+            return f64::INFINITY;
+        }
+        let g = &self.costmap.geometry;
+        let max_step = std::f64::consts::SQRT_2 * g.resolution_m * self.weights.max_weight();
+        let (gx, gy) = g.grid_coords(point_in_world);
+        let (u, v) = (gx - 0.5, gy - 0.5);
+        let (x0, y0) = (u.floor(), v.floor());
+        let (fx, fy) = (u - x0, v - y0);
+        let mut sum = 0.0;
+        let mut weight_sum = 0.0;
+        for (dx, dy, w) in [
+            (0.0, 0.0, (1.0 - fx) * (1.0 - fy)),
+            (1.0, 0.0, fx * (1.0 - fy)),
+            (0.0, 1.0, (1.0 - fx) * fy),
+            (1.0, 1.0, fx * fy),
+        ] {
+            let (cx, cy) = (x0 + dx, y0 + dy);
+            if cx < 0.0 || cy < 0.0 {
+                continue;
+            }
+            let value = self.cell_value(cx as usize, cy as usize);
+            if value.is_finite() && (value - own).abs() <= max_step * (1.0 + 1e-9) {
+                sum += w * value;
+                weight_sum += w;
+            }
+        }
+        if weight_sum > 0.0 {
+            sum / weight_sum
+        } else {
+            own
+        }
+    }
+
+    /// Whether the goal can be reached from `pose`: the field is finite at the chair's cell.
+    /// A goal that is not is *indeterminate* (SPEC §5).
+    pub fn is_reachable_from(&self, pose: &Pose) -> bool {
+        self.cell_value_at(pose.position()).is_finite()
+    }
+
+    /// The steepest-descent path from `pose` to the goal ([`path::descend`]), starting at the
+    /// chair's position and ending at the goal's, smoothed when the config says so
+    /// ([`path::smooth`]). `None` when the goal is unreachable from `pose`.
+    pub fn path_from(&self, pose: &Pose) -> Option<GridPath> {
+        self.path_up_to(pose, f64::INFINITY)
+    }
+
+    /// The targets along [`Self::path_from`] every `target_spacing_m`, the last being the goal
+    /// pose (SPEC §5, §6.4.6). `None` when the goal is unreachable from `pose`.
+    pub fn targets_from(&self, pose: &Pose) -> Option<Vec<Pose>> {
+        let path = self.path_from(pose)?;
+        Some(targets_along(
+            &path.points,
+            self.config.target_spacing_m,
+            self.goal,
+        ))
+    }
+
+    /// The pose `distance_m` ahead of `pose` along its path to the goal, heading along the path;
+    /// the goal pose itself when the path is shorter. Only the first `distance_m` or so of the
+    /// path is walked, so this is cheap enough to call per predicted action. `None` when the
+    /// goal is unreachable from `pose`.
+    pub fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose> {
+        let resolution_m = self.costmap.geometry.resolution_m;
+        // a grid path is at most 8 % longer than the straight line it stands for
+        let walk_m = 1.2 * distance_m.max(0.0) + 3.0 * resolution_m;
+        let path = self.path_up_to(pose, walk_m)?;
+        if path.reaches_goal && path.length_m() <= distance_m {
+            return Some(self.goal);
+        }
+        pose_along(&path.points, distance_m).or(Some(self.goal))
+    }
+
+    fn path_up_to(&self, pose: &Pose, max_length_m: f64) -> Option<GridPath> {
+        let costmap = &*self.costmap;
+        let geometry = &costmap.geometry;
+        let grid = search_grid(costmap);
+        let (ix, iy) = geometry.cell_of(pose.position())?;
+        let weight = cell_weight(costmap, &self.weights);
+        let cells = path::descend(
+            grid,
+            &self.values_m,
+            geometry.index(ix, iy),
+            &weight,
+            max_length_m,
+        )?;
+        let reaches_goal = cells
+            .last()
+            .is_some_and(|&c| self.values_m.get(c) == Some(&0.0));
+        let mut points: Vec<(f64, f64)> =
+            cells.iter().map(|&c| path::cell_center(grid, c)).collect();
+        if let Some(first) = points.first_mut() {
+            *first = geometry.grid_coords(pose.position());
+        }
+        if reaches_goal {
+            let goal = geometry.grid_coords(self.goal.position());
+            if points.len() == 1 {
+                points.push(goal);
+            } else if let Some(last) = points.last_mut() {
+                *last = goal;
+            }
+        }
+        if self.config.smooth_paths {
+            points = path::smooth(grid, &points, &weight);
+        }
+        let to_world = |(gx, gy): (f64, f64)| {
+            geometry.origin.point_in_world(Point2::new(
+                gx * geometry.resolution_m,
+                gy * geometry.resolution_m,
+            ))
+        };
+        Some(GridPath {
+            points: points.into_iter().map(to_world).collect(),
+            reaches_goal,
+        })
+    }
+}
+
+fn search_grid(costmap: &Costmap) -> SearchGrid {
+    SearchGrid {
+        width: costmap.geometry.width,
+        height: costmap.geometry.height,
+        cell_size_m: costmap.geometry.resolution_m,
+    }
+}
+
+fn cell_weight<'a>(
+    costmap: &'a Costmap,
+    weights: &'a CostWeights,
+) -> impl Fn(usize) -> Option<f64> + 'a {
+    move |i| costmap.cells.get(i).and_then(|&c| weights.of_cost(c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::costmap::FREE;
+    use crate::map::GridGeometry;
+    use std::f64::consts::SQRT_2;
+
+    /// A costmap from rows written top row first, as a map reads: `.` free, `#` lethal,
+    /// `i` inscribed, `?` unknown, digits 1–9 the inflated cost `digit × 28`.
+    fn costmap(rows: &[&str], resolution_m: f64) -> Arc<Costmap> {
+        let height = rows.len();
+        let width = rows.first().map_or(0, |r| r.len());
+        let geometry = GridGeometry {
+            width,
+            height,
+            resolution_m,
+            origin: Pose::new(0.0, 0.0, 0.0),
+        };
+        let mut map = Costmap::filled(geometry, FREE);
+        for (row, text) in rows.iter().enumerate() {
+            let iy = height - 1 - row;
+            for (ix, ch) in text.chars().enumerate() {
+                map.cells[geometry.index(ix, iy)] = match ch {
+                    '#' => LETHAL,
+                    'i' => INSCRIBED,
+                    '?' => NO_INFORMATION,
+                    d @ '1'..='9' => (d as u8 - b'0') * 28,
+                    _ => FREE,
+                };
+            }
+        }
+        Arc::new(map)
+    }
+
+    fn centre(map: &Costmap, ix: usize, iy: usize) -> Pose {
+        let c = map.geometry.cell_center(ix, iy);
+        Pose::new(c.x, c.y, 0.0)
+    }
+
+    #[test]
+    fn straight_and_diagonal_steps_cost_their_length() {
+        let map = costmap(&["....", "....", "...."], 0.05);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &PlannerConfig::default());
+        // 3 cells east: 3 × 0.05
+        assert!((field.cell_value(3, 0) - 0.15).abs() < 1e-12);
+        // (2,2): 2 diagonals, 2 × √2 × 0.05
+        assert!((field.cell_value(2, 2) - 0.1 * SQRT_2).abs() < 1e-12);
+        // (3,2): 1 straight + 2 diagonals
+        assert!((field.cell_value(3, 2) - (0.05 + 0.1 * SQRT_2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn inflated_cost_weighs_the_step_into_it() {
+        // top row (iy = 1) free, bottom row (iy = 0): free, 252, free; cells of 0.1 m.
+        let map = costmap(&["...", ".9."], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &PlannerConfig::default());
+        // goal (0,0). (1,0) → (0,0) enters a free cell: 0.1
+        assert!((field.cell_value(1, 0) - 0.1).abs() < 1e-12);
+        // (2,0): through (1,0) = 0.1 × (1 + 252/252) + 0.1 = 0.3; over the top
+        // (2,0) → (1,1) → (0,0) = 2 × 0.1√2 ≈ 0.283 (the diagonals pass the 252 cell, which is
+        // passable, so they are allowed): the cheaper one wins
+        assert!((field.cell_value(2, 0) - 0.2 * SQRT_2).abs() < 1e-12);
+        let heavy = PlannerConfig {
+            w_cost: 3.0,
+            ..PlannerConfig::default()
+        };
+        let field = CostField::compute(map.clone(), centre(&map, 2, 0), &heavy);
+        // w_cost = 3, goal (2,0). From (0,0): through (1,0) = 0.1 × (1 + 3) + 0.1 = 0.5,
+        // over the top (0,0) → (1,1) → (2,0) = 2 × 0.1√2 ≈ 0.283
+        assert!((field.cell_value(0, 0) - 0.2 * SQRT_2).abs() < 1e-12);
+        // (1,1): one diagonal, 0.1√2 (down into (1,0) first would cost 0.4 + 0.1)
+        assert!((field.cell_value(1, 1) - 0.1 * SQRT_2).abs() < 1e-12);
+        // (1,0): leaving a costly cell is free of its cost, (1,0) → (2,0) = 0.1
+        assert!((field.cell_value(1, 0) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weighted_corridor_value_is_the_hand_sum() {
+        // one row, goal at the left; cells 1..3 cost 28·k (k = 1..3). With w_cost = 1,
+        // value(x) = Σ_{j<x} 0.1 × (1 + cost(j)/252), entering cell j on the way to 0:
+        // value(4) = 0.1·(1) [enter 0] + 0.1·(1 + 28/252) + 0.1·(1 + 56/252) + 0.1·(1 + 84/252)
+        let map = costmap(&[".123."], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &PlannerConfig::default());
+        let expected = 0.1
+            + 0.1 * (1.0 + 28.0 / 252.0)
+            + 0.1 * (1.0 + 56.0 / 252.0)
+            + 0.1 * (1.0 + 84.0 / 252.0);
+        assert!((field.cell_value(4, 0) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn inscribed_and_lethal_cells_are_impassable() {
+        // a wall of inscribed cells with one lethal: the right side is cut off
+        let map = costmap(&["..i..", "..#..", "..i.."], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 1), &PlannerConfig::default());
+        assert!(field.cell_value(4, 1).is_infinite());
+        assert!(field.cell_value(2, 0).is_infinite());
+        assert!(!field.is_reachable_from(&centre(&map, 3, 2)));
+        assert!(field.is_reachable_from(&centre(&map, 1, 2)));
+    }
+
+    #[test]
+    fn unknown_cells_pay_the_penalty_or_block() {
+        // goal (0,0), unknown (1,0), free (2,0); height 1 so no way round.
+        // passable: value(2) = 0.1 × 3.0 [enter (1,0)] + 0.1 [enter (0,0)] = 0.4
+        let map = costmap(&[".?."], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &PlannerConfig::default());
+        assert!((field.cell_value(2, 0) - 0.4).abs() < 1e-12);
+        let blocking = PlannerConfig {
+            unknown_factor: None,
+            ..PlannerConfig::default()
+        };
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &blocking);
+        assert!(field.cell_value(2, 0).is_infinite());
+    }
+
+    #[test]
+    fn no_corner_cutting_between_diagonal_obstacles() {
+        // G # .
+        // # . .    the goal top-left; its only open neighbour (1,1) is diagonal, past the two
+        // . . .    lethal cells beside it: cutting that corner is not allowed, so nothing else
+        //          can reach the goal
+        let map = costmap(&[".#.", "#..", "..."], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 2), &PlannerConfig::default());
+        assert!(field.cell_value(1, 1).is_infinite());
+        assert!(field.cell_value(2, 0).is_infinite());
+    }
+
+    #[test]
+    fn goal_in_a_closed_room_is_indeterminate() {
+        let map = costmap(
+            &[
+                "........", //
+                ".####...", //
+                ".#..#...", //
+                ".####...", //
+                "........",
+            ],
+            0.1,
+        );
+        let inside = centre(&map, 2, 2);
+        let outside = centre(&map, 6, 0);
+        let field = CostField::compute(map.clone(), inside, &PlannerConfig::default());
+        assert!(!field.is_reachable_from(&outside));
+        assert!(field.is_reachable_from(&centre(&map, 3, 2)));
+        assert!(field.path_from(&outside).is_none());
+        assert!(field.targets_from(&outside).is_none());
+        assert!(field.value_at(outside.position()).is_infinite());
+        // a goal outside the grid is indeterminate everywhere
+        let off = CostField::compute(
+            map.clone(),
+            Pose::new(-5.0, 0.0, 0.0),
+            &PlannerConfig::default(),
+        );
+        assert!(off.values_m().iter().all(|v| v.is_infinite()));
+    }
+
+    #[test]
+    fn value_at_interpolates_between_cell_centres() {
+        let map = costmap(&["......"], 0.1);
+        let field = CostField::compute(map.clone(), centre(&map, 0, 0), &PlannerConfig::default());
+        // halfway between centres of (2,0) and (3,0): (0.2 + 0.3)/2
+        let v = field.value_at(Point2::new(0.30, 0.05));
+        assert!((v - 0.25).abs() < 1e-12, "{v}");
+        let v = field.value_at(Point2::new(0.27, 0.05));
+        assert!((v - 0.22).abs() < 1e-12, "{v}");
+    }
+
+    fn room() -> Arc<Costmap> {
+        costmap(
+            &[
+                "....................",
+                "....................",
+                "......###...........",
+                "......###...........",
+                "......###....111....",
+                "......###....151....",
+                "......###....111....",
+                "........i...........",
+                "....................",
+                "....................",
+            ],
+            0.2,
+        )
+    }
+
+    #[test]
+    fn path_descends_to_the_goal_without_entering_blocked_cells() {
+        let map = room();
+        let goal = Pose::new(3.7, 1.1, 1.0);
+        let start = Pose::new(0.3, 1.3, 0.0);
+        for smooth_paths in [false, true] {
+            let config = PlannerConfig {
+                smooth_paths,
+                ..PlannerConfig::default()
+            };
+            let field = CostField::compute(map.clone(), goal, &config);
+            let path = field.path_from(&start).expect("reachable");
+            assert!(path.reaches_goal);
+            let first = path.points[0];
+            let last = path.points[path.points.len() - 1];
+            assert!((first - start.position()).norm() < 1e-9);
+            assert!((last - goal.position()).norm() < 1e-9);
+            // sample densely: no point of the path is in an impassable cell
+            for pair in path.points.windows(2) {
+                for k in 0..=100 {
+                    let p = pair[0] + (pair[1] - pair[0]) * (k as f64 / 100.0);
+                    let cost = map.cost_at(p);
+                    assert!(cost < INSCRIBED, "{p:?} has cost {cost}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn targets_are_every_spacing_along_the_path_and_end_at_the_goal() {
+        let map = room();
+        let goal = Pose::new(3.7, 1.1, 1.0);
+        let start = Pose::new(0.3, 1.3, 0.0);
+        let field = CostField::compute(map.clone(), goal, &PlannerConfig::default());
+        let path = field.path_from(&start).expect("reachable");
+        let targets = field.targets_from(&start).expect("reachable");
+        assert_eq!(targets.last(), Some(&goal));
+        let expected = (path.length_m() / 0.9).ceil() as usize; // k·0.9 < L, plus the goal
+        assert_eq!(targets.len(), expected, "length {}", path.length_m());
+        let mut s = 0.0;
+        let mut k = 1;
+        for pair in path.points.windows(2) {
+            let d = pair[1] - pair[0];
+            let len = d.norm();
+            while k < targets.len() && 0.9 * k as f64 <= s + len {
+                let t = targets[k - 1];
+                let along = pair[0] + d * ((0.9 * k as f64 - s) / len);
+                assert!((t.position() - along).norm() < 1e-9);
+                let tangent = d.y.atan2(d.x);
+                assert!(crate::geometry::angle_diff(t.theta, tangent).abs() < 1e-9);
+                k += 1;
+            }
+            s += len;
+        }
+        assert_eq!(k, targets.len());
+    }
+
+    #[test]
+    fn lookahead_target_is_the_distance_ahead_along_the_path() {
+        let map = room();
+        let goal = Pose::new(3.7, 1.1, 1.0);
+        let start = Pose::new(0.3, 1.3, 0.0);
+        let field = CostField::compute(map.clone(), goal, &PlannerConfig::default());
+        let path = field.path_from(&start).expect("reachable");
+        let ahead = field.lookahead_target(&start, 0.9).expect("reachable");
+        let full = pose_along(&path.points, 0.9).expect("long path");
+        // the prefix is smoothed on its own, so allow a cell of difference
+        assert!(
+            (ahead.position() - full.position()).norm() < 0.2,
+            "{ahead:?} vs {full:?}"
+        );
+        // near the goal it is the goal itself, with its orientation
+        let near = Pose::new(3.5, 1.1, 0.0);
+        assert_eq!(field.lookahead_target(&near, 0.9), Some(goal));
+        let far = Pose::new(0.3, 0.3, 0.0);
+        let closed = costmap(&["#.#", "###"], 0.1);
+        let boxed = CostField::compute(
+            closed,
+            Pose::new(0.15, 0.15, 0.0),
+            &PlannerConfig::default(),
+        );
+        assert_eq!(boxed.lookahead_target(&far, 0.9), None);
+    }
+}
