@@ -102,7 +102,8 @@ struct Entry {
 /// and `weight` is a pure function of the index (it is called several times per cell).
 /// An impassable or out-of-grid `goal` gives an all-infinite field.
 ///
-/// Cost: `O(cells)` time for bounded weight ratios, `8 · cells` bytes for the result.
+/// Cost: `O(cells)` time for bounded weight ratios; `8 · cells` bytes for the result and as
+/// much again, temporarily, for the weights.
 ///
 /// ```
 /// use wheelchair_core::planner::search::{SearchGrid, cost_to_go};
@@ -137,11 +138,19 @@ where
     }
 
     // Bucket width and ring size from the weight range.
+    // One pass over the cells: the weight range, and the weights in a dense array (0 for an
+    // impassable cell) so the search reads one number per neighbour.
     let (mut weight_min, mut weight_max) = (f64::INFINITY, 0.0f64);
-    for w in (0..cell_count).filter_map(weight) {
-        weight_min = weight_min.min(w);
-        weight_max = weight_max.max(w);
-    }
+    let dense: Vec<f64> = (0..cell_count)
+        .map(|i| match weight(i) {
+            Some(w) => {
+                weight_min = weight_min.min(w);
+                weight_max = weight_max.max(w);
+                w
+            }
+            None => 0.0,
+        })
+        .collect();
     let max_step = std::f64::consts::SQRT_2 * grid.cell_size_m * weight_max;
     let bucket_width = (grid.cell_size_m * weight_min).max(max_step / (MAX_BUCKETS - 2) as f64);
     let ring_len = (max_step / bucket_width).ceil() as usize + 2;
@@ -149,7 +158,7 @@ where
     let bucket_of = |value: f64| (value / bucket_width) as u64;
 
     let (width, height) = (grid.width, grid.height);
-    let is_passable = |i: usize| weight(i).is_some();
+    let is_passable = |i: usize| dense.get(i).is_some_and(|&w| w > 0.0);
     values[goal] = 0.0;
     ring[0].push(Entry {
         index: goal,
@@ -166,7 +175,10 @@ where
             if entry.value > values[n] {
                 continue; // stale: improved since it was queued
             }
-            let Some(w) = weight(n) else { continue };
+            let w = dense.get(n).copied().unwrap_or(0.0);
+            if w <= 0.0 {
+                continue;
+            }
             let orth = entry.value + grid.cell_size_m * w;
             let diag = entry.value + std::f64::consts::SQRT_2 * grid.cell_size_m * w;
             let (x, y) = (n % width, n / width);
