@@ -6,12 +6,7 @@
 //! between the two fields (the `pathfinding` run uses integer micro-units, so they agree to
 //! the accumulated rounding).
 //!
-//! Maps come through `map_server::load_map` and `static_layer::static_costs` (unknown cells
-//! lethal: willow's walls are mostly unknown grey). While those are still stubs (an error, or
-//! a costmap without a free cell), a minimal map_server reader below stands in: YAML keys
-//! `image`, `resolution`, `origin`, `negate`, `occupied_thresh`, `free_thresh`, an 8-bit P5
-//! PGM, trinary rule `p = (255 − v)/255`, occupied if `p > occupied_thresh`, free if
-//! `p < free_thresh`, else unknown.
+//! Maps come through `map_server::load_map` and the static layer; see [`costmap`].
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -24,7 +19,7 @@ use pathfinding::directed::dijkstra::dijkstra_all;
 use wheelchair_core::Pose;
 use wheelchair_core::costmap::static_layer::static_costs;
 use wheelchair_core::costmap::{Costmap, FREE, LETHAL};
-use wheelchair_core::map::GridGeometry;
+use wheelchair_core::map::OCCUPANCY_FREE;
 use wheelchair_core::map::map_server::load_map;
 use wheelchair_core::planner::search::SearchGrid;
 use wheelchair_core::planner::{CostField, CostWeights, PlannerConfig};
@@ -38,81 +33,25 @@ fn maps_dir() -> PathBuf {
         .unwrap_or_else(|| base.join("../../../shared/maps"))
 }
 
-// ---------------------------------------------------------------------------------------------
-// Fallback map reader (until the map loader lands).
-
-#[derive(Debug, serde::Deserialize)]
-struct MapYaml {
-    image: String,
-    resolution: f64,
-    origin: [f64; 3],
-    #[serde(default)]
-    negate: i32,
-    occupied_thresh: f64,
-    free_thresh: f64,
-}
-
-fn read_pgm_p5(bytes: &[u8]) -> Option<(usize, usize, &[u8])> {
-    // header: "P5", width, height, maxval, each separated by whitespace, `#` comments
-    let mut fields = Vec::new();
-    let mut i = 0;
-    while fields.len() < 4 {
-        match bytes.get(i)? {
-            b'#' => {
-                while *bytes.get(i)? != b'\n' {
-                    i += 1;
-                }
-            }
-            c if c.is_ascii_whitespace() => i += 1,
-            _ => {
-                let start = i;
-                while !bytes.get(i)?.is_ascii_whitespace() {
-                    i += 1;
-                }
-                fields.push(std::str::from_utf8(bytes.get(start..i)?).ok()?);
-            }
-        }
-    }
-    i += 1; // the single whitespace after maxval
-    let (w, h): (usize, usize) = (fields[1].parse().ok()?, fields[2].parse().ok()?);
-    (fields[0] == "P5" && fields[3] == "255").then_some(())?;
-    Some((w, h, bytes.get(i..i + w * h)?))
-}
-
-fn fallback_costmap(yaml_path: &Path) -> Costmap {
-    let text = std::fs::read_to_string(yaml_path).expect("map yaml");
-    let yaml: MapYaml = serde_yaml_ng::from_str(&text).expect("map yaml fields");
-    let image = yaml_path.with_file_name(&yaml.image);
-    let bytes = std::fs::read(&image).expect("map image");
-    let (width, height, pixels) = read_pgm_p5(&bytes).expect("8-bit P5 PGM");
-    let geometry = GridGeometry {
-        width,
-        height,
-        resolution_m: yaml.resolution,
-        origin: Pose::new(yaml.origin[0], yaml.origin[1], yaml.origin[2]),
-    };
-    let mut map = Costmap::filled(geometry, LETHAL);
-    for (row, line) in pixels.chunks(width).enumerate() {
-        let iy = height - 1 - row; // image row 0 is the top
-        for (ix, &v) in line.iter().enumerate() {
-            let v = if yaml.negate != 0 { 255 - v } else { v };
-            let p = (255.0 - f64::from(v)) / 255.0;
-            let free = p < yaml.free_thresh && p <= yaml.occupied_thresh;
-            // occupied and unknown both block
-            map.cells[geometry.index(ix, iy)] = if free { FREE } else { LETHAL };
-        }
-    }
-    map
-}
-
+/// The map's costmap through `map_server::load_map` and `static_layer::static_costs`, unknown
+/// cells lethal (willow's walls are mostly unknown grey). While `static_costs` is still a stub
+/// (a costmap without one free cell), free cells map to `FREE` and all others to `LETHAL` here.
 fn costmap(yaml_path: &Path) -> (Costmap, &'static str) {
-    if let Ok(grid) = load_map(yaml_path) {
-        let map = static_costs(&grid, true);
-        if map.cells.contains(&FREE) {
-            return (map, "map_server::load_map + static_costs");
+    let grid = load_map(yaml_path).expect("map loads");
+    let map = static_costs(&grid, true);
+    if map.cells.contains(&FREE) {
+        return (map, "load_map + static_costs");
+    }
+    let mut map = Costmap::filled(grid.geometry, LETHAL);
+    for (cost, &occupancy) in map.cells.iter_mut().zip(&grid.data) {
+        if occupancy == OCCUPANCY_FREE {
+            *cost = FREE;
         }
     }
-    (fallback_costmap(yaml_path), "bench fallback PGM reader")
+    (
+        map,
+        "load_map, free/else-lethal (static layer still a stub)",
+    )
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -24,7 +24,13 @@ pub enum ConfigError {
     Footprint(#[from] FootprintError),
 }
 
-fn check(key: &'static str, value: f64, rule: &'static str, ok: bool) -> Result<f64, ConfigError> {
+/// `value` when finite and `ok`, else an error naming `key` and `rule`.
+pub(crate) fn check(
+    key: &'static str,
+    value: f64,
+    rule: &'static str,
+    ok: bool,
+) -> Result<f64, ConfigError> {
     if value.is_finite() && ok {
         Ok(value)
     } else {
@@ -32,15 +38,18 @@ fn check(key: &'static str, value: f64, rule: &'static str, ok: bool) -> Result<
     }
 }
 
-fn positive(key: &'static str, value: f64) -> Result<f64, ConfigError> {
+/// `value` when finite and > 0.
+pub(crate) fn positive(key: &'static str, value: f64) -> Result<f64, ConfigError> {
     check(key, value, "finite and > 0", value > 0.0)
 }
 
-fn non_negative(key: &'static str, value: f64) -> Result<f64, ConfigError> {
+/// `value` when finite and ≥ 0.
+pub(crate) fn non_negative(key: &'static str, value: f64) -> Result<f64, ConfigError> {
     check(key, value, "finite and ≥ 0", value >= 0.0)
 }
 
-fn within(
+/// `value` when finite and in `[lo, hi]`.
+pub(crate) fn within(
     key: &'static str,
     value: f64,
     lo: f64,
@@ -407,6 +416,19 @@ impl Config {
         let e = &raw.emergency;
         let brake_decel_mps2 = positive("emergency.brake_decel_mps2", e.brake_decel_mps2)?;
         let brake_decel_radps2 = positive("emergency.brake_decel_radps2", e.brake_decel_radps2)?;
+        // The layer assumes the chair can brake at these rates; the motors must allow them.
+        check(
+            "emergency.brake_decel_mps2",
+            brake_decel_mps2,
+            "≤ robot.accel_limit_mps2",
+            brake_decel_mps2 <= limits.accel_limit_mps2,
+        )?;
+        check(
+            "emergency.brake_decel_radps2",
+            brake_decel_radps2,
+            "≤ robot.angular_accel_limit_radps2",
+            brake_decel_radps2 <= limits.angular_accel_limit_radps2,
+        )?;
         let emergency = EmergencyConfig {
             enabled: e.enabled,
             brake_decel_mps2,

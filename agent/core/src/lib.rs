@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod kinematics;
 pub mod map;
 pub mod planner;
+pub mod prediction;
 pub mod safety;
 pub mod sensing;
 

@@ -12,6 +12,7 @@ use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
 use crate::geometry::Pose;
+use crate::prediction::goal_value::GoalField;
 
 /// Cost per metre of entering a cell, by its Nav2 cost: `1 + w_cost · cost/252` for 0–252,
 /// impassable (`None`) for inscribed 253 and lethal 254, `unknown_factor` for 255 (or
@@ -244,6 +245,22 @@ impl CostField {
             points: points.into_iter().map(to_world).collect(),
             reaches_goal,
         })
+    }
+}
+
+/// What goal prediction reads from a field (SPEC §6): `distance_m` is [`CostField::value_at`]
+/// (`d_trans`), `lookahead_target` is [`CostField::lookahead_target`].
+impl GoalField for CostField {
+    fn goal(&self) -> Pose {
+        self.goal
+    }
+
+    fn distance_m(&self, point: Point2<f64>) -> f64 {
+        self.value_at(point)
+    }
+
+    fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose> {
+        CostField::lookahead_target(self, pose, distance_m)
     }
 }
 
@@ -530,5 +547,25 @@ mod tests {
             &PlannerConfig::default(),
         );
         assert_eq!(boxed.lookahead_target(&far, 0.9), None);
+    }
+
+    #[test]
+    fn serves_prediction_as_a_goal_field() {
+        let map = room();
+        let goal = Pose::new(3.7, 1.1, 1.0);
+        let start = Pose::new(0.3, 1.3, 0.0);
+        let field = CostField::compute(map, goal, &PlannerConfig::default());
+        let as_goal: &dyn GoalField = &field;
+        assert_eq!(as_goal.goal(), goal);
+        assert_eq!(
+            as_goal.distance_m(start.position()),
+            field.value_at(start.position())
+        );
+        assert_eq!(
+            as_goal.lookahead_target(&start, 0.9),
+            field.lookahead_target(&start, 0.9)
+        );
+        // geodesic: round the wall, longer than the straight line
+        assert!(as_goal.distance_m(start.position()) > start.distance_to(&goal));
     }
 }
