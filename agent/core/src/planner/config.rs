@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config::{ConfigError, within};
 
 /// `[planner]` as written. Omitted keys take the defaults below.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,20 +58,6 @@ impl Default for PlannerConfig {
             Ok(config) => config,
             Err(e) => panic!("the built-in planner defaults are invalid: {e}"),
         }
-    }
-}
-
-fn within(
-    key: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-    rule: &'static str,
-) -> Result<f64, ConfigError> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(value)
-    } else {
-        Err(ConfigError::OutOfRange { key, value, rule })
     }
 }
 
