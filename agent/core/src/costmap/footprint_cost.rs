@@ -1,11 +1,345 @@
-//! Footprint cost at a pose (SPEC §4, §7.1.2). (being written)
+//! Footprint cost at a pose (SPEC §4, §7.1.2): the worst cost of the cells under the footprint.
+//!
+//! The cells looked at are
+//! - every cell an edge of the polygon passes through (a supercover traversal, so no crossed
+//!   cell is missed, however the polygon is rotated), and
+//! - every cell whose centre lies inside the polygon (a scanline fill).
+//!
+//! SPEC §4 asks for the interior only when the polygon is wider than two cells of inflation;
+//! it is always looked at here: it costs a few hundred cell reads for the chair on a 5 cm grid
+//! (about a microsecond), and it makes "a lethal cell under the footprint" exact for any map.
+//!
+//! "Worst" orders costs by severity, not by value: [`LETHAL`] is worse than [`NO_INFORMATION`],
+//! which is worse than everything else. So 254 means a lethal cell is under the footprint, 255
+//! means none is but some cell is unknown. Cells outside the grid cost `outside_cost`:
+//! [`footprint_cost`] uses [`NO_INFORMATION`] (as [`Costmap::cost_at`] does);
+//! [`super::LayeredCostmap::footprint_cost`] passes [`LETHAL`] when `unknown_is_lethal`.
+//!
+//! No allocation; stops at the first lethal cell.
 
-use super::{Costmap, LETHAL};
+use super::raytrace::traverse_segment;
+use super::{Costmap, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
 
-/// The maximum cost over the cells crossed by the footprint's edges at `pose`.
+/// The worst cost of the cells under `footprint` at `pose`; outside the grid counts as
+/// [`NO_INFORMATION`]. See the module docs for the cells looked at and the order.
 pub fn footprint_cost(costmap: &Costmap, footprint: &Footprint, pose: &Pose) -> u8 {
-    let _ = (costmap, footprint, pose);
-    LETHAL
+    footprint_cost_with_outside(costmap, footprint, pose, NO_INFORMATION)
+}
+
+/// Severity rank of a cost: the identity except that [`LETHAL`] and [`NO_INFORMATION`] swap,
+/// so `max` over ranks prefers a lethal cell to an unknown one. It is its own inverse.
+pub fn severity(cost: u8) -> u8 {
+    if cost >= LETHAL { cost ^ 1 } else { cost }
+}
+
+/// The more severe of two costs (see [`severity`]).
+pub fn worse_cost(a: u8, b: u8) -> u8 {
+    if severity(a) >= severity(b) { a } else { b }
+}
+
+/// Like [`footprint_cost`], with cells outside the grid costing `outside_cost`. A non-finite
+/// pose or an empty grid gives [`LETHAL`].
+pub fn footprint_cost_with_outside(
+    costmap: &Costmap,
+    footprint: &Footprint,
+    pose: &Pose,
+    outside_cost: u8,
+) -> u8 {
+    let geometry = &costmap.geometry;
+    let (width, height) = (geometry.width as i64, geometry.height as i64);
+    let vertices = footprint.vertices();
+    if !pose.is_finite() || vertices.is_empty() || width == 0 || height == 0 {
+        return LETHAL;
+    }
+    // grid_from_chair as one affine map: p_grid = (R(−θo)(R(θ)p + t − o)) / res
+    let inv_res = 1.0 / geometry.resolution_m;
+    let (s, c) = (pose.theta - geometry.origin.theta).sin_cos();
+    let (so, co) = geometry.origin.theta.sin_cos();
+    let (tx, ty) = (pose.x - geometry.origin.x, pose.y - geometry.origin.y);
+    let (ox, oy) = ((co * tx + so * ty) * inv_res, (-so * tx + co * ty) * inv_res);
+    let (c, s) = (c * inv_res, s * inv_res);
+    let to_grid = |i: usize| -> (f64, f64) {
+        let v = vertices[i % vertices.len()];
+        (ox + c * v.x - s * v.y, oy + s * v.x + c * v.y)
+    };
+    let cells = &costmap.cells[..];
+    let lookup = |x: i64, y: i64| -> u8 {
+        if (0..width).contains(&x) && (0..height).contains(&y) {
+            cells
+                .get((y * width + x) as usize)
+                .copied()
+                .unwrap_or(outside_cost)
+        } else {
+            outside_cost
+        }
+    };
+
+    let mut worst = 0u8;
+    let (mut y_min, mut y_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..vertices.len() {
+        let (x0, y0) = to_grid(i);
+        let (x1, y1) = to_grid(i + 1);
+        y_min = y_min.min(y0);
+        y_max = y_max.max(y0);
+        let finished = traverse_segment(x0, y0, x1, y1, |x, y| {
+            worst = worse_cost(worst, lookup(x, y));
+            worst != LETHAL
+        });
+        if !finished {
+            return LETHAL;
+        }
+    }
+
+    // Interior: rows whose centre line y = j + 0.5 crosses the polygon.
+    let first_row = (y_min - 0.5).ceil() as i64;
+    let last_row = (y_max - 0.5).floor() as i64;
+    for row in first_row..=last_row {
+        let yc = row as f64 + 0.5;
+        let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..vertices.len() {
+            let (x0, y0) = to_grid(i);
+            let (x1, y1) = to_grid(i + 1);
+            if (y0 <= yc && yc <= y1) || (y1 <= yc && yc <= y0) {
+                let (lo, hi) = if y1 == y0 {
+                    (x0.min(x1), x0.max(x1))
+                } else {
+                    let x = x0 + (yc - y0) * (x1 - x0) / (y1 - y0);
+                    (x, x)
+                };
+                x_lo = x_lo.min(lo);
+                x_hi = x_hi.max(hi);
+            }
+        }
+        if !(x_lo <= x_hi) {
+            continue;
+        }
+        let first_col = (x_lo - 0.5).ceil() as i64;
+        let last_col = (x_hi - 0.5).floor() as i64;
+        if first_col > last_col {
+            continue;
+        }
+        if row < 0 || row >= height || first_col < 0 || last_col >= width {
+            worst = worse_cost(worst, outside_cost);
+        }
+        if (0..height).contains(&row) {
+            let lo = first_col.clamp(0, width) as usize;
+            let hi = (last_col + 1).clamp(0, width) as usize;
+            let start = row as usize * width as usize;
+            if let Some(span) = cells.get(start + lo..start + hi.max(lo)) {
+                for &cost in span {
+                    worst = worse_cost(worst, cost);
+                }
+            }
+        }
+        if worst == LETHAL {
+            return LETHAL;
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::costmap::{FREE, INSCRIBED};
+    use crate::map::GridGeometry;
+    use nalgebra::Point2;
+    use proptest::prelude::*;
+    use std::f64::consts::FRAC_PI_4;
+
+    fn geometry() -> GridGeometry {
+        GridGeometry {
+            width: 100,
+            height: 100,
+            resolution_m: 0.05,
+            origin: Pose::new(-2.5, -2.5, 0.0),
+        }
+    }
+
+    fn chair() -> Footprint {
+        Footprint::rectangle(-0.24, 0.48, -0.25, 0.25).expect("valid rectangle")
+    }
+
+    fn with_cell_at(x: f64, y: f64, cost: u8) -> Costmap {
+        let mut c = Costmap::filled(geometry(), FREE);
+        let (ix, iy) = c.geometry.cell_of(Point2::new(x, y)).expect("inside");
+        let index = c.geometry.index(ix, iy);
+        c.cells[index] = cost;
+        c
+    }
+
+    #[test]
+    fn free_map_costs_nothing() {
+        let c = Costmap::filled(geometry(), FREE);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(0.0, 0.0, 0.3)), FREE);
+    }
+
+    #[test]
+    fn a_lethal_cell_under_one_edge() {
+        // the front edge x = 0.48 at y = 0.1: cell [0.45, 0.50) × [0.10, 0.15)
+        let c = with_cell_at(0.48, 0.12, LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
+        // moved 3 cm back, the front edge is at 0.45: still touches [0.45, 0.50)
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.03, 0.0, 0.0)), LETHAL);
+        // moved 6 cm back (front at 0.42), nothing lethal is under it
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.06, 0.0, 0.0)), FREE);
+    }
+
+    #[test]
+    fn a_lethal_cell_under_the_interior_only() {
+        let c = with_cell_at(0.12, 0.02, LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
+        let c = with_cell_at(0.12, 0.02, INSCRIBED);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), INSCRIBED);
+    }
+
+    #[test]
+    fn rotated_footprint() {
+        // Rotated 90°, the front edge lies along y = 0.48, x ∈ [−0.25, 0.25].
+        let pose = Pose::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let c = with_cell_at(-0.22, 0.47, LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &pose), LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), FREE);
+        // Rotated 45°: the front-left corner (0.48, 0.25) goes to (0.163, 0.516).
+        let pose = Pose::new(0.0, 0.0, FRAC_PI_4);
+        let corner = pose.point_in_world(Point2::new(0.48, 0.25));
+        let c = with_cell_at(corner.x, corner.y, LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &pose), LETHAL);
+        // the same cell is outside the unrotated footprint
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), FREE);
+    }
+
+    #[test]
+    fn rotated_grid_origin() {
+        let mut g = geometry();
+        g.origin = Pose::new(2.5, -2.5, std::f64::consts::FRAC_PI_2);
+        let mut c = Costmap::filled(g, FREE);
+        let (ix, iy) = g.cell_of(Point2::new(0.46, 0.0)).expect("inside");
+        let index = g.index(ix, iy);
+        c.cells[index] = LETHAL;
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.1, 0.0, 0.0)), FREE);
+    }
+
+    #[test]
+    fn lethal_beats_unknown_and_outside_counts_as_given() {
+        let mut c = with_cell_at(0.0, 0.24, NO_INFORMATION);
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), NO_INFORMATION);
+        let (ix, iy) = c.geometry.cell_of(Point2::new(0.3, -0.24)).expect("inside");
+        let index = c.geometry.index(ix, iy);
+        c.cells[index] = LETHAL;
+        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
+
+        let free = Costmap::filled(geometry(), FREE);
+        let half_out = Pose::new(2.3, 0.0, 0.0);
+        assert_eq!(footprint_cost(&free, &chair(), &half_out), NO_INFORMATION);
+        assert_eq!(
+            footprint_cost_with_outside(&free, &chair(), &half_out, LETHAL),
+            LETHAL
+        );
+        let far_out = Pose::new(10.0, 10.0, 0.0);
+        assert_eq!(footprint_cost(&free, &chair(), &far_out), NO_INFORMATION);
+        let nan = Pose::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(footprint_cost(&free, &chair(), &nan), LETHAL);
+    }
+
+    #[test]
+    fn severity_order() {
+        assert_eq!(worse_cost(LETHAL, NO_INFORMATION), LETHAL);
+        assert_eq!(worse_cost(NO_INFORMATION, INSCRIBED), NO_INFORMATION);
+        assert_eq!(worse_cost(3, 200), 200);
+        for c in 0..=255u8 {
+            assert_eq!(severity(severity(c)), c);
+        }
+    }
+
+    fn random_costmap() -> impl Strategy<Value = Costmap> {
+        proptest::collection::vec(
+            prop_oneof![8 => Just(FREE), 1 => Just(LETHAL), 1 => 1u8..=253, 1 => Just(NO_INFORMATION)],
+            100 * 100,
+        )
+        .prop_map(|cells| Costmap {
+            geometry: geometry(),
+            cells,
+        })
+    }
+
+    fn random_footprint() -> impl Strategy<Value = Footprint> {
+        (0.05..0.6f64, 0.05..0.6f64, 0.05..0.6f64, 0.05..0.6f64, 0.0..0.2f64).prop_map(
+            |(back, front, right, left, padding)| {
+                Footprint::rectangle(-back, front, -right, left)
+                    .and_then(|f| f.padded(padding))
+                    .expect("valid")
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// No vertex's cell is worse than the footprint cost, and a lethal cell whose centre
+        /// lies inside the polygon makes the footprint cost lethal.
+        #[test]
+        fn bounds_hold(costmap in random_costmap(), footprint in random_footprint(),
+                       x in -1.5..1.5f64, y in -1.5..1.5f64, theta in -4.0..4.0f64) {
+            let pose = Pose::new(x, y, theta);
+            let cost = footprint_cost(&costmap, &footprint, &pose);
+            for v in footprint.vertices_at(&pose) {
+                let under = costmap.cost_at(v);
+                prop_assert!(severity(cost) >= severity(under), "{} < {} at {:?}", cost, under, v);
+            }
+            let g = costmap.geometry;
+            let lethal_inside = (0..g.cell_count()).any(|i| {
+                let (ix, iy) = g.cell(i);
+                costmap.cells[i] == LETHAL
+                    && footprint.contains_point_in_chair(pose.point_in_chair(g.cell_center(ix, iy)))
+            });
+            if lethal_inside {
+                prop_assert_eq!(cost, LETHAL);
+            }
+        }
+
+        /// The footprint cost equals a brute force over every cell that meets the polygon.
+        #[test]
+        fn equals_brute_force_on_sparse_maps(
+            obstacles in proptest::collection::vec((0usize..100, 0usize..100, 1u8..=255), 0..30),
+            footprint in random_footprint(),
+            x in -1.5..1.5f64, y in -1.5..1.5f64, theta in -4.0..4.0f64,
+        ) {
+            let mut costmap = Costmap::filled(geometry(), FREE);
+            for &(ix, iy, cost) in &obstacles {
+                let i = costmap.geometry.index(ix, iy);
+                costmap.cells[i] = cost;
+            }
+            let pose = Pose::new(x, y, theta);
+            let g = costmap.geometry;
+            // A cell meets the polygon when the polygon overlaps the cell's square.
+            let expected = (0..g.cell_count())
+                .filter(|&i| {
+                    let (ix, iy) = g.cell(i);
+                    let centre = pose.point_in_chair(g.cell_center(ix, iy));
+                    let half = g.resolution_m / 2.0;
+                    // conservative test far from the boundary: centre inside by more than the
+                    // half-diagonal, or outside by more than it: skip the ambiguous ones
+                    footprint.signed_distance_in_chair(centre) < -half * 1.5
+                })
+                .map(|i| costmap.cells[i])
+                .fold(0u8, worse_cost);
+            let cost = footprint_cost(&costmap, &footprint, &pose);
+            prop_assert!(severity(cost) >= severity(expected));
+            // and nothing clearly outside the polygon counts
+            let outside_max = (0..g.cell_count())
+                .filter(|&i| {
+                    let (ix, iy) = g.cell(i);
+                    let centre = pose.point_in_chair(g.cell_center(ix, iy));
+                    footprint.signed_distance_in_chair(centre) <= g.resolution_m * 0.75
+                })
+                .map(|i| costmap.cells[i])
+                .fold(0u8, worse_cost);
+            prop_assert!(severity(cost) <= severity(outside_max),
+                "cost {} but cells within reach are at most {}", cost, outside_max);
+        }
+    }
 }

@@ -1,16 +1,21 @@
 //! The layered costmap (SPEC §4) with Nav2's cost values.
 //!
 //! Layers: [`static_layer`] (the map), [`obstacle_layer`] (laser marking and ray-traced clearing,
-//! with decay), [`inflation`]. [`footprint_cost`] reads the result at a chair pose.
+//! with decay), [`inflation`], stacked by [`layered`]. [`footprint_cost()`] reads the result at a
+//! chair pose; [`raytrace`] walks segments over cells for it and for the obstacle layer.
 //! This module knows nothing about where scans come from or how often they arrive.
 
 pub mod footprint_cost;
 pub mod inflation;
 pub mod layered;
 pub mod obstacle_layer;
+pub mod raytrace;
 pub mod static_layer;
+pub mod window;
 
+pub use footprint_cost::footprint_cost;
 pub use layered::LayeredCostmap;
+pub use window::CellWindow;
 
 use nalgebra::Point2;
 
@@ -30,12 +35,14 @@ pub const NO_INFORMATION: u8 = 255;
 /// A grid of Nav2 costs (0 free … 252 inflated, 253 inscribed, 254 lethal, 255 unknown).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Costmap {
+    /// size, resolution and placement of the grid
     pub geometry: GridGeometry,
     /// one cost per cell, row-major, row 0 at the bottom
     pub cells: Vec<u8>,
 }
 
 impl Costmap {
+    /// A costmap of `geometry` with every cell at `cost`.
     pub fn filled(geometry: GridGeometry, cost: u8) -> Self {
         Self {
             geometry,
@@ -43,6 +50,7 @@ impl Costmap {
         }
     }
 
+    /// The cost of cell `(ix, iy)`, `None` outside the grid.
     pub fn get(&self, ix: usize, iy: usize) -> Option<u8> {
         if ix >= self.geometry.width || iy >= self.geometry.height {
             return None;

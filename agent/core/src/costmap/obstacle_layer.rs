@@ -1,1 +1,375 @@
-//! (being written)
+//! Obstacle layer: laser returns marked as obstacles, free space cleared by ray tracing, and
+//! marks that expire so people who walk away leave no trail (SPEC §4).
+//!
+//! One update, for a scan taken at `now_s = scan.stamp_s`, has the result of Nav2's obstacle
+//! layer order (clear along every beam, then mark every return), plus decay:
+//! 1. every return within `obstacle_marking_range_m` marks its cell, stamped `now_s`;
+//! 2. marks older than `obstacle_decay_s` (`now_s − stamp > decay`) are removed;
+//! 3. every beam clears the cells it passes through, from the sensor to the return (the return's
+//!    own cell excluded), or to `obstacle_clearing_range_m` when the return is farther or there
+//!    is none; cells marked by this scan are never cleared by it.
+//!
+//! The layer holds marks only: it never makes a cell of the map free. Cells outside the grid are
+//! ignored. The layer knows nothing about the map's own costs; [`super::layered`] combines them.
+
+use super::raytrace::traverse_segment;
+use super::window::CellWindow;
+use crate::config::CostmapConfig;
+use crate::map::GridGeometry;
+use crate::sensing::scan::LaserScan;
+
+/// Laser marks on a grid, with the time each was last seen.
+#[derive(Debug, Clone)]
+pub struct ObstacleLayer {
+    geometry: GridGeometry,
+    marking_range_m: f64,
+    clearing_range_m: f64,
+    decay_s: f64,
+    /// per cell: whether it is marked
+    marked: Vec<bool>,
+    /// per cell: when it was last marked (meaningful only while marked)
+    stamp_s: Vec<f64>,
+    /// per cell: whether it is in `listed_cells`
+    listed: Vec<bool>,
+    /// the cells that may be marked (a superset of the marked cells, without repeats)
+    listed_cells: Vec<usize>,
+    /// per cell: the number of the last update that marked it
+    marked_by_update: Vec<u32>,
+    update_number: u32,
+}
+
+impl ObstacleLayer {
+    /// An empty layer on `geometry` with the ranges and decay of `config`.
+    pub fn new(geometry: GridGeometry, config: &CostmapConfig) -> Self {
+        let n = geometry.cell_count();
+        Self {
+            geometry,
+            marking_range_m: config.obstacle_marking_range_m,
+            clearing_range_m: config.obstacle_clearing_range_m,
+            decay_s: config.obstacle_decay_s,
+            marked: vec![false; n],
+            stamp_s: vec![f64::NEG_INFINITY; n],
+            listed: vec![false; n],
+            listed_cells: Vec::new(),
+            marked_by_update: vec![0; n],
+            update_number: 0,
+        }
+    }
+
+    /// The grid the marks live on.
+    pub fn geometry(&self) -> &GridGeometry {
+        &self.geometry
+    }
+
+    /// Whether cell `(ix, iy)` is marked; `false` outside the grid.
+    pub fn is_marked(&self, ix: usize, iy: usize) -> bool {
+        ix < self.geometry.width
+            && iy < self.geometry.height
+            && self
+                .marked
+                .get(self.geometry.index(ix, iy))
+                .copied()
+                .unwrap_or(false)
+    }
+
+    /// Per cell, row-major: whether it is marked.
+    pub fn marks(&self) -> &[bool] {
+        &self.marked
+    }
+
+    /// The marked cells as `(ix, iy)`, in no particular order.
+    pub fn marked_cells(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.listed_cells
+            .iter()
+            .filter(|&&i| self.marked.get(i).copied().unwrap_or(false))
+            .map(|&i| self.geometry.cell(i))
+    }
+
+    /// How many cells are marked.
+    pub fn mark_count(&self) -> usize {
+        self.marked_cells().count()
+    }
+
+    /// Applies one scan (see the module docs) and returns the window of cells whose mark
+    /// changed (empty if none). A scan with a non-finite stamp or sensor pose is ignored.
+    pub fn update(&mut self, scan: &LaserScan) -> CellWindow {
+        let now_s = scan.stamp_s;
+        if !now_s.is_finite() || !scan.sensor_pose.is_finite() {
+            return CellWindow::EMPTY;
+        }
+        self.update_number = self.update_number.wrapping_add(1);
+        if self.update_number == 0 {
+            // after 2³² updates: forget which update marked what, so no stale number matches
+            self.marked_by_update.fill(0);
+            self.update_number = 1;
+        }
+        let mut changed = CellWindow::EMPTY;
+        let geometry = self.geometry;
+        let inv_res = 1.0 / geometry.resolution_m;
+        let (sensor_gx, sensor_gy) = geometry.grid_coords(scan.sensor_pose.position());
+        let heading_in_grid = scan.sensor_pose.theta - geometry.origin.theta;
+
+        // 1. mark
+        for (i, &range_m) in scan.ranges.iter().enumerate() {
+            if !scan.is_hit(range_m) || range_m > self.marking_range_m {
+                continue;
+            }
+            let (s, c) = (heading_in_grid + scan.beam_angle(i)).sin_cos();
+            let gx = sensor_gx + c * range_m * inv_res;
+            let gy = sensor_gy + s * range_m * inv_res;
+            if let Some((ix, iy)) = geometry.cell_of_grid_coords(gx, gy) {
+                self.mark(geometry.index(ix, iy), now_s, &mut changed);
+            }
+        }
+
+        // 2. decay
+        self.expire(now_s, &mut changed);
+
+        // 3. clear
+        for (i, &range_m) in scan.ranges.iter().enumerate() {
+            let is_hit = scan.is_hit(range_m);
+            let ends_at_return = is_hit && range_m <= self.clearing_range_m;
+            let length_m = if ends_at_return {
+                range_m
+            } else {
+                self.clearing_range_m
+            };
+            let (s, c) = (heading_in_grid + scan.beam_angle(i)).sin_cos();
+            let end_gx = sensor_gx + c * length_m * inv_res;
+            let end_gy = sensor_gy + s * length_m * inv_res;
+            let end_cell = (end_gx.floor() as i64, end_gy.floor() as i64);
+            let (width, height) = (geometry.width as i64, geometry.height as i64);
+            traverse_segment(sensor_gx, sensor_gy, end_gx, end_gy, |x, y| {
+                if ends_at_return && (x, y) == end_cell {
+                    return true;
+                }
+                if (0..width).contains(&x) && (0..height).contains(&y) {
+                    let index = geometry.index(x as usize, y as usize);
+                    self.clear(index, &mut changed);
+                }
+                true
+            });
+        }
+        changed
+    }
+
+    /// Removes the marks older than the decay time at `now_s`, without a scan (e.g. when the
+    /// laser stops). Returns the window of cells whose mark changed.
+    pub fn expire_marks(&mut self, now_s: f64) -> CellWindow {
+        let mut changed = CellWindow::EMPTY;
+        if now_s.is_finite() {
+            self.expire(now_s, &mut changed);
+        }
+        changed
+    }
+
+    fn mark(&mut self, index: usize, now_s: f64, changed: &mut CellWindow) {
+        let (Some(marked), Some(stamp), Some(by), Some(listed)) = (
+            self.marked.get_mut(index),
+            self.stamp_s.get_mut(index),
+            self.marked_by_update.get_mut(index),
+            self.listed.get_mut(index),
+        ) else {
+            return;
+        };
+        *stamp = now_s;
+        *by = self.update_number;
+        if !*marked {
+            *marked = true;
+            let (ix, iy) = self.geometry.cell(index);
+            changed.include(ix, iy);
+        }
+        if !*listed {
+            *listed = true;
+            self.listed_cells.push(index);
+        }
+    }
+
+    fn clear(&mut self, index: usize, changed: &mut CellWindow) {
+        let Some(marked) = self.marked.get_mut(index) else {
+            return;
+        };
+        if *marked && self.marked_by_update.get(index) != Some(&self.update_number) {
+            *marked = false;
+            let (ix, iy) = self.geometry.cell(index);
+            changed.include(ix, iy);
+        }
+    }
+
+    fn expire(&mut self, now_s: f64, changed: &mut CellWindow) {
+        let decay_s = self.decay_s;
+        let geometry = self.geometry;
+        let marked = &mut self.marked;
+        let stamp_s = &self.stamp_s;
+        let listed = &mut self.listed;
+        self.listed_cells.retain(|&index| {
+            let is_marked = marked.get(index).copied().unwrap_or(false);
+            let is_stale = stamp_s
+                .get(index)
+                .is_none_or(|&stamp| now_s - stamp > decay_s);
+            if is_marked && !is_stale {
+                return true;
+            }
+            if is_marked {
+                if let Some(m) = marked.get_mut(index) {
+                    *m = false;
+                }
+                let (ix, iy) = geometry.cell(index);
+                changed.include(ix, iy);
+            }
+            if let Some(l) = listed.get_mut(index) {
+                *l = false;
+            }
+            false
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::geometry::Pose;
+
+    fn config() -> CostmapConfig {
+        let mut c = Config::default().costmap;
+        c.obstacle_marking_range_m = 6.0;
+        c.obstacle_clearing_range_m = 8.0;
+        c.obstacle_decay_s = 1.0;
+        c
+    }
+
+    fn geometry() -> GridGeometry {
+        GridGeometry {
+            width: 200,
+            height: 200,
+            resolution_m: 0.05,
+            origin: Pose::new(-5.0, -5.0, 0.0),
+        }
+    }
+
+    /// A one-beam scan from `(x, y)` along `bearing_rad`.
+    fn beam(stamp_s: f64, x: f64, y: f64, bearing_rad: f64, range_m: f64) -> LaserScan {
+        LaserScan {
+            stamp_s,
+            sensor_pose: Pose::new(x, y, 0.0),
+            angle_min_rad: bearing_rad,
+            angle_increment_rad: 0.0,
+            range_max_m: 8.0,
+            ranges: vec![range_m],
+        }
+    }
+
+    fn cell(layer: &ObstacleLayer, x: f64, y: f64) -> (usize, usize) {
+        layer
+            .geometry()
+            .cell_of(nalgebra::Point2::new(x, y))
+            .expect("inside the test grid")
+    }
+
+    #[test]
+    fn a_return_marks_its_cell() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        let changed = layer.update(&beam(0.0, 0.0, 0.0, 0.0, 2.02));
+        let (ix, iy) = cell(&layer, 2.02, 0.0);
+        assert!(layer.is_marked(ix, iy));
+        assert_eq!(layer.mark_count(), 1);
+        assert_eq!(changed, {
+            let mut w = CellWindow::EMPTY;
+            w.include(ix, iy);
+            w
+        });
+    }
+
+    #[test]
+    fn returns_beyond_the_marking_range_are_not_marked() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        assert!(layer.update(&beam(0.0, -4.0, 0.0, 0.0, 6.5)).is_empty());
+        assert_eq!(layer.mark_count(), 0);
+    }
+
+    #[test]
+    fn ray_clearing_removes_a_moved_obstacles_old_cells() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        // a person 1.5 m ahead, then the person walks away and the beam sees the wall at 3 m
+        layer.update(&beam(0.0, 0.0, 0.0, 0.0, 1.52));
+        let old = cell(&layer, 1.52, 0.0);
+        assert!(layer.is_marked(old.0, old.1));
+        let changed = layer.update(&beam(0.1, 0.0, 0.0, 0.0, 3.02));
+        assert!(!layer.is_marked(old.0, old.1), "old cell cleared by the ray");
+        let wall = cell(&layer, 3.02, 0.0);
+        assert!(layer.is_marked(wall.0, wall.1));
+        assert_eq!(layer.mark_count(), 1);
+        assert!(changed.contains(old.0, old.1) && changed.contains(wall.0, wall.1));
+    }
+
+    #[test]
+    fn a_no_hit_beam_clears_to_the_clearing_range() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        layer.update(&beam(0.0, -4.0, 0.0, 0.0, 5.0)); // mark at x = 1.0
+        let near = cell(&layer, 1.0, 0.0);
+        assert!(layer.is_marked(near.0, near.1));
+        layer.update(&beam(0.1, -4.0, 0.0, 0.0, f64::INFINITY));
+        assert!(!layer.is_marked(near.0, near.1));
+        // a mark beyond the clearing range (8 m) is not cleared by a no-hit beam
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        layer.update(&beam(0.0, 0.0, -4.5, std::f64::consts::FRAC_PI_2, 4.0));
+        let far = cell(&layer, 0.0, -0.5);
+        layer.update(&beam(0.1, 0.0, -8.6, std::f64::consts::FRAC_PI_2, f64::NAN));
+        assert!(layer.is_marked(far.0, far.1), "8.1 m away: beyond clearing");
+    }
+
+    #[test]
+    fn marks_decay_after_the_decay_time() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        layer.update(&beam(0.0, 0.0, 0.0, 0.0, 1.02));
+        let c = cell(&layer, 1.02, 0.0);
+        // a later scan that does not see the cell (looks the other way)
+        layer.update(&beam(1.0, 0.0, 0.0, std::f64::consts::PI, 1.02));
+        assert!(layer.is_marked(c.0, c.1), "1.0 s old: not older than the decay time");
+        let changed = layer.expire_marks(1.01);
+        assert!(!layer.is_marked(c.0, c.1), "1.01 s old: gone");
+        assert!(changed.contains(c.0, c.1));
+        assert_eq!(layer.mark_count(), 1, "the other mark (1.0 s) is fresh");
+    }
+
+    #[test]
+    fn seeing_a_cell_again_refreshes_its_mark() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        for k in 0..30 {
+            let changed = layer.update(&beam(0.1 * k as f64, 0.0, 0.0, 0.3, 2.0));
+            assert_eq!(changed.is_empty(), k > 0, "scan {k}: nothing changes after the first");
+        }
+        assert_eq!(layer.mark_count(), 1);
+        assert_eq!(layer.listed_cells.len(), 1, "no repeated entries");
+    }
+
+    #[test]
+    fn a_grazing_beam_does_not_clear_this_scans_own_marks() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        // two beams: the first ends at (2, 0.02); the second passes through that cell
+        let scan = LaserScan {
+            stamp_s: 0.0,
+            sensor_pose: Pose::new(0.0, 0.0, 0.0),
+            angle_min_rad: 0.01,
+            angle_increment_rad: -0.01,
+            range_max_m: 8.0,
+            ranges: vec![2.0001, 4.0],
+        };
+        layer.update(&scan);
+        let c = cell(&layer, 2.0001 * 0.01f64.cos(), 2.0001 * 0.01f64.sin());
+        assert!(layer.is_marked(c.0, c.1));
+        assert_eq!(layer.mark_count(), 2);
+    }
+
+    #[test]
+    fn invalid_scans_are_ignored() {
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        assert!(layer.update(&beam(f64::NAN, 0.0, 0.0, 0.0, 1.0)).is_empty());
+        assert!(layer.update(&beam(0.0, f64::INFINITY, 0.0, 0.0, 1.0)).is_empty());
+        assert_eq!(layer.mark_count(), 0);
+        // a sensor outside the grid still marks returns that land inside
+        layer.update(&beam(0.0, -6.0, 0.0, 0.0, 2.0));
+        assert_eq!(layer.mark_count(), 1);
+    }
+}
