@@ -58,7 +58,10 @@ pub fn footprint_cost_with_outside(
     let (s, c) = (pose.theta - geometry.origin.theta).sin_cos();
     let (so, co) = geometry.origin.theta.sin_cos();
     let (tx, ty) = (pose.x - geometry.origin.x, pose.y - geometry.origin.y);
-    let (ox, oy) = ((co * tx + so * ty) * inv_res, (-so * tx + co * ty) * inv_res);
+    let (ox, oy) = (
+        (co * tx + so * ty) * inv_res,
+        (-so * tx + co * ty) * inv_res,
+    );
     let (c, s) = (c * inv_res, s * inv_res);
     let to_grid = |i: usize| -> (f64, f64) {
         let v = vertices[i % vertices.len()];
@@ -76,7 +79,9 @@ pub fn footprint_cost_with_outside(
         }
     };
 
+    // worst cost so far, as a severity rank (rank 255 = LETHAL)
     let mut worst = 0u8;
+    const LETHAL_RANK: u8 = u8::MAX;
     let (mut y_min, mut y_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for i in 0..vertices.len() {
         let (x0, y0) = to_grid(i);
@@ -84,8 +89,8 @@ pub fn footprint_cost_with_outside(
         y_min = y_min.min(y0);
         y_max = y_max.max(y0);
         let finished = traverse_segment(x0, y0, x1, y1, |x, y| {
-            worst = worse_cost(worst, lookup(x, y));
-            worst != LETHAL
+            worst = worst.max(severity(lookup(x, y)));
+            worst != LETHAL_RANK
         });
         if !finished {
             return LETHAL;
@@ -102,18 +107,20 @@ pub fn footprint_cost_with_outside(
             let (x0, y0) = to_grid(i);
             let (x1, y1) = to_grid(i + 1);
             if (y0 <= yc && yc <= y1) || (y1 <= yc && yc <= y0) {
-                let (lo, hi) = if y1 == y0 {
+                let dy = y1 - y0;
+                let (lo, hi) = if dy.abs() < 1e-12 {
+                    // the edge lies along the centre line: all of it is on the row
                     (x0.min(x1), x0.max(x1))
                 } else {
-                    let x = x0 + (yc - y0) * (x1 - x0) / (y1 - y0);
+                    let x = x0 + (yc - y0) * (x1 - x0) / dy;
                     (x, x)
                 };
                 x_lo = x_lo.min(lo);
                 x_hi = x_hi.max(hi);
             }
         }
-        if !(x_lo <= x_hi) {
-            continue;
+        if x_lo > x_hi {
+            continue; // no edge met the centre line (only possible at a vertex, by rounding)
         }
         let first_col = (x_lo - 0.5).ceil() as i64;
         let last_col = (x_hi - 0.5).floor() as i64;
@@ -121,23 +128,21 @@ pub fn footprint_cost_with_outside(
             continue;
         }
         if row < 0 || row >= height || first_col < 0 || last_col >= width {
-            worst = worse_cost(worst, outside_cost);
+            worst = worst.max(severity(outside_cost));
         }
         if (0..height).contains(&row) {
             let lo = first_col.clamp(0, width) as usize;
             let hi = (last_col + 1).clamp(0, width) as usize;
             let start = row as usize * width as usize;
             if let Some(span) = cells.get(start + lo..start + hi.max(lo)) {
-                for &cost in span {
-                    worst = worse_cost(worst, cost);
-                }
+                worst = span.iter().map(|&c| severity(c)).fold(worst, u8::max);
             }
         }
-        if worst == LETHAL {
+        if worst == LETHAL_RANK {
             return LETHAL;
         }
     }
-    worst
+    severity(worst)
 }
 
 #[cfg(test)]
@@ -173,7 +178,10 @@ mod tests {
     #[test]
     fn free_map_costs_nothing() {
         let c = Costmap::filled(geometry(), FREE);
-        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(0.0, 0.0, 0.3)), FREE);
+        assert_eq!(
+            footprint_cost(&c, &chair(), &Pose::new(0.0, 0.0, 0.3)),
+            FREE
+        );
     }
 
     #[test]
@@ -182,9 +190,15 @@ mod tests {
         let c = with_cell_at(0.48, 0.12, LETHAL);
         assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
         // moved 3 cm back, the front edge is at 0.45: still touches [0.45, 0.50)
-        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.03, 0.0, 0.0)), LETHAL);
+        assert_eq!(
+            footprint_cost(&c, &chair(), &Pose::new(-0.03, 0.0, 0.0)),
+            LETHAL
+        );
         // moved 6 cm back (front at 0.42), nothing lethal is under it
-        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.06, 0.0, 0.0)), FREE);
+        assert_eq!(
+            footprint_cost(&c, &chair(), &Pose::new(-0.06, 0.0, 0.0)),
+            FREE
+        );
     }
 
     #[test]
@@ -220,13 +234,19 @@ mod tests {
         let index = g.index(ix, iy);
         c.cells[index] = LETHAL;
         assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), LETHAL);
-        assert_eq!(footprint_cost(&c, &chair(), &Pose::new(-0.1, 0.0, 0.0)), FREE);
+        assert_eq!(
+            footprint_cost(&c, &chair(), &Pose::new(-0.1, 0.0, 0.0)),
+            FREE
+        );
     }
 
     #[test]
     fn lethal_beats_unknown_and_outside_counts_as_given() {
         let mut c = with_cell_at(0.0, 0.24, NO_INFORMATION);
-        assert_eq!(footprint_cost(&c, &chair(), &Pose::default()), NO_INFORMATION);
+        assert_eq!(
+            footprint_cost(&c, &chair(), &Pose::default()),
+            NO_INFORMATION
+        );
         let (ix, iy) = c.geometry.cell_of(Point2::new(0.3, -0.24)).expect("inside");
         let index = c.geometry.index(ix, iy);
         c.cells[index] = LETHAL;
@@ -267,13 +287,18 @@ mod tests {
     }
 
     fn random_footprint() -> impl Strategy<Value = Footprint> {
-        (0.05..0.6f64, 0.05..0.6f64, 0.05..0.6f64, 0.05..0.6f64, 0.0..0.2f64).prop_map(
-            |(back, front, right, left, padding)| {
+        (
+            0.05..0.6f64,
+            0.05..0.6f64,
+            0.05..0.6f64,
+            0.05..0.6f64,
+            0.0..0.2f64,
+        )
+            .prop_map(|(back, front, right, left, padding)| {
                 Footprint::rectangle(-back, front, -right, left)
                     .and_then(|f| f.padded(padding))
                     .expect("valid")
-            },
-        )
+            })
     }
 
     proptest! {

@@ -78,8 +78,7 @@ impl InflationKernel {
         } else if distance_m <= self.inscribed_radius_m {
             INSCRIBED
         } else {
-            let factor =
-                (-self.cost_scaling_factor * (distance_m - self.inscribed_radius_m)).exp();
+            let factor = (-self.cost_scaling_factor * (distance_m - self.inscribed_radius_m)).exp();
             (f64::from(MAX_INFLATED) * factor) as u8
         }
     }
@@ -342,9 +341,17 @@ mod tests {
         let out = inflate(&c, &chair_kernel());
         assert_eq!(out.cells[0], LETHAL);
         // 1–4 cells: inscribed overrides unknown
-        assert!(out.cells[1..=4].iter().all(|&v| v == INSCRIBED), "{:?}", out.cells);
+        assert!(
+            out.cells[1..=4].iter().all(|&v| v == INSCRIBED),
+            "{:?}",
+            out.cells
+        );
         // 5 cells and beyond: an inflated cost does not replace unknown (inflate_unknown false)
-        assert!(out.cells[5..].iter().all(|&v| v == NO_INFORMATION), "{:?}", out.cells);
+        assert!(
+            out.cells[5..].iter().all(|&v| v == NO_INFORMATION),
+            "{:?}",
+            out.cells
+        );
         // unknown cells are not seeds
         let only_unknown = Costmap::filled(geometry(5, 5, 0.05), NO_INFORMATION);
         assert_eq!(inflate(&only_unknown, &chair_kernel()), only_unknown);

@@ -275,7 +275,11 @@ mod tests {
         assert_eq!(lethal.outside_cost(), LETHAL);
         let outside = Pose::new(4.9, 0.0, 0.0);
         assert_eq!(lethal.footprint_cost(&chair(), &outside), LETHAL);
-        assert_eq!(tracked.footprint_cost(&chair(), &outside), LETHAL, "the wall is under it");
+        assert_eq!(
+            tracked.footprint_cost(&chair(), &outside),
+            LETHAL,
+            "the wall is under it"
+        );
     }
 
     #[test]

@@ -296,7 +296,10 @@ mod tests {
         let old = cell(&layer, 1.52, 0.0);
         assert!(layer.is_marked(old.0, old.1));
         let changed = layer.update(&beam(0.1, 0.0, 0.0, 0.0, 3.02));
-        assert!(!layer.is_marked(old.0, old.1), "old cell cleared by the ray");
+        assert!(
+            !layer.is_marked(old.0, old.1),
+            "old cell cleared by the ray"
+        );
         let wall = cell(&layer, 3.02, 0.0);
         assert!(layer.is_marked(wall.0, wall.1));
         assert_eq!(layer.mark_count(), 1);
@@ -326,7 +329,10 @@ mod tests {
         let c = cell(&layer, 1.02, 0.0);
         // a later scan that does not see the cell (looks the other way)
         layer.update(&beam(1.0, 0.0, 0.0, std::f64::consts::PI, 1.02));
-        assert!(layer.is_marked(c.0, c.1), "1.0 s old: not older than the decay time");
+        assert!(
+            layer.is_marked(c.0, c.1),
+            "1.0 s old: not older than the decay time"
+        );
         let changed = layer.expire_marks(1.01);
         assert!(!layer.is_marked(c.0, c.1), "1.01 s old: gone");
         assert!(changed.contains(c.0, c.1));
@@ -338,7 +344,11 @@ mod tests {
         let mut layer = ObstacleLayer::new(geometry(), &config());
         for k in 0..30 {
             let changed = layer.update(&beam(0.1 * k as f64, 0.0, 0.0, 0.3, 2.0));
-            assert_eq!(changed.is_empty(), k > 0, "scan {k}: nothing changes after the first");
+            assert_eq!(
+                changed.is_empty(),
+                k > 0,
+                "scan {k}: nothing changes after the first"
+            );
         }
         assert_eq!(layer.mark_count(), 1);
         assert_eq!(layer.listed_cells.len(), 1, "no repeated entries");
@@ -366,7 +376,11 @@ mod tests {
     fn invalid_scans_are_ignored() {
         let mut layer = ObstacleLayer::new(geometry(), &config());
         assert!(layer.update(&beam(f64::NAN, 0.0, 0.0, 0.0, 1.0)).is_empty());
-        assert!(layer.update(&beam(0.0, f64::INFINITY, 0.0, 0.0, 1.0)).is_empty());
+        assert!(
+            layer
+                .update(&beam(0.0, f64::INFINITY, 0.0, 0.0, 1.0))
+                .is_empty()
+        );
         assert_eq!(layer.mark_count(), 0);
         // a sensor outside the grid still marks returns that land inside
         layer.update(&beam(0.0, -6.0, 0.0, 0.0, 2.0));

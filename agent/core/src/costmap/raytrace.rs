@@ -92,7 +92,10 @@ mod tests {
 
     #[test]
     fn horizontal_and_single_cell() {
-        assert_eq!(cells(0.5, 0.5, 3.2, 0.7), vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
+        assert_eq!(
+            cells(0.5, 0.5, 3.2, 0.7),
+            vec![(0, 0), (1, 0), (2, 0), (3, 0)]
+        );
         assert_eq!(cells(0.1, 0.1, 0.9, 0.9), vec![(0, 0)]);
         assert_eq!(cells(-0.5, 0.5, -2.5, 0.5), vec![(-1, 0), (-2, 0), (-3, 0)]);
     }

@@ -43,7 +43,11 @@ pub fn static_costs(grid: &OccupancyGrid, unknown_is_lethal: bool) -> Costmap {
     }
     Costmap {
         geometry: grid.geometry,
-        cells: grid.data.iter().map(|&v| table[usize::from(v as u8)]).collect(),
+        cells: grid
+            .data
+            .iter()
+            .map(|&v| table[usize::from(v as u8)])
+            .collect(),
     }
 }
 
@@ -86,7 +90,10 @@ mod tests {
             geometry,
             data: vec![0, 100, -1],
         };
-        assert_eq!(static_costs(&grid, false).cells, vec![FREE, LETHAL, NO_INFORMATION]);
+        assert_eq!(
+            static_costs(&grid, false).cells,
+            vec![FREE, LETHAL, NO_INFORMATION]
+        );
         assert_eq!(static_costs(&grid, true).cells, vec![FREE, LETHAL, LETHAL]);
         assert_eq!(static_costs(&grid, true).geometry, geometry);
     }
