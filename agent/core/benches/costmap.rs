@@ -3,7 +3,7 @@
 //! emergency layer's ~130 footprint costs per tick.
 
 use std::hint::black_box;
-use std::path::Path;
+use std::path::PathBuf;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use wheelchair_core::config::{Config, CostmapConfig};
@@ -16,10 +16,15 @@ use wheelchair_core::map::{
 };
 use wheelchair_core::sensing::scan::LaserScan;
 
-const WILLOW_YAML: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/maps/willow_garage/willow-2010-02-18-0.10.yaml"
-);
+/// `shared/maps` beside the repository, or `WHEELCHAIR_SHARED_MAPS` (as in the integration
+/// tests; a worktree is not next to `shared/`).
+fn willow_yaml() -> PathBuf {
+    let maps = std::env::var_os("WHEELCHAIR_SHARED_MAPS").map_or_else(
+        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/maps")),
+        PathBuf::from,
+    );
+    maps.join("willow_garage/willow-2010-02-18-0.10.yaml")
+}
 
 fn chair() -> Footprint {
     Config::default().padded_footprint()
@@ -142,7 +147,7 @@ fn costmap_config(unknown_is_lethal: bool) -> CostmapConfig {
 }
 
 fn full_build(c: &mut Criterion) {
-    let (willow, source) = match load_map(Path::new(WILLOW_YAML)) {
+    let (willow, source) = match load_map(&willow_yaml()) {
         Ok(grid) => (grid, "willow"),
         Err(e) => {
             eprintln!("willow_garage not loaded ({e}); using a synthetic grid of its size");
@@ -205,7 +210,7 @@ fn obstacle_update(c: &mut Criterion) {
     let mut k = 0usize;
     c.bench_function("obstacle_update/open_5cm/ring_at_5_5_or_5_9m", |b| {
         b.iter(|| {
-            let ring = if k % 2 == 0 { 5.9 } else { 5.5 };
+            let ring = if k.is_multiple_of(2) { 5.9 } else { 5.5 };
             let scan = LaserScan {
                 stamp_s: 0.1 * k as f64,
                 sensor_pose: Pose::new(0.0, 0.0, 0.0),

@@ -6,8 +6,9 @@
 //! - every cell whose centre lies inside the polygon (a scanline fill).
 //!
 //! SPEC §4 asks for the interior only when the polygon is wider than two cells of inflation;
-//! it is always looked at here: it costs a few hundred cell reads for the chair on a 5 cm grid
-//! (about a microsecond), and it makes "a lethal cell under the footprint" exact for any map.
+//! it is always looked at here: about 200 cell reads for the padded chair on a 5 cm grid (a
+//! whole footprint cost takes about 1.3 µs, see `benches/costmap.rs`), and it makes "a lethal
+//! cell under the footprint" exact for any polygon and map.
 //!
 //! "Worst" orders costs by severity, not by value: [`LETHAL`] is worse than [`NO_INFORMATION`],
 //! which is worse than everything else. So 254 means a lethal cell is under the footprint, 255
@@ -48,7 +49,7 @@ pub fn footprint_cost_with_outside(
     outside_cost: u8,
 ) -> u8 {
     let geometry = &costmap.geometry;
-    let (width, height) = (geometry.width as i64, geometry.height as i64);
+    let (width, height) = (geometry.width, geometry.height);
     let vertices = footprint.vertices();
     if !pose.is_finite() || vertices.is_empty() || width == 0 || height == 0 {
         return LETHAL;
@@ -63,10 +64,34 @@ pub fn footprint_cost_with_outside(
         (-so * tx + co * ty) * inv_res,
     );
     let (c, s) = (c * inv_res, s * inv_res);
-    let to_grid = |i: usize| -> (f64, f64) {
-        let v = vertices[i % vertices.len()];
-        (ox + c * v.x - s * v.y, oy + s * v.x + c * v.y)
-    };
+    let to_grid = |v: &nalgebra::Point2<f64>| (ox + c * v.x - s * v.y, oy + s * v.x + c * v.y);
+    let n = vertices.len();
+    if n <= STACK_VERTICES {
+        let mut in_grid = [(0.0, 0.0); STACK_VERTICES];
+        for (slot, v) in in_grid.iter_mut().zip(vertices) {
+            *slot = to_grid(v);
+        }
+        worst_cost_of_polygon(costmap, n, |i| in_grid[i % n], outside_cost)
+    } else {
+        worst_cost_of_polygon(costmap, n, |i| to_grid(&vertices[i % n]), outside_cost)
+    }
+}
+
+/// Polygons with at most this many vertices are transformed once, into a stack array.
+const STACK_VERTICES: usize = 16;
+
+/// The worst cost under the polygon whose vertex `i` is at grid coordinates `to_grid(i)`
+/// (indices wrap around).
+fn worst_cost_of_polygon(
+    costmap: &Costmap,
+    n: usize,
+    to_grid: impl Fn(usize) -> (f64, f64),
+    outside_cost: u8,
+) -> u8 {
+    let (width, height) = (
+        costmap.geometry.width as i64,
+        costmap.geometry.height as i64,
+    );
     let cells = &costmap.cells[..];
     let lookup = |x: i64, y: i64| -> u8 {
         if (0..width).contains(&x) && (0..height).contains(&y) {
@@ -83,7 +108,7 @@ pub fn footprint_cost_with_outside(
     let mut worst = 0u8;
     const LETHAL_RANK: u8 = u8::MAX;
     let (mut y_min, mut y_max) = (f64::INFINITY, f64::NEG_INFINITY);
-    for i in 0..vertices.len() {
+    for i in 0..n {
         let (x0, y0) = to_grid(i);
         let (x1, y1) = to_grid(i + 1);
         y_min = y_min.min(y0);
@@ -103,7 +128,7 @@ pub fn footprint_cost_with_outside(
     for row in first_row..=last_row {
         let yc = row as f64 + 0.5;
         let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..vertices.len() {
+        for i in 0..n {
             let (x0, y0) = to_grid(i);
             let (x1, y1) = to_grid(i + 1);
             if (y0 <= yc && yc <= y1) || (y1 <= yc && yc <= y0) {
@@ -135,7 +160,14 @@ pub fn footprint_cost_with_outside(
             let hi = (last_col + 1).clamp(0, width) as usize;
             let start = row as usize * width as usize;
             if let Some(span) = cells.get(start + lo..start + hi.max(lo)) {
-                worst = span.iter().map(|&c| severity(c)).fold(worst, u8::max);
+                // plain max (vectorises), then tell lethal from unknown only when it matters
+                let highest = span.iter().copied().fold(0u8, u8::max);
+                let rank = if highest == NO_INFORMATION && span.contains(&LETHAL) {
+                    LETHAL_RANK
+                } else {
+                    severity(highest)
+                };
+                worst = worst.max(rank);
             }
         }
         if worst == LETHAL_RANK {

@@ -115,7 +115,7 @@ impl LayeredCostmap {
     }
 
     /// The footprint cost at `pose` on the master, outside the map costing
-    /// [`LayeredCostmap::outside_cost`] (see [`super::footprint_cost`]).
+    /// [`LayeredCostmap::outside_cost`] (see [`mod@super::footprint_cost`]).
     pub fn footprint_cost(&self, footprint: &Footprint, pose: &Pose) -> u8 {
         footprint_cost_with_outside(&self.master, footprint, pose, self.outside_cost())
     }
