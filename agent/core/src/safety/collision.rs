@@ -7,7 +7,7 @@
 
 use nalgebra::Point2;
 
-use crate::costmap::footprint_cost::footprint_cost;
+use crate::costmap::footprint_cost::footprint_cost_with_outside;
 use crate::costmap::{Costmap, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
@@ -165,7 +165,8 @@ pub struct Obstacles<'a> {
 
 impl CollisionWorld for Obstacles<'_> {
     fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
-        let cost = footprint_cost(self.costmap, footprint, pose);
+        // Off the map is never a place to drive, whatever unknown cells inside it mean.
+        let cost = footprint_cost_with_outside(self.costmap, footprint, pose, LETHAL);
         cost == LETHAL
             || (self.unknown_is_lethal && cost == NO_INFORMATION)
             || self.laser_points.any_inside(footprint, pose)
