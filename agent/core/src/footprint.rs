@@ -31,6 +31,8 @@ pub struct Footprint {
     shape: ConvexPolygon,
     inscribed_radius_m: f64,
     circumscribed_radius_m: f64,
+    /// bounding box in the chair frame: min x, min y, max x, max y
+    bounds: [f64; 4],
 }
 
 impl Footprint {
@@ -69,7 +71,17 @@ impl Footprint {
         let circumscribed_radius_m = points.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
         let shape = ConvexPolygon::from_convex_polyline(points.clone())
             .ok_or(FootprintError::NotConvex { index: 0 })?;
+        let bounds = points.iter().fold(
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |[a, b, c, d], p| [a.min(p.x), b.min(p.y), c.max(p.x), d.max(p.y)],
+        );
         Ok(Self {
+            bounds,
             vertices: points,
             shape,
             inscribed_radius_m,
@@ -143,10 +155,13 @@ impl Footprint {
         self.vertices.iter().map(move |v| pose.point_in_world(*v))
     }
 
-    /// Whether a chair-frame point lies inside or on the polygon (exact, parry2d).
+    /// Whether a chair-frame point lies inside or on the polygon (exact, parry2d, after a
+    /// bounding-box rejection).
     pub fn contains_point_in_chair(&self, point_in_chair: Point2<f64>) -> bool {
         use parry2d_f64::query::PointQuery;
-        self.shape.contains_local_point(&point_in_chair)
+        let [x0, y0, x1, y1] = self.bounds;
+        let p = point_in_chair;
+        p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1 && self.shape.contains_local_point(&p)
     }
 
     /// Signed distance from a chair-frame point to the polygon boundary: positive outside,

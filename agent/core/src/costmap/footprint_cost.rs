@@ -48,6 +48,42 @@ pub fn footprint_cost_with_outside(
     pose: &Pose,
     outside_cost: u8,
 ) -> u8 {
+    polygon_cost(
+        costmap,
+        footprint,
+        pose,
+        outside_cost,
+        Cells::EdgesAndInterior,
+    )
+}
+
+/// Like [`footprint_cost_with_outside`], over the cells the edges cross only. Enough when the
+/// footprint has just moved less than one cell from a pose whose whole footprint was checked:
+/// a cell cannot get inside the polygon without an edge crossing it on the way (the emergency
+/// layer's 3 cm / 2° samples on a 5 cm grid).
+pub fn footprint_edge_cost_with_outside(
+    costmap: &Costmap,
+    footprint: &Footprint,
+    pose: &Pose,
+    outside_cost: u8,
+) -> u8 {
+    polygon_cost(costmap, footprint, pose, outside_cost, Cells::Edges)
+}
+
+/// Which cells of a polygon to look at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cells {
+    Edges,
+    EdgesAndInterior,
+}
+
+fn polygon_cost(
+    costmap: &Costmap,
+    footprint: &Footprint,
+    pose: &Pose,
+    outside_cost: u8,
+    cells: Cells,
+) -> u8 {
     let geometry = &costmap.geometry;
     let (width, height) = (geometry.width, geometry.height);
     let vertices = footprint.vertices();
@@ -71,9 +107,15 @@ pub fn footprint_cost_with_outside(
         for (slot, v) in in_grid.iter_mut().zip(vertices) {
             *slot = to_grid(v);
         }
-        worst_cost_of_polygon(costmap, n, |i| in_grid[i % n], outside_cost)
+        worst_cost_of_polygon(costmap, n, |i| in_grid[i % n], outside_cost, cells)
     } else {
-        worst_cost_of_polygon(costmap, n, |i| to_grid(&vertices[i % n]), outside_cost)
+        worst_cost_of_polygon(
+            costmap,
+            n,
+            |i| to_grid(&vertices[i % n]),
+            outside_cost,
+            cells,
+        )
     }
 }
 
@@ -87,6 +129,7 @@ fn worst_cost_of_polygon(
     n: usize,
     to_grid: impl Fn(usize) -> (f64, f64),
     outside_cost: u8,
+    which: Cells,
 ) -> u8 {
     let (width, height) = (
         costmap.geometry.width as i64,
@@ -120,6 +163,9 @@ fn worst_cost_of_polygon(
         if !finished {
             return LETHAL;
         }
+    }
+    if which == Cells::Edges {
+        return severity(worst);
     }
 
     // Interior: rows whose centre line y = j + 0.5 crosses the polygon.

@@ -7,7 +7,9 @@
 
 use nalgebra::Point2;
 
-use crate::costmap::footprint_cost::footprint_cost_with_outside;
+use crate::costmap::footprint_cost::{
+    footprint_cost_with_outside, footprint_edge_cost_with_outside,
+};
 use crate::costmap::{Costmap, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
@@ -15,6 +17,13 @@ use crate::geometry::Pose;
 /// Anything the emergency layer can ask "is the footprint at this pose in collision?".
 pub trait CollisionWorld {
     fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool;
+
+    /// The same question for a pose less than one map cell (and 2°) from a pose that was
+    /// clear: an implementation may skip what cannot have changed in between (the interior
+    /// of the footprint on a grid).
+    fn is_in_collision_after_clear(&self, footprint: &Footprint, pose: &Pose) -> bool {
+        self.is_in_collision(footprint, pose)
+    }
 }
 
 /// Laser returns in the map frame, bucketed in a uniform grid so that a footprint only looks
@@ -163,13 +172,30 @@ pub struct Obstacles<'a> {
     pub unknown_is_lethal: bool,
 }
 
+impl Obstacles<'_> {
+    fn is_blocking(&self, cost: u8) -> bool {
+        cost == LETHAL || (self.unknown_is_lethal && cost == NO_INFORMATION)
+    }
+}
+
 impl CollisionWorld for Obstacles<'_> {
     fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
         // Off the map is never a place to drive, whatever unknown cells inside it mean.
-        let cost = footprint_cost_with_outside(self.costmap, footprint, pose, LETHAL);
-        cost == LETHAL
-            || (self.unknown_is_lethal && cost == NO_INFORMATION)
-            || self.laser_points.any_inside(footprint, pose)
+        self.is_blocking(footprint_cost_with_outside(
+            self.costmap,
+            footprint,
+            pose,
+            LETHAL,
+        )) || self.laser_points.any_inside(footprint, pose)
+    }
+
+    fn is_in_collision_after_clear(&self, footprint: &Footprint, pose: &Pose) -> bool {
+        self.is_blocking(footprint_edge_cost_with_outside(
+            self.costmap,
+            footprint,
+            pose,
+            LETHAL,
+        )) || self.laser_points.any_inside(footprint, pose)
     }
 }
 

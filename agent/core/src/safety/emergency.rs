@@ -265,7 +265,10 @@ impl EmergencyLayer {
         } else {
             1
         };
-        match (first_clear..=sampling.steps).find(|&i| collides(i)) {
+        // Samples are closer than a map cell, so after a clear sample only edges need a look.
+        let collides_after_clear =
+            |i: usize| world.is_in_collision_after_clear(&self.padded, &sample(i));
+        match (first_clear..=sampling.steps).find(|&i| collides_after_clear(i)) {
             Some(first_hit) => ArcCheck::Hit {
                 first_hit,
                 escaping,
