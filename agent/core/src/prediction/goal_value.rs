@@ -38,12 +38,21 @@ pub enum RotationReference {
 }
 
 /// One goal candidate evaluated on one tick.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug)]
 pub struct GoalValue<'f, F: GoalField + ?Sized> {
     field: &'f F,
     config: &'f PredictionConfig,
     reference: RotationReference,
 }
+
+// Manual impls: a derive would ask `F: Copy`, but only the reference is copied.
+impl<F: GoalField + ?Sized> Clone for GoalValue<'_, F> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<F: GoalField + ?Sized> Copy for GoalValue<'_, F> {}
 
 impl<'f, F: GoalField + ?Sized> GoalValue<'f, F> {
     /// Prepares the evaluation of `field` from the chair's pose on this tick; `None` when the
