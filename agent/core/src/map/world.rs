@@ -196,7 +196,7 @@ impl WorldSpec {
         }
         let cells = |size: f64| (size / r - 1e-9).ceil().max(1.0);
         let (width, height) = (cells(self.size_m[0]), cells(self.size_m[1]));
-        if !(width * height <= MAX_CELLS as f64) {
+        if width * height > MAX_CELLS as f64 {
             return Err(invalid(
                 "resolution_m",
                 format!(
@@ -445,6 +445,10 @@ mod tests {
         assert!(occupied(&grid, 1.01, 0.5));
     }
 
+    fn error_of(spec: &WorldSpec) -> String {
+        rasterize(spec).expect_err("invalid world").to_string()
+    }
+
     #[test]
     fn errors_name_the_key() {
         let mut spec = empty([4.0, 4.0], 0.05);
@@ -457,62 +461,27 @@ mod tests {
             3
         ];
         spec.boxes[2].size = [0.0, 1.0];
-        let err = rasterize(&spec).unwrap_err().to_string();
+        let err = error_of(&spec);
         assert!(err.starts_with("`world.boxes[2].size`: must be"), "{err}");
 
         let mut spec = empty([4.0, -1.0], 0.05);
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("`world.size_m`")
-        );
+        assert!(error_of(&spec).contains("`world.size_m`"));
         spec.size_m = [4.0, 4.0];
         spec.resolution_m = 0.0;
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("`world.resolution_m`")
-        );
+        assert!(error_of(&spec).contains("`world.resolution_m`"));
         spec.resolution_m = 1e-5;
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("coarser")
-        );
+        assert!(error_of(&spec).contains("coarser"));
         spec.resolution_m = 0.05;
         spec.walls = vec![[[1.0, 1.0], [1.0, 1.0]]];
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("`world.walls[0]`")
-        );
+        assert!(error_of(&spec).contains("`world.walls[0]`"));
         spec.walls = vec![];
         spec.polygons = vec![vec![[0.0, 0.0], [1.0, f64::NAN], [1.0, 1.0]]];
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("`world.polygons[0][1]`")
-        );
+        assert!(error_of(&spec).contains("`world.polygons[0][1]`"));
         spec.polygons = vec![vec![[0.0, 0.0], [1.0, 1.0]]];
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("at least 3")
-        );
+        assert!(error_of(&spec).contains("at least 3"));
         spec.polygons = vec![];
         spec.wall_thickness_m = 3.0;
-        assert!(
-            rasterize(&spec)
-                .unwrap_err()
-                .to_string()
-                .contains("`world.wall_thickness_m`")
-        );
+        assert!(error_of(&spec).contains("`world.wall_thickness_m`"));
     }
 
     #[test]
