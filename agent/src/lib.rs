@@ -1,2 +1,12 @@
 //! The `wheelchair` binary's library: configuration files, scenarios, the simulator and
 //! recordings, around the pure core in `wheelchair-core`.
+//!
+//! - [`config_file`]: `config/agent.toml` (and a scenario's `[config]` overrides) → `Config`;
+//! - [`scenario`]: scenario files (SPEC §16) → a validated `Scenario`;
+//! - [`sim`]: the deterministic simulator that drives `Controller::step`;
+//! - [`record`]: where the recording lines go (JSONL, memory).
+
+pub mod config_file;
+pub mod record;
+pub mod scenario;
+pub mod sim;

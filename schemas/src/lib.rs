@@ -1,1 +1,11 @@
-//! Message and recording types.
+//! Message and recording types shared by the agent, the dashboard and tools.
+//!
+//! This crate holds plain serde types only: no algorithms and no dependency on the control core,
+//! so a tool can read a recording without linking the controller.
+
+pub mod recording;
+
+pub use recording::{
+    EventKind, EventRecord, InterventionCounts, InterventionKind, RecordLine, Summary,
+    SummaryRecord, TickRecord,
+};

@@ -1,0 +1,574 @@
+//! Scenario files (SPEC §16): parsed in two steps (STYLE 10), raw serde structs in [`raw`] that
+//! reject unknown keys, then a validated [`Scenario`] that the simulator uses. Every error names
+//! the file, the full dotted key (`pedestrians[1].speed_mps`) and the problem.
+//!
+//! Conventions: distances in metres, angles in radians, times in seconds; paths relative to the
+//! scenario file; joystick axes `forward`, `turn` in [−1, 1], `turn > 0` turns left.
+//!
+//! What parses but is not supported yet (modes other than `manual`, simulated drivers) is
+//! refused in one place, [`support::ensure_supported`].
+
+pub mod raw;
+pub mod support;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Point2;
+use thiserror::Error;
+use wheelchair_core::geometry::{Pose, Twist};
+use wheelchair_core::map::world::{WorldError, WorldSpec};
+use wheelchair_core::sensing::joystick::Joystick;
+
+use crate::config_file::{self, ConfigFileError};
+use raw::{RawDriverKind, RawFaultKind, RawMode, RawScenario};
+
+/// A scenario that cannot be used; always names the file.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    #[error("{}: cannot read: {source}", file.display())]
+    Io {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: not valid TOML: {message}", file.display())]
+    Syntax { file: PathBuf, message: String },
+    #[error("{}: `{key}`: {message}", file.display())]
+    Invalid {
+        file: PathBuf,
+        key: String,
+        message: String,
+    },
+    /// an error in the `[config]` overrides
+    #[error(transparent)]
+    Config(#[from] ConfigFileError),
+}
+
+/// Who drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Manual,
+    Collaborative,
+    Autonomous,
+}
+
+impl Mode {
+    /// The name used in files and recordings.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Manual => "manual",
+            Mode::Collaborative => "collaborative",
+            Mode::Autonomous => "autonomous",
+        }
+    }
+}
+
+/// Where the map comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MapSource {
+    /// a map_server YAML, resolved against the scenario file's folder
+    Yaml(PathBuf),
+    /// a world of shapes (already checked: it rasterises)
+    World(WorldSpec),
+}
+
+/// `[chair]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChairStart {
+    pub pose: Pose,
+    pub velocity: Twist,
+}
+
+/// `[[goals]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Goal {
+    pub id: String,
+    pub pose: Pose,
+}
+
+/// `[[pedestrians]]`: a disc walking along a polyline (see `sim::pedestrians` for the motion).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PedestrianSpec {
+    /// at least one point; one point = standing still
+    pub path: Vec<Point2<f64>>,
+    pub speed_mps: f64,
+    pub radius_m: f64,
+    /// `true`: walk back to the first point and go round again; `false`: stop at the last point
+    pub looping: bool,
+    /// stands at the first point until this time
+    pub start_s: f64,
+}
+
+/// One step of a scripted joystick: the axes hold from `t_s` until the next entry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScriptEntry {
+    pub t_s: f64,
+    pub axes: Joystick,
+}
+
+/// `[driver] kind = "simulated"` (parsed and validated; not run yet).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulatedDriverSpec {
+    pub goal: String,
+    /// amplitude of the band-limited noise on the axes, in [0, 1]
+    pub tremor: f64,
+    /// reaction delay, s
+    pub delay_s: f64,
+    /// share of the time spent on the secondary task, in [0, 1]
+    pub inattention: f64,
+}
+
+/// `[driver]`: who holds the joystick.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DriverSpec {
+    /// piecewise-constant axes; centred before the first entry
+    Script(Vec<ScriptEntry>),
+    Simulated(SimulatedDriverSpec),
+    /// nobody: the stick stays centred
+    None,
+}
+
+/// The faults a scenario can inject (SPEC §10 fail-safe tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultKind {
+    /// no joystick samples are delivered
+    JoystickDropout,
+    /// no scans are delivered
+    LaserDropout,
+    /// the last scan before the fault is delivered again every laser period, old stamp and all
+    LaserFreeze,
+}
+
+impl FaultKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::JoystickDropout => "joystick_dropout",
+            FaultKind::LaserDropout => "laser_dropout",
+            FaultKind::LaserFreeze => "laser_freeze",
+        }
+    }
+}
+
+/// `[[faults]]`: active during `[from_s, to_s)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+impl Fault {
+    pub fn is_active(&self, t_s: f64) -> bool {
+        self.from_s <= t_s && t_s < self.to_s
+    }
+}
+
+/// `[success]`: the run succeeds when the chair is within both tolerances of the goal's pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuccessSpec {
+    pub goal: String,
+    pub pose: Pose,
+    pub position_tolerance_m: f64,
+    pub heading_tolerance_rad: f64,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// the file it came from (for error messages)
+    pub file: PathBuf,
+    pub name: String,
+    pub description: String,
+    pub mode: Mode,
+    /// the goal autonomous mode drives to: the key, else the first goal, else none
+    pub autonomous_goal: Option<String>,
+    pub duration_s: f64,
+    pub seed: u64,
+    pub map: MapSource,
+    pub chair: ChairStart,
+    pub goals: Vec<Goal>,
+    pub pedestrians: Vec<PedestrianSpec>,
+    pub driver: DriverSpec,
+    pub faults: Vec<Fault>,
+    pub success: Option<SuccessSpec>,
+    /// `[config]`: overrides of the agent configuration (keys already checked)
+    pub config_overrides: toml::Table,
+}
+
+impl Scenario {
+    /// Reads, validates and checks support for a scenario file.
+    pub fn load(file: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(file).map_err(|source| ScenarioError::Io {
+            file: file.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, file)
+    }
+
+    /// Parses scenario text; `file` names it in errors and anchors relative paths.
+    pub fn from_toml(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        let table = text
+            .parse::<toml::Table>()
+            .map_err(|e| ScenarioError::Syntax {
+                file: file.to_path_buf(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        let raw: RawScenario = serde_path_to_error::deserialize(table).map_err(|e| {
+            let path = e.path().to_string();
+            ScenarioError::Invalid {
+                file: file.to_path_buf(),
+                key: if path == "." {
+                    "(top level)".into()
+                } else {
+                    path
+                },
+                message: e.into_inner().to_string().trim_end().to_string(),
+            }
+        })?;
+        let scenario = validate(raw, file)?;
+        support::ensure_supported(&scenario)?;
+        Ok(scenario)
+    }
+
+    /// An error about one of this scenario's keys.
+    pub fn invalid(&self, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+        invalid(&self.file, key, message)
+    }
+
+    pub fn goal(&self, id: &str) -> Option<&Goal> {
+        self.goals.iter().find(|g| g.id == id)
+    }
+}
+
+fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        file: file.to_path_buf(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// Checks of single values; each returns the error message.
+fn finite(values: &[f64]) -> Result<(), String> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(format!("must be finite numbers, got {values:?}"))
+    }
+}
+
+fn at_least(value: f64, lo: f64, unit: &str) -> Result<(), String> {
+    if value.is_finite() && value >= lo {
+        Ok(())
+    } else {
+        Err(format!("must be ≥ {lo} {unit}, got {value}"))
+    }
+}
+
+fn positive(value: f64, unit: &str) -> Result<(), String> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("must be > 0 {unit}, got {value}"))
+    }
+}
+
+fn unit_interval(value: f64) -> Result<(), String> {
+    if (0.0..=1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(format!("must be in [0, 1], got {value}"))
+    }
+}
+
+fn axis(value: f64) -> Result<(), String> {
+    if (-1.0..=1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(format!("must be in [-1, 1], got {value}"))
+    }
+}
+
+fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
+    let err = |key: String, message: String| invalid(file, key, message);
+    let check = |key: &str, result: Result<(), String>| result.map_err(|m| err(key.into(), m));
+
+    if raw.name.trim().is_empty() {
+        return Err(err("name".into(), "must not be empty".into()));
+    }
+    check("duration_s", positive(raw.duration_s, "s"))?;
+
+    let map = match (raw.map, raw.world) {
+        (Some(map), None) => {
+            let folder = file.parent().unwrap_or_else(|| Path::new(""));
+            MapSource::Yaml(folder.join(map.yaml))
+        }
+        (None, Some(world)) => {
+            world
+                .shapes()
+                .and_then(|_| world.geometry())
+                .map_err(|e| match e {
+                    WorldError::Invalid { key, message } => err(format!("world.{key}"), message),
+                })?;
+            MapSource::World(world)
+        }
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "map".into(),
+                "give either `[map]` or `[world]`, not both".into(),
+            ));
+        }
+        (None, None) => {
+            return Err(err(
+                "map".into(),
+                "missing: give `[map] yaml = ...` or a `[world]`".into(),
+            ));
+        }
+    };
+
+    check("chair.start", finite(&raw.chair.start))?;
+    check("chair.start_velocity", finite(&raw.chair.start_velocity))?;
+    let [x, y, theta] = raw.chair.start;
+    let [v, w] = raw.chair.start_velocity;
+    let chair = ChairStart {
+        pose: Pose::new(x, y, theta),
+        velocity: Twist::new(v, w),
+    };
+
+    let mut goals: Vec<Goal> = Vec::with_capacity(raw.goals.len());
+    for (i, g) in raw.goals.iter().enumerate() {
+        if g.id.trim().is_empty() {
+            return Err(err(format!("goals[{i}].id"), "must not be empty".into()));
+        }
+        if goals.iter().any(|other| other.id == g.id) {
+            return Err(err(
+                format!("goals[{i}].id"),
+                format!("`{}` is used by an earlier goal", g.id),
+            ));
+        }
+        check(&format!("goals[{i}].pose"), finite(&g.pose))?;
+        goals.push(Goal {
+            id: g.id.clone(),
+            pose: Pose::new(g.pose[0], g.pose[1], g.pose[2]),
+        });
+    }
+    let goal_exists = |key: &str, id: &str| {
+        if goals.iter().any(|g| g.id == id) {
+            Ok(())
+        } else {
+            Err(err(
+                key.into(),
+                format!("no goal has the id `{id}` (see [[goals]])"),
+            ))
+        }
+    };
+
+    let autonomous_goal = match raw.autonomous_goal {
+        Some(id) => {
+            goal_exists("autonomous_goal", &id)?;
+            Some(id)
+        }
+        None => goals.first().map(|g| g.id.clone()),
+    };
+
+    let mut pedestrians = Vec::with_capacity(raw.pedestrians.len());
+    for (i, p) in raw.pedestrians.iter().enumerate() {
+        if p.path.is_empty() {
+            return Err(err(
+                format!("pedestrians[{i}].path"),
+                "needs at least one point".into(),
+            ));
+        }
+        for (j, point) in p.path.iter().enumerate() {
+            check(&format!("pedestrians[{i}].path[{j}]"), finite(point))?;
+        }
+        check(
+            &format!("pedestrians[{i}].speed_mps"),
+            at_least(p.speed_mps, 0.0, "m/s"),
+        )?;
+        check(
+            &format!("pedestrians[{i}].radius_m"),
+            positive(p.radius_m, "m"),
+        )?;
+        check(
+            &format!("pedestrians[{i}].start_s"),
+            at_least(p.start_s, 0.0, "s"),
+        )?;
+        pedestrians.push(PedestrianSpec {
+            path: p.path.iter().map(|q| Point2::new(q[0], q[1])).collect(),
+            speed_mps: p.speed_mps,
+            radius_m: p.radius_m,
+            looping: p.looping,
+            start_s: p.start_s,
+        });
+    }
+
+    let d = &raw.driver;
+    let refuse = |key: &str, kind: &str| {
+        Err(err(
+            format!("driver.{key}"),
+            format!("not a key of driver kind `{kind}`"),
+        ))
+    };
+    let driver = match d.kind {
+        RawDriverKind::Script => {
+            for (key, present) in [
+                ("goal", d.goal.is_some()),
+                ("tremor", d.tremor.is_some()),
+                ("delay_s", d.delay_s.is_some()),
+                ("inattention", d.inattention.is_some()),
+            ] {
+                if present {
+                    return refuse(key, "script");
+                }
+            }
+            let Some(script) = &d.script else {
+                return Err(err(
+                    "driver.script".into(),
+                    "missing: a script driver needs `script = [{ t, forward, turn }, ...]`".into(),
+                ));
+            };
+            let mut entries = Vec::with_capacity(script.len());
+            let mut previous_t = f64::NEG_INFINITY;
+            for (i, e) in script.iter().enumerate() {
+                let key = |k: &str| format!("driver.script[{i}].{k}");
+                check(&key("t"), at_least(e.t, 0.0, "s"))?;
+                if e.t <= previous_t {
+                    return Err(err(
+                        key("t"),
+                        format!("must be after the previous entry's t = {previous_t}"),
+                    ));
+                }
+                previous_t = e.t;
+                check(&key("forward"), axis(e.forward))?;
+                check(&key("turn"), axis(e.turn))?;
+                entries.push(ScriptEntry {
+                    t_s: e.t,
+                    axes: Joystick::new(e.forward, e.turn),
+                });
+            }
+            DriverSpec::Script(entries)
+        }
+        RawDriverKind::Simulated => {
+            if d.script.is_some() {
+                return refuse("script", "simulated");
+            }
+            let goal = match &d.goal {
+                Some(id) => {
+                    goal_exists("driver.goal", id)?;
+                    id.clone()
+                }
+                None => match goals.first() {
+                    Some(g) => g.id.clone(),
+                    None => {
+                        return Err(err(
+                            "driver.goal".into(),
+                            "a simulated driver needs a goal, and the scenario has none".into(),
+                        ));
+                    }
+                },
+            };
+            let tremor = d.tremor.unwrap_or(0.0);
+            check("driver.tremor", unit_interval(tremor))?;
+            let delay_s = d.delay_s.unwrap_or(0.0);
+            check("driver.delay_s", at_least(delay_s, 0.0, "s"))?;
+            let inattention = d.inattention.unwrap_or(0.0);
+            check("driver.inattention", unit_interval(inattention))?;
+            DriverSpec::Simulated(SimulatedDriverSpec {
+                goal,
+                tremor,
+                delay_s,
+                inattention,
+            })
+        }
+        RawDriverKind::None => {
+            for (key, present) in [
+                ("script", d.script.is_some()),
+                ("goal", d.goal.is_some()),
+                ("tremor", d.tremor.is_some()),
+                ("delay_s", d.delay_s.is_some()),
+                ("inattention", d.inattention.is_some()),
+            ] {
+                if present {
+                    return refuse(key, "none");
+                }
+            }
+            DriverSpec::None
+        }
+    };
+
+    let mut faults = Vec::with_capacity(raw.faults.len());
+    for (i, f) in raw.faults.iter().enumerate() {
+        check(&format!("faults[{i}].from_s"), at_least(f.from_s, 0.0, "s"))?;
+        if !(f.to_s.is_finite() && f.to_s > f.from_s) {
+            return Err(err(
+                format!("faults[{i}].to_s"),
+                format!("must be after from_s = {}, got {}", f.from_s, f.to_s),
+            ));
+        }
+        faults.push(Fault {
+            kind: match f.kind {
+                RawFaultKind::JoystickDropout => FaultKind::JoystickDropout,
+                RawFaultKind::LaserDropout => FaultKind::LaserDropout,
+                RawFaultKind::LaserFreeze => FaultKind::LaserFreeze,
+            },
+            from_s: f.from_s,
+            to_s: f.to_s,
+        });
+    }
+
+    let success = match &raw.success {
+        None => None,
+        Some(s) => {
+            let Some(goal) = goals.iter().find(|g| g.id == s.goal) else {
+                return Err(err(
+                    "success.goal".into(),
+                    format!("no goal has the id `{}` (see [[goals]])", s.goal),
+                ));
+            };
+            check(
+                "success.position_tolerance_m",
+                positive(s.position_tolerance_m, "m"),
+            )?;
+            check(
+                "success.heading_tolerance_rad",
+                positive(s.heading_tolerance_rad, "rad"),
+            )?;
+            Some(SuccessSpec {
+                goal: s.goal.clone(),
+                pose: goal.pose,
+                position_tolerance_m: s.position_tolerance_m,
+                heading_tolerance_rad: s.heading_tolerance_rad,
+            })
+        }
+    };
+
+    // The overrides must be keys of the agent configuration with the right types.
+    if !raw.config.is_empty() {
+        config_file::raw_from_table(raw.config.clone(), file, "config.")?;
+    }
+
+    Ok(Scenario {
+        file: file.to_path_buf(),
+        name: raw.name,
+        description: raw.description,
+        mode: match raw.mode {
+            RawMode::Manual => Mode::Manual,
+            RawMode::Collaborative => Mode::Collaborative,
+            RawMode::Autonomous => Mode::Autonomous,
+        },
+        autonomous_goal,
+        duration_s: raw.duration_s,
+        seed: raw.seed,
+        map,
+        chair,
+        goals,
+        pedestrians,
+        driver,
+        faults,
+        success,
+        config_overrides: raw.config,
+    })
+}
+
+#[cfg(test)]
+mod tests;

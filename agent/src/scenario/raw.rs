@@ -1,0 +1,156 @@
+//! Scenario files as written (SPEC §16): serde structs that reject unknown keys. The loader in
+//! [`super`] turns them into a validated [`super::Scenario`].
+
+use std::path::PathBuf;
+
+use serde::Deserialize;
+use wheelchair_core::map::world::WorldSpec;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub mode: RawMode,
+    pub autonomous_goal: Option<String>,
+    pub duration_s: f64,
+    #[serde(default)]
+    pub seed: u64,
+    pub map: Option<RawMap>,
+    pub world: Option<WorldSpec>,
+    pub chair: RawChair,
+    #[serde(default)]
+    pub goals: Vec<RawGoal>,
+    #[serde(default)]
+    pub pedestrians: Vec<RawPedestrian>,
+    #[serde(default)]
+    pub driver: RawDriver,
+    #[serde(default)]
+    pub faults: Vec<RawFault>,
+    pub success: Option<RawSuccess>,
+    /// overrides of `config/agent.toml`, same layout (e.g. `[config.emergency]`)
+    #[serde(default)]
+    pub config: toml::Table,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawMode {
+    #[default]
+    Manual,
+    Collaborative,
+    Autonomous,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMap {
+    /// map_server YAML, relative to the scenario file
+    pub yaml: PathBuf,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawChair {
+    /// x, y, theta of the axle centre
+    pub start: [f64; 3],
+    /// v, w
+    #[serde(default)]
+    pub start_velocity: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGoal {
+    pub id: String,
+    pub pose: [f64; 3],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPedestrian {
+    pub path: Vec<[f64; 2]>,
+    pub speed_mps: f64,
+    #[serde(default = "default_pedestrian_radius_m")]
+    pub radius_m: f64,
+    #[serde(rename = "loop", default)]
+    pub looping: bool,
+    /// the pedestrian stands at the first point until then
+    #[serde(default)]
+    pub start_s: f64,
+}
+
+fn default_pedestrian_radius_m() -> f64 {
+    0.25
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawDriverKind {
+    Script,
+    Simulated,
+    #[default]
+    None,
+}
+
+/// `[driver]`: one flat table; which keys are allowed depends on `kind` (checked by the loader,
+/// so the error can name the key).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDriver {
+    #[serde(default)]
+    pub kind: RawDriverKind,
+    pub script: Option<Vec<RawScriptEntry>>,
+    pub goal: Option<String>,
+    pub tremor: Option<f64>,
+    pub delay_s: Option<f64>,
+    pub inattention: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScriptEntry {
+    pub t: f64,
+    #[serde(default)]
+    pub forward: f64,
+    #[serde(default)]
+    pub turn: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawFaultKind {
+    JoystickDropout,
+    LaserDropout,
+    LaserFreeze,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFault {
+    pub kind: RawFaultKind,
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSuccess {
+    pub goal: String,
+    #[serde(default = "default_position_tolerance_m")]
+    pub position_tolerance_m: f64,
+    #[serde(default = "default_heading_tolerance_rad")]
+    pub heading_tolerance_rad: f64,
+}
+
+/// SPEC §7: a goal is reached within 0.3 m …
+fn default_position_tolerance_m() -> f64 {
+    0.3
+}
+
+/// … and 0.3 rad.
+fn default_heading_tolerance_rad() -> f64 {
+    0.3
+}

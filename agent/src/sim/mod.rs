@@ -1,0 +1,541 @@
+//! The simulator: the world around the controller, behind the same shapes as the hardware
+//! (STYLE 3). Each tick it reads the simulated joystick and laser into the core's
+//! [`Inputs`], calls [`Controller::step`] — the same tick that runs on the robot — and applies
+//! `cmd_safe` to a simulated chair.
+//!
+//! Time is a virtual clock: tick `k` happens at `t = k / rate_hz` (a division, not a running
+//! sum, so scripted times such as 3.5 s land exactly on a tick). Everything random comes from a
+//! ChaCha8 generator seeded with the scenario's `seed`, so a run is a pure function of the
+//! scenario and the configuration: the same inputs write the same recording, byte for byte.
+//!
+//! One tick at time `t`:
+//! 1. faults start or end ([`faults`]);
+//! 2. the driver's stick is sampled and delivered with stamp `t` unless the joystick drops out;
+//!    the controller is always given the newest delivered sample ([`driver`]);
+//! 3. on laser periods (every `control_rate / laser_rate` ticks, from tick 0) a scan is taken
+//!    at the current pose with stamp `t`, unless the laser drops out or freezes ([`laser`]);
+//! 4. the controller steps; its `cmd_safe` goes to the chair's motors ([`chair`]);
+//! 5. physics advances the chair and the pedestrians over the tick in [`PHYSICS_SUBSTEPS`]
+//!    steps; a step that would make the unpadded footprint overlap an obstacle is not taken, the
+//!    chair stops dead and the tick records a collision ([`collision`]);
+//! 6. success is checked at the new pose.
+//!
+//! The tick record holds the state at `t` as the controller saw it, what it decided, the
+//! clearance at that pose and whether a contact happened during the tick.
+
+pub mod chair;
+pub mod collision;
+pub mod driver;
+pub mod faults;
+pub mod laser;
+pub mod pedestrians;
+pub mod solid_map;
+
+use std::collections::BTreeMap;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use thiserror::Error;
+use wheelchair_core::config::Config;
+use wheelchair_core::controller::{Controller, Inputs, JoystickSample, Outputs};
+use wheelchair_core::geometry::{Pose, angle_diff};
+use wheelchair_core::map::OccupancyGrid;
+use wheelchair_core::map::map_server::{MapError, load_map};
+use wheelchair_core::map::world::{WorldError, rasterize};
+use wheelchair_core::safety::emergency::Intervention;
+use wheelchair_core::sensing::scan::LaserScan;
+use wheelchair_schemas::{
+    EventKind, EventRecord, InterventionCounts, InterventionKind, Summary, SummaryRecord,
+    TickRecord,
+};
+
+use crate::record::Recorder;
+use crate::scenario::{MapSource, Scenario};
+use chair::Chair;
+use collision::{Contact, clearance_m, contact};
+use driver::Driver;
+use faults::{FaultSchedule, LaserDelivery};
+use laser::Laser;
+use pedestrians::Crowd;
+use solid_map::SolidMap;
+
+/// Physics steps per control tick (2 at the default 50 Hz: 100 Hz physics, ≤ 1 cm per step at
+/// full speed, far below the 0.1 m walls, so nothing tunnels).
+pub const PHYSICS_SUBSTEPS: u32 = 2;
+
+/// A scenario that cannot be simulated; names the file and the key.
+#[derive(Debug, Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Map(#[from] MapError),
+    #[error("{}: {source}", file.display())]
+    World {
+        file: std::path::PathBuf,
+        source: WorldError,
+    },
+    #[error("{}: `{key}`: {message}", file.display())]
+    Invalid {
+        file: std::path::PathBuf,
+        key: String,
+        message: String,
+    },
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// the `[success]` criterion was met
+    Success,
+    /// `duration_s` elapsed
+    Duration,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::Duration => "duration",
+        }
+    }
+}
+
+/// What one tick produced: its record and the events that happened during it, in time order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    pub record: TickRecord,
+    pub events: Vec<EventRecord>,
+}
+
+/// Running totals for the summary.
+#[derive(Debug, Clone, Default)]
+struct Stats {
+    collisions: u64,
+    collision_ticks: u64,
+    min_clearance_m: f64,
+    interventions: InterventionCounts,
+    distance_m: f64,
+}
+
+/// The control tick the simulator drives: the core's [`Controller`] on every real run; tests
+/// may put a stand-in behind the same call.
+pub trait ControlTick {
+    fn step(&mut self, inputs: &Inputs) -> Outputs;
+}
+
+impl ControlTick for Controller {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        Controller::step(self, inputs)
+    }
+}
+
+/// One simulated chair in one scenario, driven by the controller `C`.
+#[derive(Debug)]
+pub struct Simulator<C: ControlTick = Controller> {
+    scenario: Scenario,
+    config: Config,
+    map: SolidMap,
+    controller: C,
+    chair: Chair,
+    laser: Laser,
+    crowd: Crowd,
+    driver: Driver,
+    faults: FaultSchedule,
+    rng: ChaCha8Rng,
+    /// index of the next tick
+    tick_index: u64,
+    last_joystick: Option<JoystickSample>,
+    last_scan: Option<LaserScan>,
+    frozen_scan: Option<LaserScan>,
+    previous_intervention: (InterventionKind, Option<String>),
+    in_contact: bool,
+    stats: Stats,
+    outcome: Option<Outcome>,
+}
+
+impl Simulator<Controller> {
+    /// Builds the world of a scenario (rasterising `[world]` or loading `[map]`) and the
+    /// controller on the same map. `config` is the agent configuration with the scenario's
+    /// overrides already applied.
+    pub fn new(scenario: Scenario, config: Config) -> Result<Self, SimError> {
+        let grid = match &scenario.map {
+            MapSource::World(spec) => rasterize(spec).map_err(|source| SimError::World {
+                file: scenario.file.clone(),
+                source,
+            })?,
+            MapSource::Yaml(path) => load_map(path)?,
+        };
+        Self::with_grid(scenario, config, grid)
+    }
+
+    /// As [`Simulator::new`], with the map given.
+    pub fn with_grid(
+        scenario: Scenario,
+        config: Config,
+        grid: OccupancyGrid,
+    ) -> Result<Self, SimError> {
+        let controller = Controller::new(config.clone(), &grid);
+        Simulator::with_controller(scenario, config, grid, controller)
+    }
+}
+
+impl<C: ControlTick> Simulator<C> {
+    /// A simulator around any control tick (the core's controller, or a test stand-in).
+    pub fn with_controller(
+        scenario: Scenario,
+        config: Config,
+        grid: OccupancyGrid,
+        controller: C,
+    ) -> Result<Self, SimError> {
+        let invalid = |key: &str, message: String| SimError::Invalid {
+            file: scenario.file.clone(),
+            key: key.into(),
+            message,
+        };
+        let Some(driver) = Driver::from_spec(&scenario.driver) else {
+            return Err(invalid(
+                "driver.kind",
+                "this driver kind is not simulated yet".into(),
+            ));
+        };
+        let map = SolidMap::new(&grid);
+        let crowd = Crowd::new(&scenario.pedestrians);
+        let start = scenario.chair;
+        if let Some(what) = contact(&map, &config.robot.footprint, &start.pose, &crowd.at(0.0)) {
+            return Err(invalid(
+                "chair.start",
+                format!(
+                    "the footprint at {:?} overlaps {} (an occupied or unknown cell, the map's \
+                     edge, or a pedestrian)",
+                    [start.pose.x, start.pose.y, start.pose.theta],
+                    match what {
+                        Contact::Map => "the map",
+                        Contact::Pedestrian => "a pedestrian",
+                    }
+                ),
+            ));
+        }
+        let chair = Chair::new(start.pose, start.velocity, config.robot.limits);
+        Ok(Self {
+            rng: ChaCha8Rng::seed_from_u64(scenario.seed),
+            laser: Laser::new(config.laser),
+            faults: FaultSchedule::new(&scenario.faults),
+            scenario,
+            config,
+            map,
+            controller,
+            chair,
+            crowd,
+            driver,
+            tick_index: 0,
+            last_joystick: None,
+            last_scan: None,
+            frozen_scan: None,
+            previous_intervention: (InterventionKind::None, None),
+            in_contact: false,
+            stats: Stats {
+                min_clearance_m: collision::CLEARANCE_CAP_M,
+                ..Stats::default()
+            },
+            outcome: None,
+        })
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The virtual clock: the time of the next tick, s.
+    pub fn time_s(&self) -> f64 {
+        self.tick_time_s(self.tick_index)
+    }
+
+    fn tick_time_s(&self, k: u64) -> f64 {
+        k as f64 / self.config.control_rate_hz
+    }
+
+    /// The chair's true pose and velocity now.
+    pub fn chair(&self) -> chair::ChairState {
+        self.chair.state()
+    }
+
+    /// How the run ended, once it has.
+    pub fn outcome(&self) -> Option<Outcome> {
+        self.outcome
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.outcome.is_some()
+    }
+
+    /// Clearance of the unpadded footprint at the current pose, m.
+    pub fn clearance_m(&self) -> f64 {
+        clearance_m(
+            &self.map,
+            &self.config.robot.footprint,
+            &self.chair.state().pose,
+            &self.crowd.at(self.time_s()),
+        )
+    }
+
+    /// The event that opens a recording.
+    pub fn start_event(&self) -> EventRecord {
+        EventRecord {
+            t: self.time_s(),
+            kind: EventKind::Start {
+                scenario: self.scenario.name.clone(),
+                seed: self.scenario.seed,
+                mode: self.scenario.mode.as_str().into(),
+            },
+        }
+    }
+
+    fn is_laser_period(&self, k: u64) -> bool {
+        let ratio = self.config.laser.rate_hz / self.config.control_rate_hz;
+        let scans_by = |k: u64| (k as f64 * ratio + 1e-9).floor() as u64;
+        k == 0 || scans_by(k) != scans_by(k - 1)
+    }
+
+    /// Runs one tick (see the module docs). Calling it after the run finished runs another tick
+    /// anyway; [`Simulator::run`] stops at the end.
+    pub fn step(&mut self) -> TickOutput {
+        let k = self.tick_index;
+        let t = self.tick_time_s(k);
+        let dt = self.config.tick_s();
+        let mut events = Vec::new();
+
+        for change in self.faults.advance(t) {
+            let fault = change.kind.as_str().to_string();
+            events.push(EventRecord {
+                t,
+                kind: if change.started {
+                    EventKind::FaultStart { fault }
+                } else {
+                    EventKind::FaultEnd { fault }
+                },
+            });
+        }
+
+        // sensors
+        let axes = self.driver.axes_at(t, &mut self.rng);
+        if self.faults.joystick_delivered() {
+            self.last_joystick = Some(JoystickSample { stamp_s: t, axes });
+        }
+        let state = self.chair.state();
+        let pedestrians_now = self.crowd.at(t);
+        let scan = if self.is_laser_period(k) {
+            match self.faults.laser_delivery() {
+                LaserDelivery::Fresh => {
+                    self.frozen_scan = None;
+                    let scan = self.laser.scan(&self.map, &state.pose, &pedestrians_now, t);
+                    self.last_scan = Some(scan.clone());
+                    Some(scan)
+                }
+                LaserDelivery::Nothing => None,
+                LaserDelivery::Frozen => {
+                    if self.frozen_scan.is_none() {
+                        self.frozen_scan = self.last_scan.clone();
+                    }
+                    self.frozen_scan.clone()
+                }
+            }
+        } else {
+            None
+        };
+        let clearance_now_m = clearance_m(
+            &self.map,
+            &self.config.robot.footprint,
+            &state.pose,
+            &pedestrians_now,
+        );
+
+        // the control tick
+        let inputs = Inputs {
+            now_s: t,
+            joystick: self.last_joystick,
+            scan,
+            pose: state.pose,
+            velocity: state.velocity,
+        };
+        let out = self.controller.step(&inputs);
+        self.chair.set_command(out.cmd_safe);
+
+        // intervention bookkeeping
+        let intervention = match out.intervention {
+            Intervention::None => InterventionKind::None,
+            Intervention::Slow => InterventionKind::Slow,
+            Intervention::Stop => InterventionKind::Stop,
+        };
+        let reason = out.emergency.reason.and_then(|r| reason_name(&r));
+        let counts = &mut self.stats.interventions;
+        match intervention {
+            InterventionKind::None => {}
+            InterventionKind::Slow => counts.slow_ticks += 1,
+            InterventionKind::Stop => counts.stop_ticks += 1,
+        }
+        if (intervention, reason.clone()) != self.previous_intervention {
+            if intervention != self.previous_intervention.0 {
+                match intervention {
+                    InterventionKind::None => {}
+                    InterventionKind::Slow => counts.slow += 1,
+                    InterventionKind::Stop => counts.stop += 1,
+                }
+            }
+            events.push(EventRecord {
+                t,
+                kind: EventKind::Intervention {
+                    intervention,
+                    reason: reason.clone(),
+                },
+            });
+            self.previous_intervention = (intervention, reason.clone());
+        }
+        // physics
+        let h = dt / f64::from(PHYSICS_SUBSTEPS);
+        let mut touched: Option<(Contact, Pose, f64)> = None;
+        for s in 1..=PHYSICS_SUBSTEPS {
+            let t_sub = t + h * f64::from(s);
+            let next = self.chair.predict(h);
+            let people = self.crowd.at(t_sub);
+            match contact(&self.map, &self.config.robot.footprint, &next.pose, &people) {
+                Some(what) => {
+                    self.chair.stop_at_contact();
+                    if touched.is_none() {
+                        touched = Some((what, self.chair.state().pose, t_sub));
+                    }
+                }
+                None => {
+                    self.stats.distance_m += next.pose.distance_to(&self.chair.state().pose);
+                    self.chair.commit(next);
+                }
+            }
+        }
+        let collision = touched.is_some();
+        if let Some((what, pose, t_hit)) = touched {
+            self.stats.collision_ticks += 1;
+            if !self.in_contact {
+                self.stats.collisions += 1;
+                events.push(EventRecord {
+                    t: t_hit,
+                    kind: EventKind::Collision {
+                        pose: pose_array(&pose),
+                        obstacle: what.as_str().into(),
+                    },
+                });
+            }
+        }
+        self.in_contact = collision;
+
+        self.stats.min_clearance_m = self.stats.min_clearance_m.min(clearance_now_m);
+
+        self.tick_index += 1;
+        let t_next = self.time_s();
+        if let Some(success) = &self.scenario.success {
+            let pose = self.chair.state().pose;
+            let position_ok = pose.distance_to(&success.pose) <= success.position_tolerance_m;
+            let heading_ok =
+                angle_diff(pose.theta, success.pose.theta).abs() <= success.heading_tolerance_rad;
+            if position_ok && heading_ok {
+                self.outcome = Some(Outcome::Success);
+                events.push(EventRecord {
+                    t: t_next,
+                    kind: EventKind::Success {
+                        goal: success.goal.clone(),
+                    },
+                });
+            }
+        }
+        if self.outcome.is_none() && t_next >= self.scenario.duration_s - 1e-9 {
+            self.outcome = Some(Outcome::Duration);
+        }
+        if let Some(outcome) = self.outcome {
+            let final_clearance = self.clearance_m();
+            self.stats.min_clearance_m = self.stats.min_clearance_m.min(final_clearance);
+            events.push(EventRecord {
+                t: t_next,
+                kind: EventKind::End {
+                    reason: outcome.as_str().into(),
+                },
+            });
+        }
+
+        let record = TickRecord {
+            t,
+            tick: out.tick,
+            mode: self.scenario.mode.as_str().into(),
+            pose: pose_array(&state.pose),
+            velocity: state.velocity.as_array(),
+            joystick: out.joystick.as_array(),
+            cmd_user: out.cmd_user.as_array(),
+            cmd_assisted: out.cmd_assisted.as_array(),
+            cmd_safe: out.cmd_safe.as_array(),
+            belief: BTreeMap::new(),
+            intervention,
+            reason,
+            collision,
+            clearance_m: clearance_now_m,
+            safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
+            collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
+        };
+        TickOutput { record, events }
+    }
+
+    /// The summary of the run so far.
+    pub fn summary(&self) -> SummaryRecord {
+        let state = self.chair.state();
+        SummaryRecord {
+            summary: Summary {
+                scenario: self.scenario.name.clone(),
+                seed: self.scenario.seed,
+                mode: self.scenario.mode.as_str().into(),
+                success: self.outcome == Some(Outcome::Success),
+                outcome: self.outcome.map_or("running", Outcome::as_str).to_string(),
+                time_s: self.time_s(),
+                ticks: self.tick_index,
+                collisions: self.stats.collisions,
+                collision_ticks: self.stats.collision_ticks,
+                min_clearance_m: self.stats.min_clearance_m,
+                interventions: self.stats.interventions,
+                distance_m: self.stats.distance_m,
+                final_pose: pose_array(&state.pose),
+                final_velocity: state.velocity.as_array(),
+                final_clearance_m: self.clearance_m(),
+            },
+        }
+    }
+
+    /// Runs until `duration_s` or success, writing every line to `recorder`: the start event,
+    /// each tick followed by its events, and the summary last.
+    pub fn run(&mut self, recorder: &mut dyn Recorder) -> std::io::Result<SummaryRecord> {
+        recorder.event(&self.start_event())?;
+        while !self.is_finished() {
+            let out = self.step();
+            recorder.tick(&out.record)?;
+            for event in &out.events {
+                recorder.event(event)?;
+            }
+        }
+        let summary = self.summary();
+        recorder.summary(&summary)?;
+        Ok(summary)
+    }
+}
+
+fn pose_array(pose: &Pose) -> [f64; 3] {
+    [pose.x, pose.y, pose.theta]
+}
+
+/// The controller's reason in its own snake_case vocabulary (its serde name).
+fn reason_name(reason: &impl serde::Serialize) -> Option<String> {
+    match serde_json::to_value(reason) {
+        Ok(serde_json::Value::String(name)) => Some(name),
+        Ok(other) => Some(other.to_string()),
+        Err(_) => None,
+    }
+}
+
+#[cfg(test)]
+mod tests;

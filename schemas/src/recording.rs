@@ -1,0 +1,278 @@
+//! The line-oriented JSON recording of a run (SPEC §17): one object per line, tick lines and
+//! event lines in time order, and a summary as the last line.
+//!
+//! Units: seconds, metres, radians; poses are `[x, y, theta]` in the map frame, commands and
+//! velocities `[v, w]` (m/s, rad/s), joystick axes `[forward, turn]` in [−1, 1].
+//!
+//! A tick line describes one control tick at time `t`: the state the controller saw (`pose`,
+//! `velocity`, `joystick`), what it decided (`cmd_*`, `intervention`, `reason`, `safe_pose`,
+//! `collision_pose`), the clearance at `pose`, and whether the chair made contact with an
+//! obstacle while it executed `cmd_safe` over the tick that followed (`collision`).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+/// How strongly the emergency layer or a fail-safe changed the command on a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterventionKind {
+    /// the command passed unchanged
+    #[default]
+    None,
+    /// the command was scaled down
+    Slow,
+    /// the command was replaced by zero
+    Stop,
+}
+
+/// One control tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TickRecord {
+    /// time of the tick on the (virtual) clock, s
+    pub t: f64,
+    /// tick number, counted by the controller from 1
+    pub tick: u64,
+    /// `manual` | `collaborative` | `autonomous`
+    pub mode: String,
+    /// the pose the controller saw, `[x, y, theta]`
+    pub pose: [f64; 3],
+    /// the velocity the controller saw, `[v, w]`
+    pub velocity: [f64; 2],
+    /// the joystick as the tick used it (zero when stale), `[forward, turn]`
+    pub joystick: [f64; 2],
+    /// `D(u)`, `[v, w]`
+    pub cmd_user: [f64; 2],
+    /// after the mode supervisor, `[v, w]`
+    pub cmd_assisted: [f64; 2],
+    /// sent to the motors, `[v, w]`
+    pub cmd_safe: [f64; 2],
+    /// per goal id: probability, or `null` when the goal is indeterminate
+    pub belief: BTreeMap<String, Option<f64>>,
+    pub intervention: InterventionKind,
+    /// why the command was changed (`null` when it was not), in the controller's vocabulary
+    pub reason: Option<String>,
+    /// the chair touched an obstacle while executing this tick's command
+    pub collision: bool,
+    /// gap between the unpadded footprint at `pose` and the nearest obstacle, m (capped; see
+    /// the simulator's docs)
+    pub clearance_m: f64,
+    /// the emergency layer's safe pose, when it found a collision on the commanded arc
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safe_pose: Option<[f64; 3]>,
+    /// the first forward-simulated pose in collision
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision_pose: Option<[f64; 3]>,
+}
+
+/// One event line: `{"t": s, "event": "<kind>", ...details}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    /// time of the event, s
+    pub t: f64,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+/// What happened; serialised as `"event": "<snake_case name>"` beside its fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum EventKind {
+    /// the run started
+    Start {
+        scenario: String,
+        seed: u64,
+        mode: String,
+    },
+    /// the intervention (kind or reason) changed from the previous tick
+    Intervention {
+        intervention: InterventionKind,
+        reason: Option<String>,
+    },
+    /// the chair came into contact with an obstacle (`map` or `pedestrian`)
+    Collision { pose: [f64; 3], obstacle: String },
+    /// a scripted fault began (`joystick_dropout` | `laser_dropout` | `laser_freeze`)
+    FaultStart { fault: String },
+    /// a scripted fault ended
+    FaultEnd { fault: String },
+    /// the success criterion was met
+    Success { goal: String },
+    /// the run ended (`success` | `duration`)
+    End { reason: String },
+}
+
+/// How often each intervention kind occurred.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InterventionCounts {
+    /// episodes: times the intervention switched to `slow`
+    pub slow: u64,
+    /// episodes: times the intervention switched to `stop`
+    pub stop: u64,
+    /// ticks with intervention `slow`
+    pub slow_ticks: u64,
+    /// ticks with intervention `stop`
+    pub stop_ticks: u64,
+}
+
+/// The outcome of a run and its metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {
+    pub scenario: String,
+    pub seed: u64,
+    pub mode: String,
+    /// the success criterion was met (always `false` without one)
+    pub success: bool,
+    /// `success` | `duration`
+    pub outcome: String,
+    /// simulated time when the run ended, s
+    pub time_s: f64,
+    pub ticks: u64,
+    /// contact episodes (a contact lasting several ticks counts once)
+    pub collisions: u64,
+    /// ticks with a contact
+    pub collision_ticks: u64,
+    /// smallest clearance over the run, m
+    pub min_clearance_m: f64,
+    pub interventions: InterventionCounts,
+    /// path length driven by the axle centre, m
+    pub distance_m: f64,
+    /// pose and velocity at the end of the run
+    pub final_pose: [f64; 3],
+    pub final_velocity: [f64; 2],
+    /// clearance at `final_pose`, m
+    pub final_clearance_m: f64,
+}
+
+/// The last line of a recording: `{"summary": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SummaryRecord {
+    pub summary: Summary,
+}
+
+/// Any line of a recording, for readers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RecordLine {
+    Summary(SummaryRecord),
+    Event(EventRecord),
+    Tick(Box<TickRecord>),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tick() -> TickRecord {
+        TickRecord {
+            t: 0.02,
+            tick: 2,
+            mode: "manual".into(),
+            pose: [1.0, 2.0, 0.5],
+            velocity: [0.1, 0.0],
+            joystick: [1.0, 0.0],
+            cmd_user: [1.0, 0.0],
+            cmd_assisted: [1.0, 0.0],
+            cmd_safe: [0.5, 0.0],
+            belief: BTreeMap::new(),
+            intervention: InterventionKind::Slow,
+            reason: Some("obstacle_ahead".into()),
+            collision: false,
+            clearance_m: 0.8,
+            safe_pose: Some([2.0, 2.0, 0.5]),
+            collision_pose: None,
+        }
+    }
+
+    #[test]
+    fn tick_line_has_the_spec_fields() {
+        let json = serde_json::to_value(tick()).expect("serialises");
+        let keys: Vec<&str> = json
+            .as_object()
+            .expect("object")
+            .keys()
+            .map(String::as_str)
+            .collect();
+        for key in [
+            "t",
+            "tick",
+            "mode",
+            "pose",
+            "velocity",
+            "joystick",
+            "cmd_user",
+            "cmd_assisted",
+            "cmd_safe",
+            "belief",
+            "intervention",
+            "reason",
+            "collision",
+            "clearance_m",
+            "safe_pose",
+        ] {
+            assert!(keys.contains(&key), "missing {key} in {json}");
+        }
+        assert!(!keys.contains(&"collision_pose"));
+        assert_eq!(json["intervention"], "slow");
+        assert_eq!(json["belief"], serde_json::json!({}));
+    }
+
+    #[test]
+    fn event_line_is_flat() {
+        let e = EventRecord {
+            t: 1.5,
+            kind: EventKind::Intervention {
+                intervention: InterventionKind::Stop,
+                reason: Some("cannot_stop_in_time".into()),
+            },
+        };
+        let text = serde_json::to_string(&e).expect("serialises");
+        assert_eq!(
+            text,
+            r#"{"t":1.5,"event":"intervention","intervention":"stop","reason":"cannot_stop_in_time"}"#
+        );
+        let back: EventRecord = serde_json::from_str(&text).expect("parses");
+        assert_eq!(back, e);
+    }
+
+    #[test]
+    fn every_line_kind_reads_back() {
+        let summary = SummaryRecord {
+            summary: Summary {
+                scenario: "s".into(),
+                seed: 1,
+                mode: "manual".into(),
+                success: true,
+                outcome: "success".into(),
+                time_s: 3.0,
+                ticks: 150,
+                collisions: 0,
+                collision_ticks: 0,
+                min_clearance_m: 0.1,
+                interventions: InterventionCounts::default(),
+                distance_m: 2.0,
+                final_pose: [0.0; 3],
+                final_velocity: [0.0; 2],
+                final_clearance_m: 0.2,
+            },
+        };
+        let lines = [
+            RecordLine::Tick(Box::new(tick())),
+            RecordLine::Event(EventRecord {
+                t: 0.0,
+                kind: EventKind::FaultStart {
+                    fault: "laser_freeze".into(),
+                },
+            }),
+            RecordLine::Summary(summary),
+        ];
+        for line in lines {
+            let text = serde_json::to_string(&line).expect("serialises");
+            let back: RecordLine = serde_json::from_str(&text).expect("parses");
+            assert_eq!(back, line, "{text}");
+        }
+    }
+}
