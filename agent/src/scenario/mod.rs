@@ -204,8 +204,17 @@ impl Scenario {
         Self::from_toml(&text, file)
     }
 
-    /// Parses scenario text; `file` names it in errors and anchors relative paths.
+    /// Parses, validates and checks support for scenario text; `file` names it in errors and
+    /// anchors relative paths.
     pub fn from_toml(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        let scenario = Self::parse(text, file)?;
+        support::ensure_supported(&scenario)?;
+        Ok(scenario)
+    }
+
+    /// Parses and validates scenario text *without* [`support::ensure_supported`]: every key
+    /// is checked, including those of features not built yet.
+    pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
         let table = text
             .parse::<toml::Table>()
             .map_err(|e| ScenarioError::Syntax {
@@ -224,9 +233,7 @@ impl Scenario {
                 message: e.into_inner().to_string().trim_end().to_string(),
             }
         })?;
-        let scenario = validate(raw, file)?;
-        support::ensure_supported(&scenario)?;
-        Ok(scenario)
+        validate(raw, file)
     }
 
     /// An error about one of this scenario's keys.
