@@ -130,7 +130,8 @@ pub struct Summary {
     /// simulated time when the run ended, s
     pub time_s: f64,
     pub ticks: u64,
-    /// contact episodes (a contact lasting several ticks counts once)
+    /// contact episodes: contacts less than 1 s apart count once (a chair pressed against an
+    /// obstacle touches it on many ticks)
     pub collisions: u64,
     /// ticks with a contact
     pub collision_ticks: u64,

@@ -62,10 +62,11 @@ impl Laser {
                 let direction = Vector2::new(angle.cos(), angle.sin());
                 let mut hit = cast_ray(map, origin, angle, range_m);
                 for d in &near {
-                    if let Some(t) = ray_disc(origin, direction, d) {
-                        if t <= range_m && hit.is_none_or(|h| t < h) {
-                            hit = Some(t);
-                        }
+                    if let Some(t) = ray_disc(origin, direction, d)
+                        && t <= range_m
+                        && hit.is_none_or(|h| t < h)
+                    {
+                        hit = Some(t);
                     }
                 }
                 hit.unwrap_or(f64::INFINITY)

@@ -17,7 +17,8 @@
 //! 4. the controller steps; its `cmd_safe` goes to the chair's motors ([`chair`]);
 //! 5. physics advances the chair and the pedestrians over the tick in [`PHYSICS_SUBSTEPS`]
 //!    steps; a step that would make the unpadded footprint overlap an obstacle is not taken, the
-//!    chair stops dead and the tick records a collision ([`collision`]);
+//!    chair stops dead and the tick records a collision ([`collision`]); contacts less than
+//!    [`COLLISION_EPISODE_GAP_S`] apart are one collision (one event, one count);
 //! 6. success is checked at the new pose.
 //!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
@@ -62,6 +63,10 @@ use solid_map::SolidMap;
 /// Physics steps per control tick (2 at the default 50 Hz: 100 Hz physics, ≤ 1 cm per step at
 /// full speed, far below the 0.1 m walls, so nothing tunnels).
 pub const PHYSICS_SUBSTEPS: u32 = 2;
+
+/// A contact that follows the previous one within this time is the same collision (a chair
+/// pressed against a box slides along it, touching and freeing itself tick by tick), s.
+pub const COLLISION_EPISODE_GAP_S: f64 = 1.0;
 
 /// A scenario that cannot be simulated; names the file and the key.
 #[derive(Debug, Error)]
@@ -147,7 +152,8 @@ pub struct Simulator<C: ControlTick = Controller> {
     last_scan: Option<LaserScan>,
     frozen_scan: Option<LaserScan>,
     previous_intervention: (InterventionKind, Option<String>),
-    in_contact: bool,
+    /// time of the latest contact
+    last_contact_s: Option<f64>,
     stats: Stats,
     outcome: Option<Outcome>,
 }
@@ -231,7 +237,7 @@ impl<C: ControlTick> Simulator<C> {
             last_scan: None,
             frozen_scan: None,
             previous_intervention: (InterventionKind::None, None),
-            in_contact: false,
+            last_contact_s: None,
             stats: Stats {
                 min_clearance_m: collision::CLEARANCE_CAP_M,
                 ..Stats::default()
@@ -416,7 +422,11 @@ impl<C: ControlTick> Simulator<C> {
         let collision = touched.is_some();
         if let Some((what, pose, t_hit)) = touched {
             self.stats.collision_ticks += 1;
-            if !self.in_contact {
+            let same_episode = self
+                .last_contact_s
+                .is_some_and(|last| t_hit - last < COLLISION_EPISODE_GAP_S + 1e-9);
+            self.last_contact_s = Some(t_hit);
+            if !same_episode {
                 self.stats.collisions += 1;
                 events.push(EventRecord {
                     t: t_hit,
@@ -427,7 +437,6 @@ impl<C: ControlTick> Simulator<C> {
                 });
             }
         }
-        self.in_contact = collision;
 
         self.stats.min_clearance_m = self.stats.min_clearance_m.min(clearance_now_m);
 

@@ -37,10 +37,11 @@ pub struct Pedestrian {
 impl Pedestrian {
     pub fn new(spec: &PedestrianSpec) -> Self {
         let mut points = spec.path.clone();
-        if spec.looping && points.len() > 1 {
-            if let Some(&first) = points.first() {
-                points.push(first);
-            }
+        if spec.looping
+            && points.len() > 1
+            && let Some(&first) = points.first()
+        {
+            points.push(first);
         }
         let mut cumulative_m = Vec::with_capacity(points.len());
         let mut length = 0.0;

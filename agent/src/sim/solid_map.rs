@@ -34,7 +34,7 @@ impl SolidMap {
         let solid: Vec<bool> = grid
             .data
             .iter()
-            .map(|&v| v < 0 || v >= SOLID_THRESHOLD)
+            .map(|&v| !(0..SOLID_THRESHOLD).contains(&v))
             .collect();
         let buckets_x = geometry.width.div_ceil(BUCKET_CELLS).max(1);
         let buckets_y = geometry.height.div_ceil(BUCKET_CELLS).max(1);
@@ -128,11 +128,14 @@ impl SolidMap {
             return false;
         }
         let mut visit_bucket = |bx: i64, by: i64| {
-            if bx >= 0 && by >= 0 && bx < nx && by < ny {
-                if let Some(bucket) = self.buckets.get((by * nx + bx) as usize) {
-                    for &(ix, iy) in bucket {
-                        visit(ix, iy);
-                    }
+            if bx >= 0
+                && by >= 0
+                && bx < nx
+                && by < ny
+                && let Some(bucket) = self.buckets.get((by * nx + bx) as usize)
+            {
+                for &(ix, iy) in bucket {
+                    visit(ix, iy);
                 }
             }
         };

@@ -1,0 +1,177 @@
+//! End-to-end: the `wheelchair sim` command (SPEC §17).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn wheelchair(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelchair"))
+        .args(args)
+        .current_dir(repo_root())
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn sim_runs_the_demo_and_writes_a_recording() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out_path = dir.path().join("demo.jsonl");
+    let out = wheelchair(&[
+        "sim",
+        "--scenario",
+        "config/scenarios/demo.toml",
+        "--record",
+        out_path.to_str().expect("utf-8 path"),
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
+    for word in [
+        "outcome",
+        "collisions",
+        "interventions",
+        "clearance",
+        "config/agent.toml",
+    ] {
+        assert!(stdout.contains(word), "no `{word}` in\n{stdout}");
+    }
+    let recording = std::fs::read_to_string(&out_path).expect("recording");
+    let lines: Vec<serde_json::Value> = recording
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    assert_eq!(
+        lines.first().map(|l| l["event"].clone()),
+        Some("start".into())
+    );
+    let summary = &lines.last().expect("lines")["summary"];
+    assert_eq!(summary["scenario"], "demo");
+    assert!(summary["ticks"].as_u64().is_some_and(|n| n > 0));
+    let first_tick = lines
+        .iter()
+        .find(|l| l.get("tick").is_some())
+        .expect("tick");
+    for key in [
+        "t",
+        "tick",
+        "mode",
+        "pose",
+        "velocity",
+        "joystick",
+        "cmd_user",
+        "cmd_assisted",
+        "cmd_safe",
+        "belief",
+        "intervention",
+        "reason",
+        "collision",
+        "clearance_m",
+    ] {
+        assert!(
+            first_tick.get(key).is_some(),
+            "tick line lacks `{key}`: {first_tick}"
+        );
+    }
+}
+
+#[test]
+fn sim_with_the_same_scenario_writes_identical_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |name: &str| {
+        let path = dir.path().join(name);
+        let out = wheelchair(&[
+            "sim",
+            "--scenario",
+            "config/scenarios/emergency_6_pedestrian_crossing.toml",
+            "--record",
+            path.to_str().expect("utf-8 path"),
+        ]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        std::fs::read(path).expect("recording")
+    };
+    assert!(run("a.jsonl") == run("b.jsonl"));
+}
+
+#[test]
+fn a_bad_scenario_exits_non_zero_naming_file_and_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = dir.path().join("bad.toml");
+    let demo =
+        std::fs::read_to_string(repo_root().join("config/scenarios/demo.toml")).expect("demo");
+    std::fs::write(
+        &scenario,
+        demo.replace("speed_mps = 0.8", "speed_mps = 0.8\nmood = 1"),
+    )
+    .expect("write");
+    let record = dir.path().join("out.jsonl");
+    let out = wheelchair(&[
+        "sim",
+        "--scenario",
+        scenario.to_str().expect("utf-8"),
+        "--record",
+        record.to_str().expect("utf-8"),
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("bad.toml"), "{stderr}");
+    assert!(stderr.contains("`pedestrians[0].mood`"), "{stderr}");
+    assert!(stderr.contains("unknown field"), "{stderr}");
+
+    std::fs::write(
+        &scenario,
+        demo.replace("mode = \"manual\"", "mode = \"collaborative\""),
+    )
+    .expect("write");
+    let out = wheelchair(&[
+        "sim",
+        "--scenario",
+        scenario.to_str().expect("utf-8"),
+        "--record",
+        record.to_str().expect("utf-8"),
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("`mode`: mode `collaborative` arrives with goal prediction"),
+        "{stderr}"
+    );
+
+    let out = wheelchair(&[
+        "sim",
+        "--scenario",
+        "config/scenarios/nonexistent.toml",
+        "--record",
+        record.to_str().expect("utf-8"),
+    ]);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("nonexistent.toml: cannot read"));
+}
+
+#[test]
+fn a_bad_config_file_is_named() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = dir.path().join("agent.toml");
+    std::fs::write(&config, "[robot]\nmax_forward_speed_mps = 7.0\n").expect("write");
+    let record = dir.path().join("out.jsonl");
+    let out = wheelchair(&[
+        "sim",
+        "--scenario",
+        "config/scenarios/demo.toml",
+        "--record",
+        record.to_str().expect("utf-8"),
+        "--config",
+        config.to_str().expect("utf-8"),
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("agent.toml: `robot.max_forward_speed_mps`"),
+        "{stderr}"
+    );
+}
