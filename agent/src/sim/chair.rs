@@ -59,11 +59,7 @@ impl Chair {
         } else {
             0.0
         };
-        self.command = if v.is_finite() && w.is_finite() {
-            Twist::new(v, w)
-        } else {
-            Twist::ZERO
-        };
+        self.command = Twist::new(v, w);
     }
 
     /// The state after `dt_s` following the command, without committing it: each velocity

@@ -193,17 +193,27 @@ fn the_crossing_pedestrian_meets_an_unchecked_chair() {
     assert!(nearest < 0.6, "nearest return {nearest}");
 }
 
-/// SPEC §9 case 4 and 3 without the layer: the curved arc does reach the box, and the rotating
-/// corner does reach the wall.
+/// SPEC §9 cases 2–5 without the layer: each scenario's obstacle is really in the way (the
+/// wall ahead, the rotating corner, the box on the arc, the wall behind), and cases 7a/7b have
+/// nothing in the way.
 #[test]
-fn curved_arc_and_rotating_corner_reach_their_obstacles() {
+fn each_emergency_scenario_has_its_obstacle_in_the_way() {
     for name in [
-        "emergency_4_curved_arc.toml",
+        "emergency_2_cannot_stop.toml",
         "emergency_3_rotation_corner.toml",
+        "emergency_4_curved_arc.toml",
+        "emergency_5_reverse_wall.toml",
     ] {
         let mut sim = pass_through(name);
         run(&mut sim);
         assert_eq!(sim.summary().summary.collisions, 1, "{name}");
+    }
+    for name in ["emergency_7a_open_room.toml", "emergency_7b_corridor.toml"] {
+        let mut sim = pass_through(name);
+        run(&mut sim);
+        let s = &sim.summary().summary;
+        assert_eq!(s.collisions, 0, "{name}");
+        assert!(s.min_clearance_m > 0.6, "{name}: {}", s.min_clearance_m);
     }
     // the curved command is exactly (0.6, 0.4) through D(u)
     let mut sim = pass_through("emergency_4_curved_arc.toml");
