@@ -10,7 +10,7 @@ use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::kinematics::transition;
 
 /// Pose and velocity of the chair.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ChairState {
     pub pose: Pose,
     pub velocity: Twist,

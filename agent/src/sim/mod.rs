@@ -31,6 +31,7 @@ pub mod faults;
 pub mod laser;
 pub mod pedestrians;
 pub mod solid_map;
+pub mod user;
 
 use std::collections::BTreeMap;
 
@@ -197,12 +198,13 @@ impl<C: ControlTick> Simulator<C> {
             key: key.into(),
             message,
         };
-        let Some(driver) = Driver::from_spec(&scenario.driver) else {
-            return Err(invalid(
-                "driver.kind",
-                "this driver kind is not simulated yet".into(),
-            ));
+        let world = driver::DriverWorld {
+            grid: &grid,
+            goals: &scenario.goals,
+            config: &config,
         };
+        let driver =
+            Driver::from_spec(&scenario.driver, &world).map_err(|e| invalid("driver", e))?;
         let map = SolidMap::new(&grid);
         let crowd = Crowd::new(&scenario.pedestrians);
         let start = scenario.chair;
@@ -326,7 +328,7 @@ impl<C: ControlTick> Simulator<C> {
         }
 
         // sensors
-        let axes = self.driver.axes_at(t, &mut self.rng);
+        let axes = self.driver.axes_at(t, &self.chair.state(), &mut self.rng);
         if self.faults.joystick_delivered() {
             self.last_joystick = Some(JoystickSample { stamp_s: t, axes });
         }
