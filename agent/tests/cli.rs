@@ -123,9 +123,14 @@ fn a_bad_scenario_exits_non_zero_naming_file_and_key() {
     assert!(stderr.contains("`pedestrians[0].mood`"), "{stderr}");
     assert!(stderr.contains("unknown field"), "{stderr}");
 
+    // a goal inside the desk: the controller refuses it and the error names the key
+    let goal_line = demo
+        .lines()
+        .find(|l| l.trim_start().starts_with("pose = "))
+        .expect("demo has a goal pose");
     std::fs::write(
         &scenario,
-        demo.replace("mode = \"manual\"", "mode = \"collaborative\""),
+        demo.replace(goal_line, "pose = [0.02, 0.02, 0.0]"),
     )
     .expect("write");
     let out = wheelchair(&[
@@ -138,7 +143,7 @@ fn a_bad_scenario_exits_non_zero_naming_file_and_key() {
     assert!(!out.status.success());
     let stderr = text(&out.stderr);
     assert!(
-        stderr.contains("`mode`: mode `collaborative` arrives with goal prediction"),
+        stderr.contains("`goals[0].pose`") && stderr.contains("inside an obstacle"),
         "{stderr}"
     );
 

@@ -89,7 +89,28 @@ pub enum EventKind {
     Intervention {
         intervention: InterventionKind,
         reason: Option<String>,
+        /// the reason in plain words
+        message: String,
     },
+    /// a watchdog changed state (`fresh` | `stale` | `lost`)
+    Watchdog { joystick: String, laser: String },
+    /// the mode changed (`cause`: `request` | `take_over` | `stop` | `goal_lost`)
+    ModeChanged {
+        from: String,
+        to: String,
+        goal: Option<String>,
+        cause: String,
+    },
+    /// a goal was added, moved or removed (`op`: `add` | `move` | `remove`)
+    GoalsChanged { op: String, id: String },
+    /// the chair reached a goal
+    GoalReached { id: String },
+    /// a goal cannot be reached from where the chair is: it has no belief mass
+    GoalIndeterminate { id: String },
+    /// an indeterminate goal can be reached again
+    GoalReachable { id: String },
+    /// a request was refused and changed nothing
+    RequestRejected { request: String, error: String },
     /// the chair came into contact with an obstacle (`map` or `pedestrian`)
     Collision { pose: [f64; 3], obstacle: String },
     /// a scripted fault began (`joystick_dropout` | `laser_dropout` | `laser_freeze`)
@@ -228,12 +249,13 @@ mod tests {
             kind: EventKind::Intervention {
                 intervention: InterventionKind::Stop,
                 reason: Some("cannot_stop_in_time".into()),
+                message: "full brake".into(),
             },
         };
         let text = serde_json::to_string(&e).expect("serialises");
         assert_eq!(
             text,
-            r#"{"t":1.5,"event":"intervention","intervention":"stop","reason":"cannot_stop_in_time"}"#
+            r#"{"t":1.5,"event":"intervention","intervention":"stop","reason":"cannot_stop_in_time","message":"full brake"}"#
         );
         let back: EventRecord = serde_json::from_str(&text).expect("parses");
         assert_eq!(back, e);

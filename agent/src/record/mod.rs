@@ -1,5 +1,6 @@
 //! Recordings of runs: where tick, event and summary lines go.
 
+pub mod events;
 pub mod jsonl;
 
 use std::io;

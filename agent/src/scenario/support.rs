@@ -4,21 +4,11 @@
 use super::{DriverSpec, Mode, Scenario, ScenarioError};
 
 /// Refuses what is not supported yet, naming the key:
-/// - `mode` other than `manual` (collaborative and autonomous arrive with goal prediction and
-///   the planner);
+/// - `mode = "autonomous"` without goals;
 /// - `driver.kind = "simulated"` (the simulated user model arrives with the WST battery).
 pub fn ensure_supported(scenario: &Scenario) -> Result<(), ScenarioError> {
-    match scenario.mode {
-        Mode::Manual => {}
-        Mode::Collaborative | Mode::Autonomous => {
-            return Err(scenario.invalid(
-                "mode",
-                format!(
-                    "mode `{}` arrives with goal prediction; only `manual` is supported yet",
-                    scenario.mode.as_str()
-                ),
-            ));
-        }
+    if scenario.mode == Mode::Autonomous && scenario.goals.is_empty() {
+        return Err(scenario.invalid("mode", "mode `autonomous` needs at least one `[[goals]]`"));
     }
     if let DriverSpec::Simulated(_) = scenario.driver {
         return Err(scenario.invalid(

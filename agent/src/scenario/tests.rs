@@ -375,15 +375,12 @@ fn syntax_errors_name_the_file() {
 
 #[test]
 fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
-    assert_names(
-        &error(&edited("mode = \"manual\"", "mode = \"collaborative\"")),
-        "mode",
-        "mode `collaborative` arrives with goal prediction; only `manual` is supported yet",
-    );
-    assert_names(
-        &error(&edited("mode = \"manual\"", "mode = \"autonomous\"")),
-        "mode",
-        "mode `autonomous` arrives with goal prediction",
+    let collaborative = edited("mode = \"manual\"", "mode = \"collaborative\"");
+    assert_eq!(
+        Scenario::from_toml(&collaborative, Path::new(FILE))
+            .expect("collaborative runs")
+            .mode,
+        Mode::Collaborative
     );
     let simulated = edited(
         "kind = \"script\"\nscript = [{ t = 0.0, forward = 1.0, turn = 0.0 }, { t = 6.0, forward = 0.0, turn = -0.5 }]",

@@ -33,18 +33,15 @@ pub mod pedestrians;
 pub mod solid_map;
 pub mod user;
 
-use std::collections::BTreeMap;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{Controller, Inputs, JoystickSample, Outputs};
+use wheelchair_core::controller::{Controller, Inputs, JoystickSample, ModeRequest, Outputs};
 use wheelchair_core::geometry::{Pose, angle_diff};
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
-use wheelchair_core::safety::emergency::Intervention;
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, Summary, SummaryRecord,
@@ -52,7 +49,8 @@ use wheelchair_schemas::{
 };
 
 use crate::record::Recorder;
-use crate::scenario::{MapSource, Scenario};
+use crate::record::events::{event_kind, intervention_kind, serde_name};
+use crate::scenario::{MapSource, Mode as ScenarioMode, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
 use driver::Driver;
@@ -126,11 +124,27 @@ struct Stats {
 /// may put a stand-in behind the same call.
 pub trait ControlTick {
     fn step(&mut self, inputs: &Inputs) -> Outputs;
+
+    /// Work that runs beside the tick (the cost-to-go fields), given the time.
+    fn plan(&mut self, now_s: f64) {
+        let _ = now_s;
+    }
 }
 
 impl ControlTick for Controller {
     fn step(&mut self, inputs: &Inputs) -> Outputs {
         Controller::step(self, inputs)
+    }
+
+    /// Recomputes the fields when the controller asks for it, between two ticks. On the robot
+    /// this runs on a planning thread while ticks go on; here it runs to completion before the
+    /// next tick, which keeps a run deterministic (the tick itself never waits for it either
+    /// way).
+    fn plan(&mut self, now_s: f64) {
+        if let Some(request) = self.planning_request(now_s) {
+            let planned = request.run();
+            self.install_fields(planned);
+        }
     }
 }
 
@@ -152,7 +166,7 @@ pub struct Simulator<C: ControlTick = Controller> {
     last_joystick: Option<JoystickSample>,
     last_scan: Option<LaserScan>,
     frozen_scan: Option<LaserScan>,
-    previous_intervention: (InterventionKind, Option<String>),
+    previous_intervention: InterventionKind,
     /// time of the latest contact
     last_contact_s: Option<f64>,
     stats: Stats,
@@ -180,7 +194,27 @@ impl Simulator<Controller> {
         config: Config,
         grid: OccupancyGrid,
     ) -> Result<Self, SimError> {
-        let controller = Controller::new(config.clone(), &grid);
+        let mut controller = Controller::new(config.clone(), &grid);
+        let invalid = |key: String, message: String| SimError::Invalid {
+            file: scenario.file.clone(),
+            key,
+            message,
+        };
+        for (i, goal) in scenario.goals.iter().enumerate() {
+            controller
+                .add_goal(&goal.id, goal.pose)
+                .map_err(|e| invalid(format!("goals[{i}].pose"), e.to_string()))?;
+        }
+        let request = match scenario.mode {
+            ScenarioMode::Manual => ModeRequest::Manual,
+            ScenarioMode::Collaborative => ModeRequest::Collaborative,
+            ScenarioMode::Autonomous => ModeRequest::Autonomous {
+                goal: scenario.autonomous_goal.clone(),
+            },
+        };
+        controller
+            .set_mode(request)
+            .map_err(|e| invalid("mode".into(), e.to_string()))?;
         Simulator::with_controller(scenario, config, grid, controller)
     }
 }
@@ -238,7 +272,7 @@ impl<C: ControlTick> Simulator<C> {
             last_joystick: None,
             last_scan: None,
             frozen_scan: None,
-            previous_intervention: (InterventionKind::None, None),
+            previous_intervention: InterventionKind::None,
             last_contact_s: None,
             stats: Stats {
                 min_clearance_m: collision::CLEARANCE_CAP_M,
@@ -368,39 +402,31 @@ impl<C: ControlTick> Simulator<C> {
             pose: state.pose,
             velocity: state.velocity,
         };
+        self.controller.plan(t);
         let out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
 
-        // intervention bookkeeping
-        let intervention = match out.intervention {
-            Intervention::None => InterventionKind::None,
-            Intervention::Slow => InterventionKind::Slow,
-            Intervention::Stop => InterventionKind::Stop,
-        };
-        let reason = out.emergency.reason.and_then(|r| reason_name(&r));
+        // intervention bookkeeping; the controller says when it changed
+        let intervention = intervention_kind(out.intervention);
+        let reason = out.reason.as_ref().map(serde_name);
         let counts = &mut self.stats.interventions;
         match intervention {
             InterventionKind::None => {}
             InterventionKind::Slow => counts.slow_ticks += 1,
             InterventionKind::Stop => counts.stop_ticks += 1,
         }
-        if (intervention, reason.clone()) != self.previous_intervention {
-            if intervention != self.previous_intervention.0 {
-                match intervention {
-                    InterventionKind::None => {}
-                    InterventionKind::Slow => counts.slow += 1,
-                    InterventionKind::Stop => counts.stop += 1,
-                }
+        if intervention != self.previous_intervention {
+            match intervention {
+                InterventionKind::None => {}
+                InterventionKind::Slow => counts.slow += 1,
+                InterventionKind::Stop => counts.stop += 1,
             }
-            events.push(EventRecord {
-                t,
-                kind: EventKind::Intervention {
-                    intervention,
-                    reason: reason.clone(),
-                },
-            });
-            self.previous_intervention = (intervention, reason.clone());
+            self.previous_intervention = intervention;
         }
+        events.extend(out.events.iter().map(|e| EventRecord {
+            t,
+            kind: event_kind(e),
+        }));
         // physics
         let h = dt / f64::from(PHYSICS_SUBSTEPS);
         let mut touched: Option<(Contact, Pose, f64)> = None;
@@ -476,14 +502,18 @@ impl<C: ControlTick> Simulator<C> {
         let record = TickRecord {
             t,
             tick: out.tick,
-            mode: self.scenario.mode.as_str().into(),
+            mode: out.mode.name().into(),
             pose: pose_array(&state.pose),
             velocity: state.velocity.as_array(),
             joystick: out.joystick.as_array(),
             cmd_user: out.cmd_user.as_array(),
             cmd_assisted: out.cmd_assisted.as_array(),
             cmd_safe: out.cmd_safe.as_array(),
-            belief: BTreeMap::new(),
+            belief: out
+                .belief
+                .iter()
+                .map(|g| (g.id.clone(), g.probability))
+                .collect(),
             intervention,
             reason,
             collision,
@@ -537,15 +567,6 @@ impl<C: ControlTick> Simulator<C> {
 
 fn pose_array(pose: &Pose) -> [f64; 3] {
     [pose.x, pose.y, pose.theta]
-}
-
-/// The controller's reason in its own snake_case vocabulary (its serde name).
-fn reason_name(reason: &impl serde::Serialize) -> Option<String> {
-    match serde_json::to_value(reason) {
-        Ok(serde_json::Value::String(name)) => Some(name),
-        Ok(other) => Some(other.to_string()),
-        Err(_) => None,
-    }
 }
 
 #[cfg(test)]

@@ -13,6 +13,8 @@ use wheelchair_schemas::{EventKind, RecordLine};
 use super::*;
 use crate::config_file::ConfigSource;
 use crate::record::{JsonlWriter, MemoryRecorder};
+use wheelchair_core::safety::failsafe::{JoystickHealth, LaserHealth, Watchdogs};
+use wheelchair_core::supervisor::Mode;
 
 /// What the stand-in saw on one tick.
 #[derive(Debug, Clone)]
@@ -66,10 +68,19 @@ impl ControlTick for PassThrough {
             cmd_assisted: cmd,
             cmd_safe: cmd,
             intervention: Intervention::None,
+            reason: None,
+            watchdogs: Watchdogs {
+                joystick: JoystickHealth::Fresh,
+                laser: LaserHealth::Fresh,
+            },
             emergency: EmergencyDecision {
                 command: cmd,
                 ..EmergencyDecision::default()
             },
+            mode: Mode::Manual,
+            belief: Vec::new(),
+            predicted_goal: None,
+            events: Vec::new(),
         }
     }
 }
