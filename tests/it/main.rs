@@ -1,1 +1,5 @@
-//! Integration tests, one binary with a module per concern.
+//! Integration tests, one binary with a module per concern (STYLE 14): closed-loop scenarios
+//! through the simulator with the real controller, asserting the SPEC's numbers.
+
+mod emergency;
+mod failsafe;
