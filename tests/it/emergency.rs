@@ -89,7 +89,12 @@ fn spec9_4_curved_command_brakes_on_its_arc() {
     // every command sent keeps the arc's curvature ω/v = 0.4/0.6 (the layer only scales it)
     for t in run.ticks.iter().filter(|t| t.cmd_safe[0] > 1e-9) {
         let curvature = t.cmd_safe[1] / t.cmd_safe[0];
-        assert!((curvature - 0.4 / 0.6).abs() < 1e-6, "t = {}: {:?}", t.t, t.cmd_safe);
+        assert!(
+            (curvature - 0.4 / 0.6).abs() < 1e-6,
+            "t = {}: {:?}",
+            t.t,
+            t.cmd_safe
+        );
     }
     // and it braked before the box (60° along the arc), not at the start
     assert!(run.last().pose[2] > 0.3, "heading {}", run.last().pose[2]);

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+mod emergency;
 mod maps;
 
 /// The real maps of `shared/maps` (see its SOURCES.md), which sits beside the repository:
