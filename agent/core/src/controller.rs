@@ -18,7 +18,8 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::assistance::{GoalTerm, Weights, best_command, candidates::dynamic_window};
+use crate::assistance::candidates::{Direction, dynamic_window};
+use crate::assistance::{GoalTerm, Weights, best_command};
 use crate::config::Config;
 use crate::costmap::footprint_cost::footprint_edge_cost_with_outside;
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, LayeredCostmap, NO_INFORMATION};
@@ -730,8 +731,9 @@ impl Controller {
         }
     }
 
-    /// The belief-weighted argmin over the dynamic window (SPEC §7). `autonomous` sets `λ = 0`
-    /// and offers no reversing. `None` when no listed goal has a field yet.
+    /// The belief-weighted argmin over the dynamic window (SPEC §7). Assistance never drives
+    /// against the user's direction of travel; `autonomous` sets `λ = 0` and never reverses.
+    /// `None` when no listed goal has a field yet.
     fn assist(
         &self,
         pose: &Pose,
@@ -781,7 +783,11 @@ impl Controller {
             &self.config.robot.limits,
             self.config.tick_s(),
             a.candidates_per_axis,
-            autonomous,
+            if autonomous {
+                Direction::Forward
+            } else {
+                Direction::of_user(user)
+            },
         );
         let master = self.costmap.master();
         let footprint = self.emergency.footprint();

@@ -7,6 +7,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, within};
+use std::f64::consts::FRAC_PI_2;
+
 use crate::geometry::{Pose, angle_diff};
 
 /// Who drives.
@@ -130,7 +132,7 @@ impl TakeOverDetector {
 
 /// When a goal counts as reached (SPEC §7): within tolerance, or at its closest approach within
 /// `closest_approach_m`; a reached goal takes part again once the chair is `rearm_distance_m`
-/// away from it.
+/// away from it and heading back toward it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReachRule {
     pub position_m: f64,
@@ -158,7 +160,13 @@ impl ReachTracker {
     pub fn update(&mut self, rule: &ReachRule, chair: &Pose, goal: &Pose) -> bool {
         let d = chair.distance_to(goal);
         if self.reached {
-            if d >= rule.rearm_distance_m {
+            // Back in play once the chair is far enough away *and* heads back toward it:
+            // a user who drives on past a goal is never pulled back to it (SPEC §7), even
+            // when it is the only goal.
+            let to_goal = goal.position() - chair.position();
+            let heading_back =
+                angle_diff(to_goal.y.atan2(to_goal.x), chair.theta).abs() < FRAC_PI_2;
+            if d >= rule.rearm_distance_m && heading_back {
                 *self = Self::default();
             }
             return false;
@@ -223,11 +231,13 @@ mod tests {
             }
         }
         assert_eq!(hits, 1);
-        // then re-armed only 1 m away
+        // then re-armed only 1 m away and heading back toward it
         assert!(t.is_reached());
         t.update(&rule(), &Pose::new(5.9, 0.0, 0.0), &goal);
         assert!(t.is_reached());
         t.update(&rule(), &Pose::new(6.1, 0.0, 0.0), &goal);
-        assert!(!t.is_reached());
+        assert!(t.is_reached(), "driving on, away from it");
+        t.update(&rule(), &Pose::new(6.1, 0.0, 3.0), &goal);
+        assert!(!t.is_reached(), "turned back toward it");
     }
 }

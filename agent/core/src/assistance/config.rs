@@ -35,7 +35,7 @@ pub struct RawAssistanceConfig {
 impl Default for RawAssistanceConfig {
     fn default() -> Self {
         Self {
-            lambda_v: 0.05,
+            lambda_v: 0.5,
             lambda_w: 0.01,
             clearance_weight: 0.05,
             clearance_horizon_s: 1.0,

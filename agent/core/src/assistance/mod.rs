@@ -122,8 +122,14 @@ mod tests {
             },
         ];
         let user = Twist::new(1.0, 0.0);
-        let cands =
-            candidates::dynamic_window(Twist::new(1.0, 0.0), user, &limits, 0.02, 11, false);
+        let cands = candidates::dynamic_window(
+            Twist::new(1.0, 0.0),
+            user,
+            &limits,
+            0.02,
+            11,
+            candidates::Direction::Any,
+        );
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
         assert!(
@@ -146,8 +152,14 @@ mod tests {
             candidates: &g,
         }];
         let user = Twist::new(1.0, 0.0);
-        let cands =
-            candidates::dynamic_window(Twist::new(1.0, 0.0), user, &limits, 0.02, 11, false);
+        let cands = candidates::dynamic_window(
+            Twist::new(1.0, 0.0),
+            user,
+            &limits,
+            0.02,
+            11,
+            candidates::Direction::Any,
+        );
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
         assert!(best.w_radps > 0.0, "{best:?}");
@@ -167,8 +179,14 @@ mod tests {
             candidates: &g,
         }];
         let user = Twist::new(1.0, 0.0);
-        let cands =
-            candidates::dynamic_window(Twist::new(1.0, 0.0), user, &limits, 0.02, 11, false);
+        let cands = candidates::dynamic_window(
+            Twist::new(1.0, 0.0),
+            user,
+            &limits,
+            0.02,
+            11,
+            candidates::Direction::Any,
+        );
         // an inflated band along and right of the straight path: 1 s ahead, only a left turn of
         // at least 0.02 rad/s (y ≈ ½·ω·1 m > 0.01 m) escapes it
         let cost = |q: &Pose| if q.y < 0.01 { 200 } else { 0 };
