@@ -18,7 +18,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::assistance::candidates::{Direction, dynamic_window};
+use crate::assistance::candidates::{SpeedRange, dynamic_window};
 use crate::assistance::{GoalTerm, Weights, best_command};
 use crate::config::Config;
 use crate::costmap::footprint_cost::footprint_edge_cost_with_outside;
@@ -212,6 +212,8 @@ pub struct Controller {
     mode: Mode,
     takeover: TakeOverDetector,
     last_belief_update_s: Option<f64>,
+    /// the previous tick's `cmd_assisted`: the centre of assistance's dynamic window
+    last_assisted: Twist,
     pending_events: Vec<ControllerEvent>,
 }
 
@@ -245,6 +247,7 @@ impl Controller {
             mode: Mode::Manual,
             takeover: TakeOverDetector::default(),
             last_belief_update_s: None,
+            last_assisted: Twist::ZERO,
             pending_events: Vec::new(),
         }
     }
@@ -524,6 +527,7 @@ impl Controller {
         } else {
             Twist::ZERO
         };
+        self.last_assisted = cmd_assisted;
 
         let limit = watchdogs.speed_limit(&self.config.failsafe);
         let (limited, failsafe_intervention) = limit.apply(cmd_assisted);
@@ -704,7 +708,7 @@ impl Controller {
                     .filter(|&i| !self.reach[i].is_reached())
                     .filter_map(|i| self.belief.probability(i).map(|p| (i, p)))
                     .collect();
-                self.assist(pose, velocity, cmd_user, &terms, false)
+                self.assist(pose, cmd_user, &terms, false)
                     .unwrap_or(cmd_user)
             }
             Mode::Autonomous { goal } => {
@@ -716,10 +720,17 @@ impl Controller {
                     self.switch_mode(Mode::Stopped, ModeCause::GoalLost);
                     return self.braking_command(velocity);
                 }
-                if self.reach[i].is_reached() {
+                // The chair drives itself: done only within the tolerance (the closest-approach
+                // rule is for users who drive past a goal).
+                let goal_pose = self.goals.goals()[i].pose;
+                let a = &self.config.assistance;
+                let arrived = pose.distance_to(&goal_pose) <= a.reached_position_m
+                    && crate::geometry::angle_diff(goal_pose.theta, pose.theta).abs()
+                        <= a.reached_heading_rad;
+                if arrived {
                     return Twist::ZERO;
                 }
-                let Some(a) = self.assist(pose, velocity, Twist::ZERO, &[(i, 1.0)], true) else {
+                let Some(a) = self.assist(pose, Twist::ZERO, &[(i, 1.0)], true) else {
                     return Twist::ZERO;
                 };
                 // approach the goal at a speed it can always stop from gently
@@ -731,13 +742,16 @@ impl Controller {
         }
     }
 
-    /// The belief-weighted argmin over the dynamic window (SPEC §7). Assistance never drives
-    /// against the user's direction of travel; `autonomous` sets `λ = 0` and never reverses.
-    /// `None` when no listed goal has a field yet.
+    /// The belief-weighted argmin over the dynamic window around the previous assisted command
+    /// (SPEC §7: "current command ± acceleration limits × tick"; centring it on the measured
+    /// velocity instead would let `D(u)`, always a candidate, win by speed alone whenever the
+    /// emergency layer has slowed the chair, and assistance would stop steering around the
+    /// obstacle). Assistance never drives faster than the user or against the user's direction
+    /// of travel; `autonomous` sets `λ = 0` and may reverse to line up with its goal. `None` when no listed goal has a field
+    /// yet.
     fn assist(
         &self,
         pose: &Pose,
-        velocity: Twist,
         user: Twist,
         goals: &[(usize, f64)],
         autonomous: bool,
@@ -778,15 +792,15 @@ impl Controller {
             step_s: prediction.step_s,
         };
         let candidates = dynamic_window(
-            velocity,
+            self.last_assisted,
             user,
             &self.config.robot.limits,
             self.config.tick_s(),
             a.candidates_per_axis,
             if autonomous {
-                Direction::Forward
+                SpeedRange::full(&self.config.robot.limits)
             } else {
-                Direction::of_user(user)
+                SpeedRange::of_user(user)
             },
         );
         let master = self.costmap.master();

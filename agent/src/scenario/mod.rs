@@ -20,7 +20,7 @@ use wheelchair_core::map::world::{WorldError, WorldSpec};
 use wheelchair_core::sensing::joystick::Joystick;
 
 use crate::config_file::{self, ConfigFileError};
-use raw::{RawDriverKind, RawFaultKind, RawMode, RawScenario};
+use raw::{RawDriverKind, RawFaultKind, RawMode, RawRequestOp, RawScenario};
 
 /// A scenario that cannot be used; always names the file.
 #[derive(Debug, Error)]
@@ -162,6 +162,24 @@ impl Fault {
     }
 }
 
+/// What a timed request asks for (the scenario's stand-in for the `ctl/*` requests).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RequestAction {
+    Stop,
+    Mode { mode: Mode, goal: Option<String> },
+    AddGoal { id: String, pose: Pose },
+    MoveGoal { id: String, pose: Pose },
+    RemoveGoal { id: String },
+}
+
+/// `[[requests]]`: `action` is asked for at the first tick at or after `t_s`. A request the
+/// controller refuses is recorded as a `request_rejected` event, as on the robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    pub t_s: f64,
+    pub action: RequestAction,
+}
+
 /// `[success]`: the run succeeds when the chair is within both tolerances of the goal's pose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SuccessSpec {
@@ -189,6 +207,8 @@ pub struct Scenario {
     pub pedestrians: Vec<PedestrianSpec>,
     pub driver: DriverSpec,
     pub faults: Vec<Fault>,
+    /// in time order
+    pub requests: Vec<Request>,
     pub success: Option<SuccessSpec>,
     /// `[config]`: overrides of the agent configuration (keys already checked)
     pub config_overrides: toml::Table,
@@ -523,6 +543,90 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         });
     }
 
+    let mut requests = Vec::with_capacity(raw.requests.len());
+    for (i, r) in raw.requests.iter().enumerate() {
+        check(&format!("requests[{i}].t"), at_least(r.t, 0.0, "s"))?;
+        let key = |k: &str| format!("requests[{i}].{k}");
+        let needs = |k: &str, present: bool| -> Result<(), ScenarioError> {
+            if present {
+                Ok(())
+            } else {
+                Err(err(
+                    key(k),
+                    format!("`op = \"{}\"` needs `{k}`", op_name(r.op)),
+                ))
+            }
+        };
+        let unused = |k: &str, present: bool| -> Result<(), ScenarioError> {
+            if present {
+                Err(err(
+                    key(k),
+                    format!("not used by `op = \"{}\"`", op_name(r.op)),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let pose = r.pose.map(|p| Pose::new(p[0], p[1], p[2]));
+        let action = match r.op {
+            RawRequestOp::Stop => {
+                for (k, present) in [
+                    ("mode", r.mode.is_some()),
+                    ("goal", r.goal.is_some()),
+                    ("id", r.id.is_some()),
+                    ("pose", r.pose.is_some()),
+                ] {
+                    unused(k, present)?;
+                }
+                RequestAction::Stop
+            }
+            RawRequestOp::Mode => {
+                needs("mode", r.mode.is_some())?;
+                unused("id", r.id.is_some())?;
+                unused("pose", r.pose.is_some())?;
+                let mode = match r.mode {
+                    Some(RawMode::Collaborative) => Mode::Collaborative,
+                    Some(RawMode::Autonomous) => Mode::Autonomous,
+                    _ => Mode::Manual,
+                };
+                if mode != Mode::Autonomous {
+                    unused("goal", r.goal.is_some())?;
+                }
+                RequestAction::Mode {
+                    mode,
+                    goal: r.goal.clone(),
+                }
+            }
+            RawRequestOp::AddGoal | RawRequestOp::MoveGoal => {
+                needs("id", r.id.is_some())?;
+                needs("pose", r.pose.is_some())?;
+                unused("mode", r.mode.is_some())?;
+                unused("goal", r.goal.is_some())?;
+                let (id, pose) = (r.id.clone().unwrap_or_default(), pose.unwrap_or_default());
+                if r.op == RawRequestOp::AddGoal {
+                    RequestAction::AddGoal { id, pose }
+                } else {
+                    RequestAction::MoveGoal { id, pose }
+                }
+            }
+            RawRequestOp::RemoveGoal => {
+                needs("id", r.id.is_some())?;
+                for (k, present) in [
+                    ("mode", r.mode.is_some()),
+                    ("goal", r.goal.is_some()),
+                    ("pose", r.pose.is_some()),
+                ] {
+                    unused(k, present)?;
+                }
+                RequestAction::RemoveGoal {
+                    id: r.id.clone().unwrap_or_default(),
+                }
+            }
+        };
+        requests.push(Request { t_s: r.t, action });
+    }
+    requests.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+
     let success = match &raw.success {
         None => None,
         Some(s) => {
@@ -572,9 +676,20 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         pedestrians,
         driver,
         faults,
+        requests,
         success,
         config_overrides: raw.config,
     })
+}
+
+fn op_name(op: RawRequestOp) -> &'static str {
+    match op {
+        RawRequestOp::Stop => "stop",
+        RawRequestOp::Mode => "mode",
+        RawRequestOp::AddGoal => "add_goal",
+        RawRequestOp::MoveGoal => "move_goal",
+        RawRequestOp::RemoveGoal => "remove_goal",
+    }
 }
 
 #[cfg(test)]

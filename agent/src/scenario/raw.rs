@@ -29,6 +29,8 @@ pub struct RawScenario {
     pub driver: RawDriver,
     #[serde(default)]
     pub faults: Vec<RawFault>,
+    #[serde(default)]
+    pub requests: Vec<RawRequest>,
     pub success: Option<RawSuccess>,
     /// overrides of `config/agent.toml`, same layout (e.g. `[config.emergency]`)
     #[serde(default)]
@@ -133,6 +135,28 @@ pub struct RawFault {
     pub kind: RawFaultKind,
     pub from_s: f64,
     pub to_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawRequestOp {
+    Stop,
+    Mode,
+    AddGoal,
+    MoveGoal,
+    RemoveGoal,
+}
+
+/// `[[requests]]`: what a clinician or client asks for at `t` (the `ctl/*` requests).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRequest {
+    pub t: f64,
+    pub op: RawRequestOp,
+    pub mode: Option<RawMode>,
+    pub goal: Option<String>,
+    pub id: Option<String>,
+    pub pose: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -50,7 +50,7 @@ use wheelchair_schemas::{
 
 use crate::record::Recorder;
 use crate::record::events::{event_kind, intervention_kind, serde_name};
-use crate::scenario::{MapSource, Mode as ScenarioMode, Scenario};
+use crate::scenario::{MapSource, Mode as ScenarioMode, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
 use driver::Driver;
@@ -129,6 +129,11 @@ pub trait ControlTick {
     fn plan(&mut self, now_s: f64) {
         let _ = now_s;
     }
+
+    /// A client's request (the scenario's `[[requests]]`), between two ticks.
+    fn request(&mut self, action: &RequestAction) {
+        let _ = action;
+    }
 }
 
 impl ControlTick for Controller {
@@ -145,6 +150,36 @@ impl ControlTick for Controller {
             let planned = request.run();
             self.install_fields(planned);
         }
+    }
+
+    /// Refusals need no handling here: the controller records them as events.
+    fn request(&mut self, action: &RequestAction) {
+        let _refused = match action {
+            RequestAction::Stop => {
+                self.stop();
+                Ok(())
+            }
+            RequestAction::Mode { mode, goal } => self
+                .set_mode(mode_request(*mode, goal.clone()))
+                .map(drop)
+                .map_err(|e| e.to_string()),
+            RequestAction::AddGoal { id, pose } => {
+                self.add_goal(id, *pose).map_err(|e| e.to_string())
+            }
+            RequestAction::MoveGoal { id, pose } => {
+                self.move_goal(id, *pose).map_err(|e| e.to_string())
+            }
+            RequestAction::RemoveGoal { id } => self.remove_goal(id).map_err(|e| e.to_string()),
+        };
+    }
+}
+
+/// The controller's request for a scenario mode.
+fn mode_request(mode: ScenarioMode, goal: Option<String>) -> ModeRequest {
+    match mode {
+        ScenarioMode::Manual => ModeRequest::Manual,
+        ScenarioMode::Collaborative => ModeRequest::Collaborative,
+        ScenarioMode::Autonomous => ModeRequest::Autonomous { goal },
     }
 }
 
@@ -169,6 +204,8 @@ pub struct Simulator<C: ControlTick = Controller> {
     previous_intervention: InterventionKind,
     /// time of the latest contact
     last_contact_s: Option<f64>,
+    /// index of the next `[[requests]]` entry to apply
+    next_request: usize,
     stats: Stats,
     outcome: Option<Outcome>,
 }
@@ -205,15 +242,11 @@ impl Simulator<Controller> {
                 .add_goal(&goal.id, goal.pose)
                 .map_err(|e| invalid(format!("goals[{i}].pose"), e.to_string()))?;
         }
-        let request = match scenario.mode {
-            ScenarioMode::Manual => ModeRequest::Manual,
-            ScenarioMode::Collaborative => ModeRequest::Collaborative,
-            ScenarioMode::Autonomous => ModeRequest::Autonomous {
-                goal: scenario.autonomous_goal.clone(),
-            },
-        };
         controller
-            .set_mode(request)
+            .set_mode(mode_request(
+                scenario.mode,
+                scenario.autonomous_goal.clone(),
+            ))
             .map_err(|e| invalid("mode".into(), e.to_string()))?;
         Simulator::with_controller(scenario, config, grid, controller)
     }
@@ -274,6 +307,7 @@ impl<C: ControlTick> Simulator<C> {
             frozen_scan: None,
             previous_intervention: InterventionKind::None,
             last_contact_s: None,
+            next_request: 0,
             stats: Stats {
                 min_clearance_m: collision::CLEARANCE_CAP_M,
                 ..Stats::default()
@@ -402,6 +436,13 @@ impl<C: ControlTick> Simulator<C> {
             pose: state.pose,
             velocity: state.velocity,
         };
+        while let Some(request) = self.scenario.requests.get(self.next_request) {
+            if request.t_s > t + 1e-9 {
+                break;
+            }
+            self.controller.request(&request.action);
+            self.next_request += 1;
+        }
         self.controller.plan(t);
         let out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);

@@ -4,32 +4,35 @@
 use crate::config::Limits;
 use crate::geometry::Twist;
 
-/// Which way the candidates may drive.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Direction {
-    /// forward or backward
-    Any,
-    /// never backward (autonomous driving, or a user pushing forward)
-    Forward,
-    /// never forward (a user pulling back)
-    Backward,
+/// The linear speeds candidates may take, m/s: `lo ≤ v ≤ hi`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedRange {
+    pub lo_mps: f64,
+    pub hi_mps: f64,
 }
 
-impl Direction {
-    /// The direction a user's command allows: assistance never drives against the user.
+impl SpeedRange {
+    /// Anything within the speed limits (autonomous driving: it may back up to line up with
+    /// a goal; the emergency layer guards the rear as it does the front).
+    pub fn full(limits: &Limits) -> Self {
+        Self {
+            lo_mps: -limits.max_reverse_speed_mps,
+            hi_mps: limits.max_forward_speed_mps,
+        }
+    }
+
+    /// Between standstill and the user's own speed, in the user's direction: assistance may
+    /// steer and slow the chair, never drive it faster than or against the user.
     pub fn of_user(user: Twist) -> Self {
-        if user.v_mps > 0.0 {
-            Direction::Forward
-        } else if user.v_mps < 0.0 {
-            Direction::Backward
-        } else {
-            Direction::Any
+        Self {
+            lo_mps: user.v_mps.min(0.0),
+            hi_mps: user.v_mps.max(0.0),
         }
     }
 }
 
 /// `n × n` commands evenly spread over the velocities reachable within one tick of `current`
-/// (± the acceleration limits × `tick_s`, clipped to the speed limits and to `direction`),
+/// (± the acceleration limits × `tick_s`, clipped to the turn-rate limit and to `speeds`),
 /// followed by `user` and `(0, 0)`.
 pub fn dynamic_window(
     current: Twist,
@@ -37,16 +40,10 @@ pub fn dynamic_window(
     limits: &Limits,
     tick_s: f64,
     n: usize,
-    direction: Direction,
+    speeds: SpeedRange,
 ) -> Vec<Twist> {
-    let v_lo = match direction {
-        Direction::Forward => 0.0,
-        _ => -limits.max_reverse_speed_mps,
-    };
-    let v_hi = match direction {
-        Direction::Backward => 0.0,
-        _ => limits.max_forward_speed_mps,
-    };
+    let v_lo = speeds.lo_mps.max(-limits.max_reverse_speed_mps);
+    let v_hi = speeds.hi_mps.min(limits.max_forward_speed_mps);
     let span = |value: f64, reach: f64, lo: f64, hi: f64| -> (f64, f64) {
         ((value - reach).clamp(lo, hi), (value + reach).clamp(lo, hi))
     };
@@ -70,12 +67,7 @@ pub fn dynamic_window(
             out.push(Twist::new(at(va, vb, i), at(wa, wb, j)));
         }
     }
-    let user = match direction {
-        Direction::Forward if user.v_mps < 0.0 => Twist::new(0.0, user.w_radps),
-        Direction::Backward if user.v_mps > 0.0 => Twist::new(0.0, user.w_radps),
-        _ => user,
-    };
-    out.push(user);
+    out.push(Twist::new(user.v_mps.clamp(v_lo, v_hi), user.w_radps));
     out.push(Twist::ZERO);
     out
 }
@@ -107,38 +99,39 @@ mod tests {
     }
 
     #[test]
-    fn window_is_clipped_to_the_limits_and_to_the_direction() {
+    fn window_is_clipped_to_the_limits_and_to_the_speed_range() {
         let limits = Config::default().robot.limits;
         let reverse = Twist::new(-0.3, 0.0);
-        let c = dynamic_window(
-            Twist::new(1.0, 0.8),
-            reverse,
-            &limits,
-            0.02,
-            11,
-            Direction::Forward,
-        );
+        let full = SpeedRange::full(&limits);
+        let fast = dynamic_window(Twist::new(1.0, 0.8), reverse, &limits, 0.02, 11, full);
         assert!(
-            c.iter()
-                .all(|t| t.v_mps <= 1.0 && t.v_mps >= 0.0 && t.w_radps <= 0.8)
+            fast[..121]
+                .iter()
+                .all(|t| t.v_mps <= 1.0 && t.v_mps >= 0.98 && t.w_radps <= 0.8)
         );
-        let at_rest = dynamic_window(
-            Twist::ZERO,
-            Twist::ZERO,
-            &limits,
-            0.02,
-            11,
-            Direction::Forward,
-        );
-        assert!(at_rest.iter().all(|t| t.v_mps >= 0.0));
         let back = dynamic_window(
             Twist::ZERO,
             reverse,
             &limits,
             0.02,
             11,
-            Direction::of_user(reverse),
+            SpeedRange::of_user(reverse),
         );
         assert!(back.iter().all(|t| t.v_mps <= 0.0) && back.contains(&reverse));
+        // never faster than the user: a window above the user's speed collapses onto it
+        let slow_user = Twist::new(0.4, 0.0);
+        let capped = dynamic_window(
+            Twist::new(0.9, 0.0),
+            slow_user,
+            &limits,
+            0.02,
+            11,
+            SpeedRange::of_user(slow_user),
+        );
+        assert!(
+            capped
+                .iter()
+                .all(|t| t.v_mps <= 0.4 + 1e-12 && t.v_mps >= 0.0)
+        );
     }
 }

@@ -128,7 +128,10 @@ mod tests {
             &limits,
             0.02,
             11,
-            candidates::Direction::Any,
+            candidates::SpeedRange {
+                lo_mps: -0.5,
+                hi_mps: 1.0,
+            },
         );
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
@@ -158,7 +161,10 @@ mod tests {
             &limits,
             0.02,
             11,
-            candidates::Direction::Any,
+            candidates::SpeedRange {
+                lo_mps: -0.5,
+                hi_mps: 1.0,
+            },
         );
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
@@ -185,7 +191,10 @@ mod tests {
             &limits,
             0.02,
             11,
-            candidates::Direction::Any,
+            candidates::SpeedRange {
+                lo_mps: -0.5,
+                hi_mps: 1.0,
+            },
         );
         // an inflated band along and right of the straight path: 1 s ahead, only a left turn of
         // at least 0.02 rad/s (y ≈ ½·ω·1 m > 0.01 m) escapes it
