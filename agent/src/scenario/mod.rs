@@ -5,7 +5,7 @@
 //! Conventions: distances in metres, angles in radians, times in seconds; paths relative to the
 //! scenario file; joystick axes `forward`, `turn` in [−1, 1], `turn > 0` turns left.
 //!
-//! What parses but is not supported yet (modes other than `manual`, simulated drivers) is
+//! What parses but is not supported yet (autonomous mode without goals) is
 //! refused in one place, [`support::ensure_supported`].
 
 pub mod raw;
@@ -105,7 +105,7 @@ pub struct ScriptEntry {
     pub axes: Joystick,
 }
 
-/// `[driver] kind = "simulated"` (parsed and validated; not run yet).
+/// `[driver] kind = "simulated"`: the user model of `sim::user`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulatedDriverSpec {
     pub goal: String,

@@ -386,13 +386,8 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
         "kind = \"script\"\nscript = [{ t = 0.0, forward = 1.0, turn = 0.0 }, { t = 6.0, forward = 0.0, turn = -0.5 }]",
         "kind = \"simulated\"\ngoal = \"door\"\ntremor = 0.3\ndelay_s = 0.3\ninattention = 0.2",
     );
-    assert_names(
-        &error(&simulated),
-        "driver.kind",
-        "only `script` and `none`",
-    );
-    // …but its keys are parsed and validated
-    let s = Scenario::parse(&simulated, Path::new(FILE)).expect("valid keys");
+    // simulated drivers run (sim::user), and their keys are validated
+    let s = Scenario::from_toml(&simulated, Path::new(FILE)).expect("simulated runs");
     assert_eq!(
         s.driver,
         DriverSpec::Simulated(SimulatedDriverSpec {

@@ -1,0 +1,252 @@
+//! Goal-directed driving: what a user who knows the way means to do with the stick (SPEC §14).
+//!
+//! The user knows the map: at construction the static costmap of the grid is built (the
+//! configuration's costmap settings and the unpadded footprint, as the controller's) and the
+//! cost-to-go field of the user's goal on it. Each tick, from the pose the user perceives:
+//!
+//! 1. **Reached**: within [`STOP_RADIUS_M`] of the goal the stick is centred, and stays so
+//!    (the user is done) unless the chair is pushed more than [`RESUME_RADIUS_M`] away.
+//! 2. **Target**: the point [`LOOKAHEAD_M`] ahead along the goal's path
+//!    ([`CostField::lookahead_target`]), or the goal itself when the field has no path from
+//!    the pose (a pose inside the inflated band of a wall): straight at it. In the chair frame
+//!    it lies at `(x, y)`, at the bearing `φ = atan2(y, x)` and distance `ℓ`.
+//! 3. **Pure pursuit**: the arc through the target has curvature `κ = 2y/ℓ²`. The wanted
+//!    speed is `v = min(v_max · s_cruise · max(0, 1 − |φ|/φ_rotate), √(2·a·(d − r_stop)))`
+//!    (slower the more the target is off the nose, and a braking profile of the chair's own
+//!    deceleration `a` over the distance `d` left to the goal), at least [`CREEP_SPEED_MPS`]
+//!    while the target is ahead. **Braking is a release**, as in the logs' move-and-brake runs
+//!    (the stick goes from the plateau back to centre in a median 0.2 s): once the chair, at
+//!    the speed the user perceives, needs all the distance left to stop (`v²/2a ≥ d − r_stop`)
+//!    the user lets go of the stick and lets the chair brake, and pushes again only if it
+//!    stopped short. The wanted turn rate is `ω = κ·v`,
+//!    and at least `k·φ` in magnitude ([`HEADING_GAIN_PER_S`]) so that a slow chair still
+//!    turns. When the target is more than `φ_rotate` = [`ROTATE_IN_PLACE_RAD`] off the nose the
+//!    user rotates in place toward it (`v = 0`, `ω = ±s_rotate·ω_max`).
+//! 4. **Stick**: the user has learned the chair's mapping ([`manual_command`]): `(v, ω)` is
+//!    turned back into axes with the dead band added back radially, so that the chair does
+//!    what the user means.
+//!
+//! [`manual_command`]: wheelchair_core::sensing::joystick::manual_command
+
+use std::sync::Arc;
+
+use wheelchair_core::config::{Config, Limits};
+use wheelchair_core::costmap::layered::LayeredCostmap;
+use wheelchair_core::geometry::Pose;
+use wheelchair_core::planner::field::CostField;
+
+/// How far ahead along the path the user looks, m.
+pub const LOOKAHEAD_M: f64 = 1.0;
+/// The user is done within this distance of the goal, m.
+pub const STOP_RADIUS_M: f64 = 0.2;
+/// A done user drives again when the chair is pushed this far from the goal, m.
+pub const RESUME_RADIUS_M: f64 = 0.6;
+/// Share of full forward the user cruises at.
+pub const CRUISE_STICK: f64 = 1.0;
+/// Share of full turn the user rotates in place with.
+pub const ROTATE_STICK: f64 = 0.6;
+/// Beyond this bearing of the target the user rotates in place, rad (75°).
+pub const ROTATE_IN_PLACE_RAD: f64 = 75.0 * std::f64::consts::PI / 180.0;
+/// Slowest speed the user drives at while the target is ahead and the goal not reached, m/s.
+pub const CREEP_SPEED_MPS: f64 = 0.12;
+/// Least turn rate per radian of bearing, 1/s.
+pub const HEADING_GAIN_PER_S: f64 = 1.5;
+
+/// What the user means to do: the axes `[forward, turn]`.
+pub type Intent = [f64; 2];
+
+/// The goal, its field and the driving rule.
+#[derive(Debug, Clone)]
+pub struct Pursuit {
+    field: CostField,
+    limits: Limits,
+    dead_band: f64,
+    is_done: bool,
+}
+
+impl Pursuit {
+    /// Builds the static costmap of `grid` and the cost-to-go field of `goal` on it.
+    pub fn new(grid: &wheelchair_core::map::OccupancyGrid, goal: Pose, config: &Config) -> Self {
+        let costmap = LayeredCostmap::new(grid, &config.costmap, &config.robot.footprint);
+        let field = CostField::compute(Arc::new(costmap.master().clone()), goal, &config.planner);
+        Self {
+            field,
+            limits: config.robot.limits,
+            dead_band: config.joystick_dead_band,
+            is_done: false,
+        }
+    }
+
+    pub fn goal(&self) -> Pose {
+        self.field.goal()
+    }
+
+    /// Whether the user considers the goal reached.
+    pub fn is_done(&self) -> bool {
+        self.is_done
+    }
+
+    /// The intended axes from the pose the user perceives.
+    pub fn intent(&mut self, pose: &Pose, speed_mps: f64) -> Intent {
+        let goal = self.field.goal();
+        let to_goal_m = pose.distance_to(&goal);
+        if self.is_done && to_goal_m > RESUME_RADIUS_M {
+            self.is_done = false;
+        }
+        if self.is_done || to_goal_m <= STOP_RADIUS_M {
+            self.is_done = true;
+            return [0.0, 0.0];
+        }
+        let target = self
+            .field
+            .lookahead_target(pose, LOOKAHEAD_M)
+            .map_or(goal.position(), |t| t.position());
+        let remaining_m = self.field.value_at(pose.position());
+        let remaining_m = if remaining_m.is_finite() {
+            remaining_m
+        } else {
+            to_goal_m
+        };
+        let braking_m = speed_mps.max(0.0).powi(2) / (2.0 * self.limits.accel_limit_mps2);
+        if speed_mps > CREEP_SPEED_MPS && braking_m >= remaining_m - STOP_RADIUS_M {
+            return [0.0, 0.0];
+        }
+        let (v_mps, w_radps) = pure_pursuit(pose, target, remaining_m, &self.limits);
+        stick_for(v_mps, w_radps, &self.limits, self.dead_band)
+    }
+}
+
+/// The wanted `(v, ω)` toward a map-frame `target` from `pose`, with `remaining_m` left to the
+/// goal (step 3 of the module docs, without the release).
+pub fn pure_pursuit(
+    pose: &Pose,
+    target: nalgebra::Point2<f64>,
+    remaining_m: f64,
+    limits: &Limits,
+) -> (f64, f64) {
+    let in_chair = pose.point_in_chair(target);
+    let bearing_rad = in_chair.y.atan2(in_chair.x);
+    let distance_sq_m2 = in_chair.x * in_chair.x + in_chair.y * in_chair.y;
+    if bearing_rad.abs() > ROTATE_IN_PLACE_RAD || distance_sq_m2 <= 1e-12 {
+        let w = ROTATE_STICK * limits.max_turn_rate_radps * bearing_rad.signum();
+        return (0.0, w);
+    }
+    let v_max = limits.max_forward_speed_mps;
+    let braking_mps =
+        (2.0 * limits.accel_limit_mps2 * (remaining_m - STOP_RADIUS_M).max(0.0)).sqrt();
+    let v = (v_max * CRUISE_STICK * (1.0 - bearing_rad.abs() / ROTATE_IN_PLACE_RAD))
+        .min(braking_mps)
+        .max(CREEP_SPEED_MPS.min(v_max));
+    let curvature_per_m = 2.0 * in_chair.y / distance_sq_m2;
+    let w_pursuit = curvature_per_m * v;
+    let w_floor = HEADING_GAIN_PER_S * bearing_rad;
+    let w = if w_pursuit.abs() >= w_floor.abs() {
+        w_pursuit
+    } else {
+        w_floor
+    };
+    (
+        v,
+        w.clamp(-limits.max_turn_rate_radps, limits.max_turn_rate_radps),
+    )
+}
+
+/// The axes whose manual mapping is `(v, ω)` (clamped to the stick's range): the inverse of
+/// `manual_command`'s radial dead-band removal and scaling.
+pub fn stick_for(v_mps: f64, w_radps: f64, limits: &Limits, dead_band: f64) -> Intent {
+    let scale = |x: f64, max: f64| if max > 0.0 { x / max } else { 0.0 };
+    let forward = if v_mps >= 0.0 {
+        scale(v_mps, limits.max_forward_speed_mps)
+    } else {
+        scale(v_mps, limits.max_reverse_speed_mps)
+    };
+    let turn = scale(w_radps, limits.max_turn_rate_radps);
+    let (forward, turn) = (forward.clamp(-1.0, 1.0), turn.clamp(-1.0, 1.0));
+    let magnitude = forward.hypot(turn);
+    if magnitude <= 1e-9 {
+        return [0.0, 0.0];
+    }
+    let deflection = dead_band + (1.0 - dead_band) * magnitude;
+    let gain = deflection / magnitude;
+    [
+        (forward * gain).clamp(-1.0, 1.0),
+        (turn * gain).clamp(-1.0, 1.0),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point2;
+    use wheelchair_core::map::world::{WorldSpec, rasterize};
+    use wheelchair_core::sensing::joystick::{Joystick, manual_command};
+
+    fn open_world() -> wheelchair_core::map::OccupancyGrid {
+        let spec: WorldSpec =
+            toml::from_str("size_m = [12.0, 8.0]\nresolution_m = 0.05").expect("world spec");
+        rasterize(&spec).expect("world")
+    }
+
+    #[test]
+    fn a_point_on_the_left_turns_left_and_on_the_right_turns_right() {
+        let limits = Config::default().robot.limits;
+        let pose = Pose::new(1.0, 1.0, 0.0);
+        let (v, w) = pure_pursuit(&pose, Point2::new(2.0, 1.5), 5.0, &limits);
+        assert!(v > 0.0 && w > 0.0, "left: v {v}, w {w}");
+        let (v, w) = pure_pursuit(&pose, Point2::new(2.0, 0.5), 5.0, &limits);
+        assert!(v > 0.0 && w < 0.0, "right: v {v}, w {w}");
+        // straight ahead: straight on at cruise
+        let (v, w) = pure_pursuit(&pose, Point2::new(2.0, 1.0), 5.0, &limits);
+        assert!((v - limits.max_forward_speed_mps).abs() < 1e-9 && w.abs() < 1e-12);
+        // behind on the left: rotate in place to the left
+        let (v, w) = pure_pursuit(&pose, Point2::new(0.0, 1.2), 5.0, &limits);
+        assert!(v == 0.0 && w > 0.0, "behind: v {v}, w {w}");
+        // near the goal: slower
+        let (v, _) = pure_pursuit(&pose, Point2::new(1.5, 1.0), 0.3, &limits);
+        assert!((CREEP_SPEED_MPS..0.6).contains(&v), "near the goal: v {v}");
+    }
+
+    #[test]
+    fn the_stick_maps_back_to_the_wanted_command() {
+        let config = Config::default();
+        let limits = config.robot.limits;
+        for (v, w) in [
+            (0.5, 0.2),
+            (1.0, 0.0),
+            (0.0, -0.4),
+            (0.12, 0.05),
+            (-0.3, 0.1),
+        ] {
+            let [f, t] = stick_for(v, w, &limits, config.joystick_dead_band);
+            let cmd = manual_command(Joystick::new(f, t), config.joystick_dead_band, &limits);
+            assert!(
+                (cmd.v_mps - v).abs() < 1e-9 && (cmd.w_radps - w).abs() < 1e-9,
+                "({v}, {w}) -> stick ({f}, {t}) -> {cmd:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_user_steers_toward_a_goal_on_the_left_and_stops_at_it() {
+        let config = Config::default();
+        let grid = open_world();
+        let mut pursuit = Pursuit::new(&grid, Pose::new(6.0, 6.0, 0.0), &config);
+        let [f, t] = pursuit.intent(&Pose::new(5.0, 3.0, 0.0), 0.0);
+        assert!(t > 0.1 && f >= 0.0, "goal up-left: stick ({f}, {t})");
+        let north = Pose::new(6.0, 2.0, std::f64::consts::FRAC_PI_2);
+        let [f, t] = pursuit.intent(&north, 0.5);
+        assert!(f > 0.9 && t.abs() < 0.05, "goal straight ahead: ({f}, {t})");
+        // at 1 m/s, 0.6 m before the goal: the chair needs 0.5 m to stop, the user lets go
+        let close = Pose::new(6.0, 5.4, std::f64::consts::FRAC_PI_2);
+        assert_eq!(pursuit.intent(&close, 1.0), [0.0, 0.0]);
+        // stopped there, the user creeps on
+        let [f, _] = pursuit.intent(&close, 0.0);
+        assert!(f > 0.1, "stopped short: forward {f}");
+        assert!(!pursuit.is_done());
+        assert_eq!(pursuit.intent(&Pose::new(6.1, 5.9, 1.0), 0.0), [0.0, 0.0]);
+        assert!(pursuit.is_done());
+        // it stays done nearby, and drives again when pushed away
+        assert_eq!(pursuit.intent(&Pose::new(6.4, 6.0, 0.0), 0.0), [0.0, 0.0]);
+        assert_ne!(pursuit.intent(&Pose::new(4.0, 6.0, 0.0), 0.0), [0.0, 0.0]);
+    }
+}
