@@ -1,5 +1,8 @@
 //! Integration tests, one binary with a module per concern (STYLE 14): closed-loop scenarios
 //! through the simulator with the real controller, asserting the SPEC's numbers.
 
+mod assistance;
 mod emergency;
 mod failsafe;
+mod modes;
+mod prediction;

@@ -87,7 +87,10 @@ mod tests {
             &limits,
             0.02,
             11,
-            SpeedRange { lo_mps: -0.5, hi_mps: 1.0 },
+            SpeedRange {
+                lo_mps: -0.5,
+                hi_mps: 1.0,
+            },
         );
         assert_eq!(c.len(), 123);
         let v_min = c[..121].iter().map(|t| t.v_mps).fold(f64::MAX, f64::min);
