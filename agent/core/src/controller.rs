@@ -27,7 +27,7 @@ use crate::geometry::{Pose, Twist};
 use crate::goals::{GoalChange, GoalError, GoalSet};
 use crate::map::OccupancyGrid;
 use crate::planner::{CostField, FieldSet, GoalId, PlannerConfig};
-use crate::prediction::{Belief, GoalValue, evidence};
+use crate::prediction::{Belief, GoalValue, PredictionConfig, evidence};
 use crate::safety::collision::{LaserPoints, Obstacles};
 use crate::safety::emergency::{
     EmergencyDecision, EmergencyLayer, Intervention, InterventionReason,
@@ -183,6 +183,16 @@ impl PlanningRequest {
             ),
         }
     }
+}
+
+/// A goal as one tick sees it.
+#[derive(Debug, Clone, Copy)]
+enum GoalState<'f> {
+    /// no cost-to-go field for its current pose yet
+    Unplanned,
+    /// its field is infinite at the chair: indeterminate
+    Unreachable,
+    Reachable(GoalValue<'f, CostField>),
 }
 
 /// The onboard controller.
@@ -522,8 +532,20 @@ impl Controller {
         let pose = inputs.pose;
 
         let cmd_assisted = if odometry_is_valid {
-            self.update_goals(&pose, cmd_user, informative, now_s);
-            self.supervise(&pose, inputs.velocity, cmd_user, informative, now_s)
+            // Each goal is evaluated once per tick (its look-ahead target is the costly part);
+            // prediction and assistance share the result.
+            let fields = Arc::clone(&self.fields);
+            let prediction = self.config.prediction;
+            let states = self.goal_states(&fields, &prediction, &pose);
+            self.update_goals(&states, &pose, cmd_user, informative, now_s);
+            self.supervise(
+                &states,
+                &pose,
+                inputs.velocity,
+                cmd_user,
+                informative,
+                now_s,
+            )
         } else {
             Twist::ZERO
         };
@@ -616,26 +638,55 @@ impl Controller {
         }
     }
 
+    /// Each goal as this tick sees it, in goal-set order.
+    fn goal_states<'f>(
+        &self,
+        fields: &'f FieldSet,
+        prediction: &'f PredictionConfig,
+        pose: &Pose,
+    ) -> Vec<GoalState<'f>> {
+        self.goals
+            .goals()
+            .iter()
+            .zip(&self.goal_keys)
+            .map(|(goal, &key)| {
+                let Some(field) = fields.get(GoalId(key)).filter(|f| f.goal() == goal.pose) else {
+                    return GoalState::Unplanned;
+                };
+                match GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m) {
+                    Some(value) => GoalState::Reachable(value),
+                    None => GoalState::Unreachable,
+                }
+            })
+            .collect()
+    }
+
     /// Reachability, belief and reach tracking from this tick's pose and input.
-    fn update_goals(&mut self, pose: &Pose, cmd_user: Twist, informative: bool, now_s: f64) {
+    fn update_goals(
+        &mut self,
+        states: &[GoalState<'_>],
+        pose: &Pose,
+        cmd_user: Twist,
+        informative: bool,
+        now_s: f64,
+    ) {
         let n = self.goals.len();
-        let fields = Arc::clone(&self.fields);
-        let field_of = |i: usize| -> Option<&CostField> {
-            let key = *self.goal_keys.get(i)?;
-            let goal = self.goals.goals().get(i)?;
-            fields.get(GoalId(key)).filter(|f| f.goal() == goal.pose)
-        };
         let mut evidences = vec![None; n];
         let mut reachability = vec![true; n];
         let mut changes = Vec::new();
         let prediction = &self.config.prediction;
-        for (i, slot) in evidences.iter_mut().enumerate() {
-            let Some(field) = field_of(i) else {
-                reachability[i] = self.reachable[i] != Some(false);
-                continue;
+        for (i, state) in states.iter().enumerate() {
+            let is_reachable = match state {
+                GoalState::Unplanned => {
+                    reachability[i] = self.reachable[i] != Some(false);
+                    continue;
+                }
+                GoalState::Unreachable => false,
+                GoalState::Reachable(value) => {
+                    evidences[i] = evidence(&[*value], pose, cmd_user, prediction.step_s);
+                    true
+                }
             };
-            let value = GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m);
-            let is_reachable = value.is_some();
             reachability[i] = is_reachable;
             if self.reachable[i] != Some(is_reachable)
                 && (self.reachable[i].is_some() || !is_reachable)
@@ -643,9 +694,6 @@ impl Controller {
                 changes.push((i, is_reachable));
             }
             self.reachable[i] = Some(is_reachable);
-            if let Some(v) = value {
-                *slot = evidence(&[v], pose, cmd_user, prediction.step_s);
-            }
         }
         for (i, is_reachable) in changes {
             let id = self.goals.goals()[i].id.clone();
@@ -683,6 +731,7 @@ impl Controller {
     /// The supervisor: who drives, and the command before the safety layers.
     fn supervise(
         &mut self,
+        states: &[GoalState<'_>],
         pose: &Pose,
         velocity: Twist,
         cmd_user: Twist,
@@ -708,7 +757,7 @@ impl Controller {
                     .filter(|&i| !self.reach[i].is_reached())
                     .filter_map(|i| self.belief.probability(i).map(|p| (i, p)))
                     .collect();
-                self.assist(pose, cmd_user, &terms, false)
+                self.assist(states, pose, cmd_user, &terms, false)
                     .unwrap_or(cmd_user)
             }
             Mode::Autonomous { goal } => {
@@ -730,7 +779,7 @@ impl Controller {
                 if arrived {
                     return Twist::ZERO;
                 }
-                let Some(a) = self.assist(pose, Twist::ZERO, &[(i, 1.0)], true) else {
+                let Some(a) = self.assist(states, pose, Twist::ZERO, &[(i, 1.0)], true) else {
                     return Twist::ZERO;
                 };
                 // approach the goal at a speed it can always stop from gently
@@ -751,6 +800,7 @@ impl Controller {
     /// yet.
     fn assist(
         &self,
+        states: &[GoalState<'_>],
         pose: &Pose,
         user: Twist,
         goals: &[(usize, f64)],
@@ -760,10 +810,9 @@ impl Controller {
         let a = &self.config.assistance;
         let values: Vec<(f64, GoalValue<'_, CostField>)> = goals
             .iter()
-            .filter_map(|&(i, p)| {
-                let field = self.current_field(i)?;
-                GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m)
-                    .map(|v| (p, v))
+            .filter_map(|&(i, p)| match states.get(i) {
+                Some(GoalState::Reachable(v)) => Some((p, *v)),
+                _ => None,
             })
             .collect();
         if values.is_empty() {
@@ -805,7 +854,25 @@ impl Controller {
         );
         let master = self.costmap.master();
         let footprint = self.emergency.footprint();
-        let cost = |p: &Pose| footprint_edge_cost_with_outside(master, footprint, p, LETHAL);
+        // The window's candidates end up within a few centimetres of each other after
+        // `clearance_horizon_s`: their footprint costs are looked up once per cell and 2° of
+        // heading (the first candidate to land there is evaluated exactly).
+        let memo = std::cell::RefCell::new(Vec::<((i64, i64, i64), u8)>::with_capacity(16));
+        let resolution_m = master.geometry.resolution_m;
+        let cost = |p: &Pose| {
+            let key = (
+                (p.x / resolution_m).round() as i64,
+                (p.y / resolution_m).round() as i64,
+                (p.theta / 2f64.to_radians()).round() as i64,
+            );
+            let mut memo = memo.borrow_mut();
+            if let Some(&(_, c)) = memo.iter().find(|(k, _)| *k == key) {
+                return c;
+            }
+            let c = footprint_edge_cost_with_outside(master, footprint, p, LETHAL);
+            memo.push((key, c));
+            c
+        };
         best_command(pose, user, &terms, &candidates, &weights, cost).map(|(a, _)| a)
     }
 

@@ -40,7 +40,15 @@ impl GridGeometry {
 
     /// A map-frame point in continuous grid coordinates (cells, not metres).
     pub fn grid_coords(&self, point_in_world: Point2<f64>) -> (f64, f64) {
-        let local = self.origin.point_in_chair(point_in_world);
+        // Most maps have no origin yaw: skip the rotation (this runs in the tick's hot loops).
+        let local = if self.origin.theta == 0.0 {
+            Point2::new(
+                point_in_world.x - self.origin.x,
+                point_in_world.y - self.origin.y,
+            )
+        } else {
+            self.origin.point_in_chair(point_in_world)
+        };
         (local.x / self.resolution_m, local.y / self.resolution_m)
     }
 

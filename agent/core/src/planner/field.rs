@@ -20,6 +20,8 @@ use crate::prediction::goal_value::GoalField;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostWeights {
     table: [Option<f64>; 256],
+    /// the largest passable weight (read on every `value_at`, so kept, not recomputed)
+    max_weight: f64,
 }
 
 impl CostWeights {
@@ -32,7 +34,8 @@ impl CostWeights {
                 NO_INFORMATION => config.unknown_factor,
             };
         }
-        Self { table }
+        let max_weight = table.iter().flatten().fold(1.0, |a: f64, &b| a.max(b));
+        Self { table, max_weight }
     }
 
     /// The weight of a Nav2 cost, `None` if a cell of that cost is impassable.
@@ -42,7 +45,7 @@ impl CostWeights {
 
     /// The largest weight of a passable cost.
     pub fn max_weight(&self) -> f64 {
-        self.table.iter().flatten().fold(1.0, |a, &b| a.max(b))
+        self.max_weight
     }
 }
 
@@ -129,13 +132,16 @@ impl CostField {
     /// cell by more than one diagonal step could (they lie across an obstacle), are left out
     /// and the remaining weights renormalised.
     pub fn value_at(&self, point_in_world: Point2<f64>) -> f64 {
-        let own = self.cell_value_at(point_in_world);
+        let g = &self.costmap.geometry;
+        let (gx, gy) = g.grid_coords(point_in_world);
+        let own = match g.cell_of_grid_coords(gx, gy) {
+            Some((ix, iy)) => self.cell_value(ix, iy),
+            None => f64::INFINITY,
+        };
         if !own.is_finite() {
             return f64::INFINITY;
         }
-        let g = &self.costmap.geometry;
         let max_step = std::f64::consts::SQRT_2 * g.resolution_m * self.weights.max_weight();
-        let (gx, gy) = g.grid_coords(point_in_world);
         let (u, v) = (gx - 0.5, gy - 0.5);
         let (x0, y0) = (u.floor(), v.floor());
         let (fx, fy) = (u - x0, v - y0);
@@ -174,7 +180,7 @@ impl CostField {
     /// chair's position and ending at the goal's, smoothed when the config says so
     /// ([`path::smooth`]). `None` when the goal is unreachable from `pose`.
     pub fn path_from(&self, pose: &Pose) -> Option<GridPath> {
-        self.path_up_to(pose, f64::INFINITY)
+        self.path_up_to(pose, f64::INFINITY, self.config.smooth_paths)
     }
 
     /// The targets along [`Self::path_from`] every `target_spacing_m`, the last being the goal
@@ -190,20 +196,22 @@ impl CostField {
 
     /// The pose `distance_m` ahead of `pose` along its path to the goal, heading along the path;
     /// the goal pose itself when the path is shorter. Only the first `distance_m` or so of the
-    /// path is walked, so this is cheap enough to call per predicted action. `None` when the
-    /// goal is unreachable from `pose`.
+    /// path is walked, and it is not smoothed (prediction only needs the bearing of a point
+    /// about a metre ahead, which the grid path's zig-zag hardly moves; smoothing is the most
+    /// expensive part of a path), so this is cheap enough for every goal on every tick.
+    /// `None` when the goal is unreachable from `pose`.
     pub fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose> {
         let resolution_m = self.costmap.geometry.resolution_m;
         // a grid path is at most 8 % longer than the straight line it stands for
         let walk_m = 1.2 * distance_m.max(0.0) + 3.0 * resolution_m;
-        let path = self.path_up_to(pose, walk_m)?;
+        let path = self.path_up_to(pose, walk_m, false)?;
         if path.reaches_goal && path.length_m() <= distance_m {
             return Some(self.goal);
         }
         pose_along(&path.points, distance_m).or(Some(self.goal))
     }
 
-    fn path_up_to(&self, pose: &Pose, max_length_m: f64) -> Option<GridPath> {
+    fn path_up_to(&self, pose: &Pose, max_length_m: f64, smoothed: bool) -> Option<GridPath> {
         let costmap = &*self.costmap;
         let geometry = &costmap.geometry;
         let grid = search_grid(costmap);
@@ -232,7 +240,7 @@ impl CostField {
                 *last = goal;
             }
         }
-        if self.config.smooth_paths {
+        if smoothed {
             points = path::smooth(grid, &points, &weight);
         }
         let to_world = |(gx, gy): (f64, f64)| {

@@ -139,18 +139,24 @@ impl Belief {
         let keep = (-(elapsed_s / config.forgetting_half_life_s) * std::f64::consts::LN_2).exp();
         let prior = self.prior_log_probabilities();
         let scale = elapsed_s / config.step_s;
-        for i in 0..self.len() {
-            if !self.reachable[i] {
+        let goals = self
+            .log_b
+            .iter_mut()
+            .zip(&self.reachable)
+            .zip(&prior)
+            .enumerate();
+        for (i, ((log_b, &reachable), &prior)) in goals {
+            if !reachable {
                 continue;
             }
-            let mut l = prior[i] + (self.log_b[i] - prior[i]) * keep;
+            let mut l = prior + (*log_b - prior) * keep;
             if informative
                 && let Some(Some(e)) = evidence.get(i)
                 && e.is_finite()
             {
                 l += e * scale;
             }
-            self.log_b[i] = l;
+            *log_b = l;
         }
         self.normalize(Some(config));
     }
@@ -350,7 +356,7 @@ mod tests {
                     prop_assert!((live.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{p:?}");
                 }
                 if live.len() >= 2 {
-                    prop_assert!(live.iter().all(|&q| q <= 0.99 + 1e-9 && q >= 1e-3 - 1e-12), "{p:?}");
+                    prop_assert!(live.iter().all(|q| (1e-3 - 1e-12..=0.99 + 1e-9).contains(q)), "{p:?}");
                 }
                 for (i, r) in reachable.iter().enumerate() {
                     prop_assert_eq!(p[i].is_some(), *r);

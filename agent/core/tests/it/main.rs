@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 mod emergency;
 mod maps;
+mod planner;
 
 /// The real maps of `shared/maps` (see its SOURCES.md), which sits beside the repository:
 /// `<repo>/agent/core/../../../shared/maps`. `WHEELCHAIR_SHARED_MAPS` overrides the location
