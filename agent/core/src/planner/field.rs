@@ -196,15 +196,15 @@ impl CostField {
 
     /// The pose `distance_m` ahead of `pose` along its path to the goal, heading along the path;
     /// the goal pose itself when the path is shorter. Only the first `distance_m` or so of the
-    /// path is walked, and it is not smoothed (prediction only needs the bearing of a point
-    /// about a metre ahead, which the grid path's zig-zag hardly moves; smoothing is the most
-    /// expensive part of a path), so this is cheap enough for every goal on every tick.
-    /// `None` when the goal is unreachable from `pose`.
+    /// path is walked (and smoothed, when the config says so: an unsmoothed grid path's
+    /// zig-zag moves the target sideways by a cell and its bearing by a few degrees), so this
+    /// is cheap enough for every goal on every tick. `None` when the goal is unreachable from
+    /// `pose`.
     pub fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose> {
         let resolution_m = self.costmap.geometry.resolution_m;
         // a grid path is at most 8 % longer than the straight line it stands for
         let walk_m = 1.2 * distance_m.max(0.0) + 3.0 * resolution_m;
-        let path = self.path_up_to(pose, walk_m, false)?;
+        let path = self.path_up_to(pose, walk_m, self.config.smooth_paths)?;
         if path.reaches_goal && path.length_m() <= distance_m {
             return Some(self.goal);
         }
