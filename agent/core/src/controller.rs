@@ -452,13 +452,17 @@ impl Controller {
         self.mode = to;
     }
 
-    /// The fields to compute next, when the goals or the costmap changed since the last
-    /// request (costmap changes at most once per laser period). Run it off the tick and hand
+    /// The fields to compute next, when the goals changed since the last request, or the
+    /// costmap did and `planner.replan_period_s` (at least a laser period) has passed. Run it off the tick and hand
     /// the result to [`Controller::install_fields`].
     pub fn planning_request(&mut self, now_s: f64) -> Option<PlanningRequest> {
         let goals_version = self.goals.version();
         let costmap_version = self.costmap.version();
-        let period_s = 1.0 / self.config.laser.rate_hz;
+        let period_s = self
+            .config
+            .planner
+            .replan_period_s
+            .max(1.0 / self.config.laser.rate_hz);
         let due = match self.last_request {
             None => true,
             Some((g, c, at)) => {

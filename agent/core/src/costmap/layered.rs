@@ -45,11 +45,13 @@ impl LayeredCostmap {
             config.inflation_radius_m,
             config.cost_scaling_factor,
         );
+        let mut obstacles = ObstacleLayer::new(geometry, config);
+        obstacles.set_already_lethal(static_costs.cells.iter().map(|&c| c == LETHAL).collect());
         let mut layered = Self {
             unknown_is_lethal: config.unknown_is_lethal,
             master: static_costs.clone(),
             static_costs,
-            obstacles: ObstacleLayer::new(geometry, config),
+            obstacles,
             inflater: Inflater::new(kernel),
             version: 0,
             last_window: CellWindow::EMPTY,

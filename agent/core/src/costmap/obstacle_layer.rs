@@ -36,6 +36,12 @@ pub struct ObstacleLayer {
     /// per cell: the number of the last update that marked it
     marked_by_update: Vec<u32>,
     update_number: u32,
+    /// per cell: already an obstacle in the map, so a mark there would change nothing (empty:
+    /// no such cells); returns on the map's walls then cause no churn in the layer
+    already_lethal: Vec<bool>,
+    /// tests only: trace every beam from the sensor (the reference the shortcut must match)
+    #[cfg(test)]
+    trace_whole_beams: bool,
 }
 
 impl ObstacleLayer {
@@ -53,6 +59,19 @@ impl ObstacleLayer {
             listed_cells: Vec::new(),
             marked_by_update: vec![0; n],
             update_number: 0,
+            already_lethal: Vec::new(),
+            #[cfg(test)]
+            trace_whole_beams: false,
+        }
+    }
+
+    /// Tells the layer which cells the map already holds as obstacles: returns there are not
+    /// marked (the master costmap would not change), so a chair driving along a wall does not
+    /// churn the layer, the master and the planner scan after scan. `lethal` has one entry per
+    /// cell; a slice of another length is ignored.
+    pub fn set_already_lethal(&mut self, lethal: Vec<bool>) {
+        if lethal.len() == self.geometry.cell_count() {
+            self.already_lethal = lethal;
         }
     }
 
@@ -125,8 +144,16 @@ impl ObstacleLayer {
         // 2. decay
         self.expire(now_s, &mut changed);
 
-        // 3. clear
+        // 3. clear. Only marks left from earlier scans can be cleared, so each beam is
+        // traversed only from just before the nearest such mark within its angular reach:
+        // the cells of that tail are exactly the cells the whole beam would visit there (a
+        // sub-segment's supercover is part of the segment's), so the result is the same as
+        // tracing every beam from the sensor, at a fraction of the cost.
+        let start_m = self.clearing_starts(scan, sensor_gx, sensor_gy, heading_in_grid);
         for (i, &range_m) in scan.ranges.iter().enumerate() {
+            let Some(&from_m) = start_m.get(i).filter(|d| d.is_finite()) else {
+                continue;
+            };
             let is_hit = scan.is_hit(range_m);
             let ends_at_return = is_hit && range_m <= self.clearing_range_m;
             let length_m = if ends_at_return {
@@ -134,12 +161,17 @@ impl ObstacleLayer {
             } else {
                 self.clearing_range_m
             };
+            if from_m >= length_m {
+                continue;
+            }
             let (s, c) = (heading_in_grid + scan.beam_angle(i)).sin_cos();
+            let from_gx = sensor_gx + c * from_m * inv_res;
+            let from_gy = sensor_gy + s * from_m * inv_res;
             let end_gx = sensor_gx + c * length_m * inv_res;
             let end_gy = sensor_gy + s * length_m * inv_res;
             let end_cell = (end_gx.floor() as i64, end_gy.floor() as i64);
             let (width, height) = (geometry.width as i64, geometry.height as i64);
-            traverse_segment(sensor_gx, sensor_gy, end_gx, end_gy, |x, y| {
+            traverse_segment(from_gx, from_gy, end_gx, end_gy, |x, y| {
                 if ends_at_return && (x, y) == end_cell {
                     return true;
                 }
@@ -153,6 +185,70 @@ impl ObstacleLayer {
         changed
     }
 
+    /// Per beam, the distance from the sensor (m) from which it must be traced to clear every
+    /// mark an earlier scan left that it may pass through; `+∞` for beams that can meet none.
+    /// A mark's cell is given an angular half-width of half its diagonal seen from the sensor
+    /// (plus a beam), and is reached from its centre's distance less half a diagonal.
+    fn clearing_starts(
+        &self,
+        scan: &LaserScan,
+        sensor_gx: f64,
+        sensor_gy: f64,
+        heading_in_grid: f64,
+    ) -> Vec<f64> {
+        let beams = scan.ranges.len();
+        let mut start_m = vec![f64::INFINITY; beams];
+        #[cfg(test)]
+        if self.trace_whole_beams {
+            start_m.fill(0.0);
+            return start_m;
+        }
+        let increment = scan.angle_increment_rad;
+        if beams < 2 || !(increment.is_finite() && increment.abs() > 0.0) {
+            // no angular spacing to reason with (a single beam): trace every beam whole
+            start_m.fill(0.0);
+            return start_m;
+        }
+        let resolution_m = self.geometry.resolution_m;
+        let half_diagonal_m = std::f64::consts::FRAC_1_SQRT_2 * resolution_m;
+        let full_turn = (std::f64::consts::TAU / increment.abs()).round() as i64;
+        for &index in &self.listed_cells {
+            let is_old_mark = self.marked.get(index) == Some(&true)
+                && self.marked_by_update.get(index) != Some(&self.update_number);
+            if !is_old_mark {
+                continue;
+            }
+            let (ix, iy) = self.geometry.cell(index);
+            let dx = (ix as f64 + 0.5 - sensor_gx) * resolution_m;
+            let dy = (iy as f64 + 0.5 - sensor_gy) * resolution_m;
+            let distance_m = dx.hypot(dy);
+            let nearest_m = (distance_m - half_diagonal_m).max(0.0);
+            if distance_m <= 2.0 * half_diagonal_m {
+                // next to the sensor: any beam may cross it
+                start_m.iter_mut().for_each(|d| *d = d.min(0.0));
+                continue;
+            }
+            let bearing = dy.atan2(dx) - heading_in_grid - scan.angle_min_rad;
+            let half_width = (half_diagonal_m / distance_m).asin() + increment.abs();
+            let centre = bearing / increment;
+            let reach = (half_width / increment.abs()).ceil() as i64;
+            let centre = centre.round() as i64;
+            for k in (centre - reach)..=(centre + reach) {
+                // wrap around a full turn, as a 360° scan does; beams outside a narrower scan
+                // are skipped
+                let i = if full_turn as usize == beams {
+                    k.rem_euclid(full_turn)
+                } else {
+                    k
+                };
+                if let Some(d) = usize::try_from(i).ok().and_then(|i| start_m.get_mut(i)) {
+                    *d = d.min(nearest_m);
+                }
+            }
+        }
+        start_m
+    }
+
     /// Removes the marks older than the decay time at `now_s`, without a scan (e.g. when the
     /// laser stops). Returns the window of cells whose mark changed.
     pub fn expire_marks(&mut self, now_s: f64) -> CellWindow {
@@ -164,6 +260,9 @@ impl ObstacleLayer {
     }
 
     fn mark(&mut self, index: usize, now_s: f64, changed: &mut CellWindow) {
+        if self.already_lethal.get(index) == Some(&true) {
+            return;
+        }
         let (Some(marked), Some(stamp), Some(by), Some(listed)) = (
             self.marked.get_mut(index),
             self.stamp_s.get_mut(index),
@@ -385,5 +484,35 @@ mod tests {
         // a sensor outside the grid still marks returns that land inside
         layer.update(&beam(0.0, -6.0, 0.0, 0.0, 2.0));
         assert_eq!(layer.mark_count(), 1);
+    }
+
+    proptest::proptest! {
+        /// Tracing each beam only from the nearest old mark it may meet clears exactly what
+        /// tracing every beam from the sensor clears.
+        #[test]
+        fn clearing_shortcut_matches_tracing_whole_beams(
+            scans in proptest::collection::vec(
+                (-1.5..1.5f64, -1.5..1.5f64, -3.2..3.2f64,
+                 proptest::collection::vec(proptest::prop_oneof![0.3..7.0f64, proptest::strategy::Just(f64::INFINITY)], 90)),
+                1..6),
+        ) {
+            let mut fast = ObstacleLayer::new(geometry(), &config());
+            let mut reference = ObstacleLayer::new(geometry(), &config());
+            reference.trace_whole_beams = true;
+            for (k, (x, y, theta, ranges)) in scans.into_iter().enumerate() {
+                let scan = LaserScan {
+                    stamp_s: 0.1 * k as f64,
+                    sensor_pose: Pose::new(x, y, theta),
+                    angle_min_rad: 0.0,
+                    angle_increment_rad: std::f64::consts::TAU / 90.0,
+                    range_max_m: 8.0,
+                    ranges,
+                };
+                let a = fast.update(&scan);
+                let b = reference.update(&scan);
+                proptest::prop_assert_eq!(fast.marks(), reference.marks());
+                proptest::prop_assert_eq!(a, b);
+            }
+        }
     }
 }

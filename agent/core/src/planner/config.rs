@@ -26,6 +26,9 @@ pub struct RawPlannerConfig {
     pub lookahead_m: f64,
     /// whether grid paths are shortened by cost-aware line-of-sight smoothing; default true
     pub smooth_paths: bool,
+    /// when only the costmap changed (people moving), fields are recomputed at most this
+    /// often, s; default 1.0. Goal changes are planned at once. Never faster than the laser.
+    pub replan_period_s: f64,
 }
 
 impl Default for RawPlannerConfig {
@@ -37,6 +40,7 @@ impl Default for RawPlannerConfig {
             target_spacing_m: 0.9,
             lookahead_m: 0.9,
             smooth_paths: true,
+            replan_period_s: 1.0,
         }
     }
 }
@@ -50,6 +54,7 @@ pub struct PlannerConfig {
     pub target_spacing_m: f64,
     pub lookahead_m: f64,
     pub smooth_paths: bool,
+    pub replan_period_s: f64,
 }
 
 impl Default for PlannerConfig {
@@ -90,6 +95,13 @@ impl PlannerConfig {
                 "in [0.05, 10] m",
             )?,
             smooth_paths: raw.smooth_paths,
+            replan_period_s: within(
+                "planner.replan_period_s",
+                raw.replan_period_s,
+                0.0,
+                60.0,
+                "in [0, 60] s",
+            )?,
         })
     }
 }
