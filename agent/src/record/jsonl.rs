@@ -18,7 +18,11 @@ pub struct JsonlWriter<W: Write> {
 
 impl JsonlWriter<File> {
     /// Creates (or truncates) a recording file.
+    /// Creates (or truncates) the file, and the folders above it if they are missing.
     pub fn create(path: &Path) -> io::Result<Self> {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)?;
+        }
         Ok(Self::new(File::create(path)?))
     }
 }
