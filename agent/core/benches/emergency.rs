@@ -39,6 +39,7 @@ fn bench_emergency(c: &mut Criterion) {
         costmap: costmap.master(),
         laser_points: &laser_points,
         unknown_is_lethal: true,
+        inflation_radius_m: config.costmap.inflation_radius_m,
     };
     let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
     let pose = Pose::new(1.0, 1.0, 0.0);

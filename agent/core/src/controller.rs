@@ -562,6 +562,7 @@ impl Controller {
                 costmap: self.costmap.master(),
                 laser_points: &self.laser_points,
                 unknown_is_lethal: self.config.costmap.unknown_is_lethal,
+                inflation_radius_m: self.config.costmap.inflation_radius_m,
             };
             self.emergency
                 .check(&obstacles, &pose, inputs.velocity, limited, tick_s)

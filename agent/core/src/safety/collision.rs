@@ -10,7 +10,7 @@ use nalgebra::Point2;
 use crate::costmap::footprint_cost::{
     footprint_cost_with_outside, footprint_edge_cost_with_outside,
 };
-use crate::costmap::{Costmap, LETHAL, NO_INFORMATION};
+use crate::costmap::{Costmap, FREE, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
 
@@ -20,8 +20,17 @@ pub trait CollisionWorld {
 
     /// The same question for a pose less than one map cell (and 2°) from a pose that was
     /// clear: an implementation may skip what cannot have changed in between (the interior
-    /// of the footprint on a grid).
-    fn is_in_collision_after_clear(&self, footprint: &Footprint, pose: &Pose) -> bool {
+    /// of the footprint on a grid). `Some(margin_m)` when clear: the footprint may then move
+    /// by up to `margin_m` (translation plus rotation times its circumscribed radius) and stay
+    /// clear of every obstacle [`CollisionWorld::is_in_collision_within_margin`] leaves out.
+    /// `None` when in collision.
+    fn margin_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        (!self.is_in_collision(footprint, pose)).then_some(0.0)
+    }
+
+    /// For a pose within the margin of a pose that [`CollisionWorld::margin_after_clear`]
+    /// found clear: the obstacles the margin does not cover.
+    fn is_in_collision_within_margin(&self, footprint: &Footprint, pose: &Pose) -> bool {
         self.is_in_collision(footprint, pose)
     }
 }
@@ -170,6 +179,8 @@ pub struct Obstacles<'a> {
     pub laser_points: &'a LaserPoints,
     /// whether [`NO_INFORMATION`] cells count as obstacles
     pub unknown_is_lethal: bool,
+    /// the costmap's inflation radius: cost 0 means no lethal cell this close
+    pub inflation_radius_m: f64,
 }
 
 impl Obstacles<'_> {
@@ -189,13 +200,33 @@ impl CollisionWorld for Obstacles<'_> {
         )) || self.laser_points.any_inside(footprint, pose)
     }
 
-    fn is_in_collision_after_clear(&self, footprint: &Footprint, pose: &Pose) -> bool {
-        self.is_blocking(footprint_edge_cost_with_outside(
-            self.costmap,
-            footprint,
-            pose,
-            LETHAL,
-        )) || self.laser_points.any_inside(footprint, pose)
+    /// Clear edges with cost 0 (no lethal cell within the inflation radius of any of them)
+    /// let the footprint move by the inflation radius less a cell diagonal, and by no more
+    /// than its distance to the map's border (off the map is lethal but not inflated), before
+    /// the map can matter again. Laser points are checked at every pose.
+    fn margin_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        let cost = footprint_edge_cost_with_outside(self.costmap, footprint, pose, LETHAL);
+        if self.is_blocking(cost) || self.laser_points.any_inside(footprint, pose) {
+            return None;
+        }
+        if cost != FREE {
+            return Some(0.0);
+        }
+        let g = &self.costmap.geometry;
+        let to_border_m = footprint
+            .vertices_at(pose)
+            .map(|v| {
+                let (gx, gy) = g.grid_coords(v);
+                let (w, h) = (g.width as f64, g.height as f64);
+                gx.min(gy).min(w - gx).min(h - gy) * g.resolution_m
+            })
+            .fold(f64::INFINITY, f64::min);
+        let inflated_m = self.inflation_radius_m - std::f64::consts::SQRT_2 * g.resolution_m;
+        Some(inflated_m.min(to_border_m).max(0.0))
+    }
+
+    fn is_in_collision_within_margin(&self, footprint: &Footprint, pose: &Pose) -> bool {
+        self.laser_points.any_inside(footprint, pose)
     }
 }
 

@@ -265,16 +265,34 @@ impl EmergencyLayer {
         } else {
             1
         };
-        // Samples are closer than a map cell, so after a clear sample only edges need a look.
-        let collides_after_clear =
-            |i: usize| world.is_in_collision_after_clear(&self.padded, &sample(i));
-        match (first_clear..=sampling.steps).find(|&i| collides_after_clear(i)) {
-            Some(first_hit) => ArcCheck::Hit {
-                first_hit,
-                escaping,
-            },
-            None => ArcCheck::Clear { escaping },
+        // Samples are closer than a map cell, so after a clear sample only edges need a look;
+        // and within the margin a clear sample reports, only what the margin leaves out.
+        let reach_m = self.padded.circumscribed_radius_m();
+        let moved = |a: &Pose, b: &Pose| {
+            a.distance_to(b) + reach_m * crate::geometry::angle_diff(b.theta, a.theta).abs()
+        };
+        let mut anchor = (sample(first_clear - 1), 0.0);
+        for i in first_clear..=sampling.steps {
+            let p = sample(i);
+            let collides = if moved(&anchor.0, &p) < anchor.1 {
+                world.is_in_collision_within_margin(&self.padded, &p)
+            } else {
+                match world.margin_after_clear(&self.padded, &p) {
+                    Some(margin_m) => {
+                        anchor = (p, margin_m);
+                        false
+                    }
+                    None => true,
+                }
+            };
+            if collides {
+                return ArcCheck::Hit {
+                    first_hit: i,
+                    escaping,
+                };
+            }
         }
+        ArcCheck::Clear { escaping }
     }
 
     /// A command that moves the footprint clear of a contact goes at escape speed at most.

@@ -51,8 +51,45 @@ fn touches_lethal(
     footprint_cost_with_outside(costmap, &config.robot.footprint, pose, LETHAL) == LETHAL
 }
 
+/// The same obstacles, asked the full question at every pose (no shortcuts).
+struct EveryPoseInFull<'a>(Obstacles<'a>);
+
+impl CollisionWorld for EveryPoseInFull<'_> {
+    fn is_in_collision(
+        &self,
+        footprint: &wheelchair_core::footprint::Footprint,
+        pose: &Pose,
+    ) -> bool {
+        self.0.is_in_collision(footprint, pose)
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// The emergency layer's shortcuts (edges only after a clear sample, skipping the map
+    /// within a clear margin) decide exactly what checking every pose in full decides.
+    #[test]
+    fn shortcuts_decide_as_the_full_check_does(
+        mut boxes in box_strategy(),
+        ahead_m in 0.8..4.0f64,
+        points in proptest::collection::vec((0.5..7.5f64, 0.5..7.5f64), 0..40),
+        x in 2.0..6.0f64, y in 2.0..6.0f64, th in -3.2..3.2f64,
+        v0 in -0.5..1.0f64, w0 in -0.8..0.8f64, v in -0.5..1.0f64, w in -0.8..0.8f64,
+    ) {
+        // one box on the way, so the arcs do meet the map beyond the clear margins
+        boxes.push((x + ahead_m * th.cos(), y + ahead_m * th.sin(), 0.3, 0.3, 0.0));
+        let config = Config::default();
+        let map = rasterize(&world(&boxes)).expect("world");
+        let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+        let points = LaserPoints::new(points.into_iter().map(|(a, b)| nalgebra::Point2::new(a, b)));
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
+        let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
+        let pose = Pose::new(x, y, th);
+        let fast = layer.check(&obstacles, &pose, Twist::new(v0, w0), Twist::new(v, w), config.tick_s());
+        let full = layer.check(&EveryPoseInFull(obstacles), &pose, Twist::new(v0, w0), Twist::new(v, w), config.tick_s());
+        prop_assert_eq!(fast, full);
+    }
 
     /// The braking path of every command out (braking deceleration, same arc) stays off lethal
     /// cells.
@@ -66,7 +103,7 @@ proptest! {
         let map = rasterize(&world(&boxes)).expect("world");
         let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
         let points = LaserPoints::default();
-        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true };
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
         let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
         let pose = Pose::new(x, y, th);
         prop_assume!(!obstacles.is_in_collision(layer.footprint(), &pose));
@@ -96,7 +133,7 @@ proptest! {
         let map = rasterize(&world(&boxes)).expect("world");
         let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
         let points = LaserPoints::default();
-        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true };
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
         let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
         let mut pose = Pose::new(x, y, th);
         prop_assume!(!obstacles.is_in_collision(layer.footprint(), &pose));
