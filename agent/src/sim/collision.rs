@@ -17,8 +17,10 @@ use wheelchair_core::map::world::polygon_overlaps_box;
 use super::pedestrians::Disc;
 use super::solid_map::SolidMap;
 
-/// Clearances beyond this are reported as this, metres.
-pub const CLEARANCE_CAP_M: f64 = 5.0;
+/// Clearances beyond this are reported as this, metres. 2 m is well beyond anything the safety
+/// layers react to (the inflation radius is 0.55 m), and the search it bounds runs on every
+/// tick: in an open room a 5 m cap made it the simulator's costliest step.
+pub const CLEARANCE_CAP_M: f64 = 2.0;
 
 /// What the footprint touched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
