@@ -4,9 +4,11 @@
 //! - [`config_file`]: `config/agent.toml` (and a scenario's `[config]` overrides) → `Config`;
 //! - [`scenario`]: scenario files (SPEC §16) → a validated `Scenario`;
 //! - [`sim`]: the deterministic simulator that drives `Controller::step`;
-//! - [`record`]: where the recording lines go (JSONL, memory).
+//! - [`record`]: where the recording lines go (JSONL, memory), and the metrics of a recording;
+//! - [`wst`]: the Wheelchair Skills Test battery and its report.
 
 pub mod config_file;
 pub mod record;
 pub mod scenario;
 pub mod sim;
+pub mod wst;

@@ -5,6 +5,13 @@
 //! summary. It exits 0 when the run happened, whatever its outcome, and non-zero with a message
 //! naming the file, the key and the problem when the scenario or configuration cannot be used.
 //!
+//! `wheelchair metrics FILE.jsonl [--baseline MANUAL.jsonl]` reads a recording and prints its
+//! SPEC §14 metrics as JSON (α from the baseline recording's stick when given).
+//!
+//! `wheelchair wst [--modes …] [--users N] [--tremor-levels …] [--out DIR]` runs the WST battery
+//! of `config/scenarios/wst/` on all cores and writes every run's JSONL and `report.md` with
+//! its plots into DIR (see `docs/wst.md`).
+//!
 //! Configuration: `--config FILE` when given; otherwise `config/agent.toml` under the current
 //! directory if it exists (running from the repository root); otherwise the built-in defaults,
 //! which are the same values as that file.
@@ -17,8 +24,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use wheelchair_agent::config_file::ConfigSource;
 use wheelchair_agent::record::JsonlWriter;
+use wheelchair_agent::record::metrics::{Recording, run_metrics};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
+use wheelchair_agent::wst::{self, Variant};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -45,6 +54,46 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Compute the SPEC §14 metrics of a JSONL recording and print them as JSON.
+    Metrics {
+        /// the recording
+        file: PathBuf,
+        /// a manual-mode recording of the same driver: its α scales the entropy bins
+        #[arg(long)]
+        baseline: Option<PathBuf>,
+    },
+    /// Run the WST battery (tasks × modes × simulated users) and write a report.
+    Wst {
+        /// modes to run: manual, collaborative, autonomous (manual also runs with the
+        /// emergency layer off); manual_emergency_off alone is accepted too
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "manual,collaborative,autonomous"
+        )]
+        modes: Vec<String>,
+        /// number of simulated users, at rising tremor levels
+        #[arg(long, default_value_t = 5)]
+        users: usize,
+        /// one tremor level per user, in [0, 1] [default for 5: 0.02,0.1,0.2,0.35,0.5]
+        #[arg(long, value_delimiter = ',')]
+        tremor_levels: Option<Vec<f64>>,
+        /// where the recordings and report.md go
+        #[arg(long, default_value = "wst-out")]
+        out: PathBuf,
+        /// the folder of WST task scenarios
+        #[arg(long, default_value = "config/scenarios/wst")]
+        scenarios: PathBuf,
+        /// worker threads [default: all cores]
+        #[arg(long)]
+        threads: Option<usize>,
+        /// do not write the per-run JSONL recordings (the report only)
+        #[arg(long)]
+        no_recordings: bool,
+        /// the agent configuration [default: config/agent.toml if present, else built-in]
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -64,7 +113,94 @@ fn run(cli: Cli) -> Result<()> {
             record,
             config,
         } => sim(scenario, record, config),
+        Command::Metrics { file, baseline } => metrics(&file, baseline.as_deref()),
+        Command::Wst {
+            modes,
+            users,
+            tremor_levels,
+            out,
+            scenarios,
+            threads,
+            no_recordings,
+            config,
+        } => {
+            let mut variants = Vec::new();
+            for m in &modes {
+                let v = Variant::parse(m).map_err(anyhow::Error::msg)?;
+                variants.push(v);
+                if v == Variant::Manual {
+                    variants.push(Variant::ManualEmergencyOff);
+                }
+            }
+            variants.sort();
+            variants.dedup();
+            let users = wst::users::population(users, tremor_levels.as_deref())
+                .map_err(anyhow::Error::msg)?;
+            let threads = threads.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+            });
+            let options = wst::battery::Options {
+                variants,
+                users,
+                config: ConfigSource::locate(config.as_deref())?,
+                recordings: (!no_recordings).then(|| out.join("runs")),
+                threads,
+                show_progress: true,
+            };
+            wst_battery(&scenarios, &options, &out)
+        }
     }
+}
+
+fn metrics(file: &std::path::Path, baseline: Option<&std::path::Path>) -> Result<()> {
+    let recording = Recording::read(file)?;
+    let alpha = match baseline {
+        Some(b) => Some(wheelchair_core::metrics::baseline_alpha(
+            &Recording::read(b)?.samples(),
+        )),
+        None => None,
+    };
+    let m = run_metrics(&recording.metrics(alpha));
+    println!("{}", serde_json::to_string_pretty(&m)?);
+    Ok(())
+}
+
+fn wst_battery(
+    scenarios: &std::path::Path,
+    options: &wst::battery::Options,
+    out: &std::path::Path,
+) -> Result<()> {
+    let tasks = wst::battery::load_tasks(scenarios)?;
+    let battery = wst::battery::run(&tasks, options)?;
+    let report = wst::report::write(&battery, out)?;
+    println!(
+        "{} runs in {:.1} s on {} threads",
+        battery.results.len(),
+        battery.wall_s,
+        battery.threads
+    );
+    println!(
+        "| mode | entropy % | time ratio % | collisions | inputs/min | neglect % | WST score | successes |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for v in wst::report::variants(&battery) {
+        let a = wst::report::averages(battery.of(v));
+        let f = |x: Option<f64>| x.map_or("n/a".to_string(), |x| format!("{x:.2}"));
+        println!(
+            "| {} | {} | {} | {} | {:.2} | {} | {:.2} | {}/{} |",
+            v.as_str(),
+            f(a.entropy_pct),
+            f(a.time_ratio_pct),
+            a.collisions,
+            a.inputs_per_min,
+            f(a.neglect_pct),
+            a.score_mean,
+            a.successes,
+            a.runs
+        );
+    }
+    println!("report     {}", report.display());
+    Ok(())
 }
 
 fn sim(scenario_file: PathBuf, record: PathBuf, config_file: Option<PathBuf>) -> Result<()> {

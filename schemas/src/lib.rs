@@ -6,6 +6,6 @@
 pub mod recording;
 
 pub use recording::{
-    EventKind, EventRecord, InterventionCounts, InterventionKind, RecordLine, Summary,
+    EventKind, EventRecord, InterventionCounts, InterventionKind, RecordLine, RunMetrics, Summary,
     SummaryRecord, TickRecord,
 };

@@ -64,6 +64,10 @@ pub struct TickRecord {
     /// the first forward-simulated pose in collision
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub collision_pose: Option<[f64; 3]>,
+    /// whether the simulated user attended to driving on this tick (`false`: on the secondary
+    /// task); absent when the driver is not a simulated user
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attending: Option<bool>,
 }
 
 /// One event line: `{"t": s, "event": "<kind>", ...details}`.
@@ -84,6 +88,19 @@ pub enum EventKind {
         scenario: String,
         seed: u64,
         mode: String,
+        /// the goal the driver means: the simulated user's goal, else the success goal, else
+        /// the autonomous goal (SPEC §14 prediction accuracy)
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        goal: Option<String>,
+        /// shortest collision-free path from the start to `goal`, m (SPEC §14 time ratio)
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        optimal_path_m: Option<f64>,
+        /// the speed `T_optimal` assumes (the chair's top forward speed), m/s
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        max_speed_mps: Option<f64>,
+        /// radial joystick dead band, normalised deflection
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        dead_band: Option<f64>,
     },
     /// the intervention (kind or reason) changed from the previous tick
     Intervention {
@@ -166,6 +183,51 @@ pub struct Summary {
     pub final_velocity: [f64; 2],
     /// clearance at `final_pose`, m
     pub final_clearance_m: f64,
+    /// the metrics of SPEC §14, computed from the run's own ticks (absent in recordings made
+    /// before they existed)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metrics: Option<Box<RunMetrics>>,
+}
+
+/// The metrics of SPEC §14 of one run (see `wheelchair_core::metrics` for the definitions).
+/// Per-axis values are `[forward, turn]`; `null` where a metric does not apply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunMetrics {
+    /// s
+    pub time_spent_s: f64,
+    /// shortest path length / top speed, s
+    pub time_optimal_s: Option<f64>,
+    /// `T_optimal / T_spent`
+    pub time_ratio: Option<f64>,
+    /// contact episodes
+    pub collisions: u64,
+    pub collision_ticks: u64,
+    /// departures of the stick from the dead band
+    pub inputs: u64,
+    pub inputs_per_min: f64,
+    /// α of the run's own stick (10 Hz), per axis
+    pub alpha_run: [f64; 2],
+    /// α that scaled the entropy bins, per axis
+    pub alpha: [f64; 2],
+    /// `baseline` (the same user's manual run) | `run` (this run)
+    pub alpha_source: String,
+    /// behavioural entropy per axis, in [0, 1]
+    pub entropy: [Option<f64>; 2],
+    /// mean of the axes' entropy, %
+    pub entropy_pct: Option<f64>,
+    /// prediction-error counts in Nakayama's 9 bins, per axis
+    pub error_bins: [[u64; 9]; 2],
+    /// share of the time on the secondary task
+    pub neglect_rate: Option<f64>,
+    pub secondary_tasks: Option<u64>,
+    pub secondary_tasks_per_min: Option<f64>,
+    /// share of ticks whose most probable goal is the true one
+    pub prediction_accuracy: Option<f64>,
+    /// the same per tenth of the path driven
+    pub prediction_accuracy_by_decile: [Option<f64>; 10],
+    /// joystick samples at 10 Hz
+    pub joystick_samples: usize,
 }
 
 /// The last line of a recording: `{"summary": {...}}`.
@@ -206,6 +268,7 @@ mod tests {
             clearance_m: 0.8,
             safe_pose: Some([2.0, 2.0, 0.5]),
             collision_pose: None,
+            attending: None,
         }
     }
 
@@ -238,8 +301,26 @@ mod tests {
             assert!(keys.contains(&key), "missing {key} in {json}");
         }
         assert!(!keys.contains(&"collision_pose"));
+        assert!(
+            !keys.contains(&"attending"),
+            "absent without a simulated user"
+        );
         assert_eq!(json["intervention"], "slow");
         assert_eq!(json["belief"], serde_json::json!({}));
+    }
+
+    /// Lines written before the metrics existed still read (the new fields are optional).
+    #[test]
+    fn lines_without_the_metric_fields_read_back() {
+        let start: EventRecord = serde_json::from_str(
+            r#"{"t":0.0,"event":"start","scenario":"s","seed":1,"mode":"manual"}"#,
+        )
+        .expect("old start line");
+        assert!(matches!(start.kind, EventKind::Start { goal: None, .. }));
+        let mut json = serde_json::to_value(tick()).expect("serialises");
+        json["attending"] = serde_json::json!(false);
+        let back: TickRecord = serde_json::from_value(json).expect("parses");
+        assert_eq!(back.attending, Some(false));
     }
 
     #[test]
@@ -280,6 +361,7 @@ mod tests {
                 final_pose: [0.0; 3],
                 final_velocity: [0.0; 2],
                 final_clearance_m: 0.2,
+                metrics: None,
             },
         };
         let lines = [

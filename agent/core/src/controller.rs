@@ -634,7 +634,8 @@ impl Controller {
                 reachability[i] = self.reachable[i] != Some(false);
                 continue;
             };
-            let value = GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m);
+            let value = GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m)
+                .map(|v| v.backing(cmd_user.v_mps < 0.0));
             let is_reachable = value.is_some();
             reachability[i] = is_reachable;
             if self.reachable[i] != Some(is_reachable)
@@ -763,7 +764,7 @@ impl Controller {
             .filter_map(|&(i, p)| {
                 let field = self.current_field(i)?;
                 GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m)
-                    .map(|v| (p, v))
+                    .map(|v| (p, v.backing(user.v_mps < 0.0)))
             })
             .collect();
         if values.is_empty() {

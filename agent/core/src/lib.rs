@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod goals;
 pub mod kinematics;
 pub mod map;
+pub mod metrics;
 pub mod planner;
 pub mod prediction;
 pub mod safety;

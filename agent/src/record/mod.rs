@@ -2,6 +2,7 @@
 
 pub mod events;
 pub mod jsonl;
+pub mod metrics;
 
 use std::io;
 

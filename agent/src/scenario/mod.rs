@@ -115,6 +115,8 @@ pub struct SimulatedDriverSpec {
     pub delay_s: f64,
     /// share of the time spent on the secondary task, in [0, 1]
     pub inattention: f64,
+    /// the user drives backward to the goal (the WST reverse tasks)
+    pub reverse: bool,
 }
 
 /// `[driver]`: who holds the joystick.
@@ -189,6 +191,20 @@ pub struct SuccessSpec {
     pub heading_tolerance_rad: f64,
 }
 
+/// `[wst]`: the Wheelchair Skills Test task a scenario stands for and its scoring rule
+/// (`docs/wst.md`): **fail (0)** when the run did not succeed or touched anything; **pass (2)**
+/// when it succeeded within `pass_within_s`, with at most `pass_max_stops` emergency stops and,
+/// if set, a final clearance of at most `pass_max_final_clearance_m`; **pass with difficulty
+/// (1)** otherwise (succeeded, safely, but slowly, with more stops or too far from the wall).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WstSpec {
+    /// 1–10, the test sheet's number
+    pub task: u8,
+    pub pass_within_s: f64,
+    pub pass_max_stops: u64,
+    pub pass_max_final_clearance_m: Option<f64>,
+}
+
 /// A validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -210,6 +226,8 @@ pub struct Scenario {
     /// in time order
     pub requests: Vec<Request>,
     pub success: Option<SuccessSpec>,
+    /// `[wst]`, for the WST battery
+    pub wst: Option<WstSpec>,
     /// `[config]`: overrides of the agent configuration (keys already checked)
     pub config_overrides: toml::Table,
 }
@@ -443,6 +461,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("tremor", d.tremor.is_some()),
                 ("delay_s", d.delay_s.is_some()),
                 ("inattention", d.inattention.is_some()),
+                ("reverse", d.reverse.is_some()),
             ] {
                 if present {
                     return refuse(key, "script");
@@ -505,6 +524,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 tremor,
                 delay_s,
                 inattention,
+                reverse: d.reverse.unwrap_or(false),
             })
         }
         RawDriverKind::None => {
@@ -514,6 +534,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("tremor", d.tremor.is_some()),
                 ("delay_s", d.delay_s.is_some()),
                 ("inattention", d.inattention.is_some()),
+                ("reverse", d.reverse.is_some()),
             ] {
                 if present {
                     return refuse(key, "none");
@@ -653,6 +674,34 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         }
     };
 
+    let wst = match &raw.wst {
+        None => None,
+        Some(w) => {
+            if !(1..=10).contains(&w.task) {
+                return Err(err(
+                    "wst.task".into(),
+                    format!("must be a task of the test sheet, 1–10, got {}", w.task),
+                ));
+            }
+            check("wst.pass_within_s", positive(w.pass_within_s, "s"))?;
+            if let Some(c) = w.pass_max_final_clearance_m {
+                check("wst.pass_max_final_clearance_m", positive(c, "m"))?;
+            }
+            if success.is_none() {
+                return Err(err(
+                    "wst".into(),
+                    "a WST task needs a `[success]` criterion to score".into(),
+                ));
+            }
+            Some(WstSpec {
+                task: w.task,
+                pass_within_s: w.pass_within_s,
+                pass_max_stops: w.pass_max_stops,
+                pass_max_final_clearance_m: w.pass_max_final_clearance_m,
+            })
+        }
+    };
+
     // The overrides must be keys of the agent configuration with the right types.
     if !raw.config.is_empty() {
         config_file::raw_from_table(raw.config.clone(), file, "config.")?;
@@ -678,6 +727,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         faults,
         requests,
         success,
+        wst,
         config_overrides: raw.config,
     })
 }

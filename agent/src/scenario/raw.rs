@@ -32,6 +32,8 @@ pub struct RawScenario {
     #[serde(default)]
     pub requests: Vec<RawRequest>,
     pub success: Option<RawSuccess>,
+    /// the Wheelchair Skills Test task and its scoring (SPEC §14; `docs/wst.md`)
+    pub wst: Option<RawWst>,
     /// overrides of `config/agent.toml`, same layout (e.g. `[config.emergency]`)
     #[serde(default)]
     pub config: toml::Table,
@@ -109,6 +111,8 @@ pub struct RawDriver {
     pub tremor: Option<f64>,
     pub delay_s: Option<f64>,
     pub inattention: Option<f64>,
+    /// a simulated user that drives backward to its goal
+    pub reverse: Option<bool>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -177,4 +181,19 @@ fn default_position_tolerance_m() -> f64 {
 /// … and 0.3 rad.
 fn default_heading_tolerance_rad() -> f64 {
     0.3
+}
+
+/// `[wst]`: which WST task a scenario is and how a run of it is scored (docs/wst.md).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWst {
+    /// the task number of the test sheet, 1–10
+    pub task: u8,
+    /// pass (2) needs success within this time, s
+    pub pass_within_s: f64,
+    /// … and at most this many emergency stops (episodes of `stop`)
+    #[serde(default)]
+    pub pass_max_stops: u64,
+    /// … and, if given, a final clearance at most this, m (parking)
+    pub pass_max_final_clearance_m: Option<f64>,
 }

@@ -395,8 +395,15 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
             tremor: 0.3,
             delay_s: 0.3,
             inattention: 0.2,
+            reverse: false,
         })
     );
+    let backward = simulated.replace("inattention = 0.2", "inattention = 0.2\nreverse = true");
+    let s = Scenario::from_toml(&backward, Path::new(FILE)).expect("reverse runs");
+    assert!(matches!(
+        s.driver,
+        DriverSpec::Simulated(SimulatedDriverSpec { reverse: true, .. })
+    ));
     let bad = simulated.replace("inattention = 0.2", "inattention = 1.2");
     let err = Scenario::parse(&bad, Path::new(FILE))
         .expect_err("out of range")
@@ -429,4 +436,59 @@ fn every_shipped_scenario_loads() {
         }
     }
     assert!(count >= 12, "only {count} scenarios");
+}
+
+#[test]
+fn the_wst_table_is_parsed_and_checked() {
+    let with = |table: &str| format!("{FULL}\n[wst]\n{table}\n");
+    let s = Scenario::parse(
+        &with(
+            "task = 9\npass_within_s = 30.0\npass_max_stops = 2\npass_max_final_clearance_m = 0.2",
+        ),
+        Path::new(FILE),
+    )
+    .expect("valid [wst]");
+    assert_eq!(
+        s.wst,
+        Some(WstSpec {
+            task: 9,
+            pass_within_s: 30.0,
+            pass_max_stops: 2,
+            pass_max_final_clearance_m: Some(0.2),
+        })
+    );
+    let err = Scenario::parse(&with("task = 11\npass_within_s = 30.0"), Path::new(FILE))
+        .expect_err("no task 11")
+        .to_string();
+    assert_names(&err, "wst.task", "1–10");
+    let err = Scenario::parse(
+        &with("task = 1\npass_within_s = 30.0\nbonus = 1"),
+        Path::new(FILE),
+    )
+    .expect_err("unknown key")
+    .to_string();
+    assert!(err.contains("bonus"), "{err}");
+}
+
+#[test]
+fn every_wst_scenario_loads_with_a_wst_table() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/wst");
+    let mut tasks = Vec::new();
+    for entry in std::fs::read_dir(&folder).expect("wst folder") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let wst = s
+                .wst
+                .unwrap_or_else(|| panic!("{}: no [wst]", path.display()));
+            assert!(
+                matches!(s.driver, DriverSpec::Simulated(_)),
+                "{}",
+                path.display()
+            );
+            tasks.push(wst.task);
+        }
+    }
+    tasks.sort_unstable();
+    assert_eq!(tasks, (1..=10).collect::<Vec<u8>>());
 }

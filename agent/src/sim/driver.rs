@@ -47,6 +47,15 @@ impl Driver {
         })
     }
 
+    /// Whether a simulated user attended to driving on the latest tick; `None` for other
+    /// drivers.
+    pub fn is_attending(&self) -> Option<bool> {
+        match self {
+            Driver::Simulated(user) => Some(user.is_attending()),
+            Driver::Script(_) | Driver::Centred => None,
+        }
+    }
+
     /// The stick at time `t_s`, with the chair as the driver perceives it.
     pub fn axes_at(&mut self, t_s: f64, chair: &ChairState, rng: &mut ChaCha8Rng) -> Joystick {
         match self {

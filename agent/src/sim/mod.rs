@@ -22,7 +22,14 @@
 //! 6. success is checked at the new pose.
 //!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
-//! clearance at that pose and whether a contact happened during the tick.
+//! clearance at that pose, whether a contact happened during the tick and, with a simulated
+//! user, whether the user attended to driving.
+//!
+//! Metrics (SPEC §14): the start event carries the task facts the metrics need (the driver's
+//! goal, the shortest path to it — [`optimal_path_m`] — the top speed and the dead band); each
+//! tick record is also kept as a metrics sample, and the summary carries the metrics computed
+//! from them by the same functions `wheelchair metrics` uses on the file
+//! ([`crate::record::metrics`]).
 
 pub mod chair;
 pub mod collision;
@@ -33,15 +40,20 @@ pub mod pedestrians;
 pub mod solid_map;
 pub mod user;
 
+use std::sync::Arc;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
 use wheelchair_core::controller::{Controller, Inputs, JoystickSample, ModeRequest, Outputs};
+use wheelchair_core::costmap::layered::LayeredCostmap;
 use wheelchair_core::geometry::{Pose, angle_diff};
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
+use wheelchair_core::metrics::{Sample, TaskFacts};
+use wheelchair_core::planner::field::CostField;
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, Summary, SummaryRecord,
@@ -50,7 +62,8 @@ use wheelchair_schemas::{
 
 use crate::record::Recorder;
 use crate::record::events::{event_kind, intervention_kind, serde_name};
-use crate::scenario::{MapSource, Mode as ScenarioMode, RequestAction, Scenario};
+use crate::record::metrics::{run_metrics, sample_of};
+use crate::scenario::{DriverSpec, MapSource, Mode as ScenarioMode, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
 use driver::Driver;
@@ -208,6 +221,12 @@ pub struct Simulator<C: ControlTick = Controller> {
     next_request: usize,
     stats: Stats,
     outcome: Option<Outcome>,
+    /// what the metrics know of the task (also written in the start event)
+    task: TaskFacts,
+    /// every tick so far, as metrics samples
+    samples: Vec<Sample>,
+    /// α of the driver's manual baseline, for the summary's entropy
+    baseline_alpha: Option<[f64; 2]>,
 }
 
 impl Simulator<Controller> {
@@ -290,6 +309,25 @@ impl<C: ControlTick> Simulator<C> {
             ));
         }
         let chair = Chair::new(start.pose, start.velocity, config.robot.limits);
+        let true_goal = match &scenario.driver {
+            DriverSpec::Simulated(user) => Some(user.goal.clone()),
+            _ => scenario
+                .success
+                .as_ref()
+                .map(|s| s.goal.clone())
+                .or_else(|| scenario.autonomous_goal.clone()),
+        };
+        let optimal_path_m = true_goal
+            .as_deref()
+            .and_then(|id| scenario.goal(id))
+            .and_then(|goal| optimal_path_m(&grid, &config, &start.pose, &goal.pose));
+        let task = TaskFacts {
+            true_goal,
+            optimal_path_m,
+            max_speed_mps: config.robot.limits.max_forward_speed_mps,
+            dead_band: config.joystick_dead_band,
+        };
+        let expected_ticks = (scenario.duration_s * config.control_rate_hz).ceil() as usize;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(scenario.seed),
             laser: Laser::new(config.laser),
@@ -313,6 +351,9 @@ impl<C: ControlTick> Simulator<C> {
                 ..Stats::default()
             },
             outcome: None,
+            task,
+            samples: Vec::with_capacity(expected_ticks.min(1 << 20)),
+            baseline_alpha: None,
         })
     }
 
@@ -365,6 +406,10 @@ impl<C: ControlTick> Simulator<C> {
                 scenario: self.scenario.name.clone(),
                 seed: self.scenario.seed,
                 mode: self.scenario.mode.as_str().into(),
+                goal: self.task.true_goal.clone(),
+                optimal_path_m: self.task.optimal_path_m,
+                max_speed_mps: Some(self.task.max_speed_mps),
+                dead_band: Some(self.task.dead_band),
             },
         }
     }
@@ -561,7 +606,9 @@ impl<C: ControlTick> Simulator<C> {
             clearance_m: clearance_now_m,
             safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
             collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
+            attending: self.driver.is_attending(),
         };
+        self.samples.push(sample_of(&record));
         TickOutput { record, events }
     }
 
@@ -585,8 +632,30 @@ impl<C: ControlTick> Simulator<C> {
                 final_pose: pose_array(&state.pose),
                 final_velocity: state.velocity.as_array(),
                 final_clearance_m: self.clearance_m(),
+                metrics: Some(Box::new(run_metrics(&self.metrics(self.baseline_alpha)))),
             },
         }
+    }
+
+    /// Scales the summary's entropy bins with the α of the same driver's manual baseline
+    /// (SPEC §14) instead of the run's own.
+    pub fn set_baseline_alpha(&mut self, alpha: Option<[f64; 2]>) {
+        self.baseline_alpha = alpha;
+    }
+
+    /// What the metrics know of the task.
+    pub fn task(&self) -> &TaskFacts {
+        &self.task
+    }
+
+    /// The ticks so far as metrics samples.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// The metrics of the run so far (SPEC §14), α from `baseline_alpha` when given.
+    pub fn metrics(&self, baseline_alpha: Option<[f64; 2]>) -> wheelchair_core::metrics::Metrics {
+        wheelchair_core::metrics::compute(&self.samples, &self.task, baseline_alpha)
     }
 
     /// Runs until `duration_s` or success, writing every line to `recorder`: the start event,
@@ -604,6 +673,23 @@ impl<C: ControlTick> Simulator<C> {
         recorder.summary(&summary)?;
         Ok(summary)
     }
+}
+
+/// The length of the shortest collision-free path from `start` to `goal` for the time ratio
+/// (SPEC §14), m: the smoothed steepest-descent path of a cost-to-go field with `w_cost = 0`
+/// (metres, not cost) on the static costmap of the map and the unpadded footprint — the
+/// costmap the simulated user plans on. `None` when the goal cannot be reached from the start.
+pub fn optimal_path_m(
+    grid: &OccupancyGrid,
+    config: &Config,
+    start: &Pose,
+    goal: &Pose,
+) -> Option<f64> {
+    let costmap = LayeredCostmap::new(grid, &config.costmap, &config.robot.footprint);
+    let mut planner = config.planner;
+    planner.w_cost = 0.0;
+    let field = CostField::compute(Arc::new(costmap.master().clone()), *goal, &planner);
+    field.path_from(start).map(|p| p.length_m())
 }
 
 fn pose_array(pose: &Pose) -> [f64; 3] {

@@ -77,7 +77,7 @@ impl AssistanceConfig {
     /// Checks every value; the error names the first offending key.
     pub fn from_raw(raw: &RawAssistanceConfig) -> Result<Self, ConfigError> {
         let n = raw.candidates_per_axis;
-        if !(11..=101).contains(&n) || n % 2 == 0 {
+        if !(11..=101).contains(&n) || n.is_multiple_of(2) {
             return Err(ConfigError::OutOfRange {
                 key: "assistance.candidates_per_axis",
                 value: f64::from(n),

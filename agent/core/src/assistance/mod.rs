@@ -51,7 +51,7 @@ pub fn best_command<F: GoalField + ?Sized>(
     footprint_cost: impl Fn(&Pose) -> u8,
 ) -> Option<(Twist, f64)> {
     let total_belief: f64 = goals.iter().map(|g| g.belief).sum();
-    if goals.is_empty() || !(total_belief > 0.0) {
+    if goals.is_empty() || total_belief.is_nan() || total_belief <= 0.0 {
         return Some((user, 0.0));
     }
     let mut best: Option<(Twist, f64)> = None;
@@ -174,8 +174,10 @@ mod tests {
     #[test]
     fn clearance_term_prefers_the_cheaper_side() {
         let p = PredictionConfig::default();
-        let mut a = AssistanceConfig::default();
-        a.clearance_weight = 10.0;
+        let a = AssistanceConfig {
+            clearance_weight: 10.0,
+            ..AssistanceConfig::default()
+        };
         let limits = Config::default().robot.limits;
         let pose = Pose::default();
         let goal = OpenSpaceGoal(Pose::new(6.0, 0.0, 0.0));

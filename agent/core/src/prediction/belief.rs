@@ -126,6 +126,8 @@ impl Belief {
     /// `evidence[i]` is `V_g(x) − Q_g(x, u)` for goal `i` over the prediction step `step_s`, or
     /// `None` to leave it out (indeterminate). `informative` is false when the joystick is in
     /// its dead band: the belief then only forgets.
+    // `i` indexes four parallel per-goal arrays (prior, log-belief, reachability, evidence)
+    #[allow(clippy::needless_range_loop)]
     pub fn update(
         &mut self,
         evidence: &[Option<f64>],
@@ -350,7 +352,7 @@ mod tests {
                     prop_assert!((live.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{p:?}");
                 }
                 if live.len() >= 2 {
-                    prop_assert!(live.iter().all(|&q| q <= 0.99 + 1e-9 && q >= 1e-3 - 1e-12), "{p:?}");
+                    prop_assert!(live.iter().all(|&q| (1e-3 - 1e-12..=0.99 + 1e-9).contains(&q)), "{p:?}");
                 }
                 for (i, r) in reachable.iter().enumerate() {
                     prop_assert_eq!(p[i].is_some(), *r);

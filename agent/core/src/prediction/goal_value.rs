@@ -7,6 +7,11 @@
 //! The rotation reference is chosen once per tick from the chair's current pose and then held
 //! for every pose evaluated on that tick (the predicted pose, the candidate actions), so the
 //! evidence never jumps because a prediction step crossed `δ_trans`.
+//!
+//! Going beyond the thesis: a user who is **backing up** (their command's `v < 0`, decided once
+//! per tick like the reference) is judged by where the chair's *back* points: `d_rot` is then
+//! the heading error of `θ + π`. Without it, a user reversing toward a goal behind (WST tasks 2
+//! and 4) looks like one turning away from it, and assistance cancels every turn they make.
 
 use nalgebra::Point2;
 
@@ -43,6 +48,8 @@ pub struct GoalValue<'f, F: GoalField + ?Sized> {
     field: &'f F,
     config: &'f PredictionConfig,
     reference: RotationReference,
+    /// the user is backing up: the rotation term measures the chair's back
+    is_backing: bool,
 }
 
 // Manual impls: a derive would ask `F: Copy`, but only the reference is copied.
@@ -78,7 +85,14 @@ impl<'f, F: GoalField + ?Sized> GoalValue<'f, F> {
             field,
             config,
             reference,
+            is_backing: false,
         })
+    }
+
+    /// The same evaluation for a user who is backing up (`true`): `d_rot` measures the
+    /// heading of the chair's back (module docs).
+    pub fn backing(self, is_backing: bool) -> Self {
+        Self { is_backing, ..self }
     }
 
     pub fn reference(&self) -> RotationReference {
@@ -103,7 +117,12 @@ impl<'f, F: GoalField + ?Sized> GoalValue<'f, F> {
                 }
             }
         };
-        angle_diff(wanted, pose.theta).abs()
+        let facing = if self.is_backing {
+            pose.theta + std::f64::consts::PI
+        } else {
+            pose.theta
+        };
+        angle_diff(wanted, facing).abs()
     }
 
     /// `V(x) = V_trans + ν_rot·V_rot`.
@@ -191,6 +210,17 @@ pub(crate) mod tests {
         let e = evidence(&[g], &pose, Twist::new(1.0, 0.0), 0.1).expect("finite");
         // ΔV_trans = −0.12, C_trans = 0.12; rotation error π stays: C_rot = 0.1·0.55·0.3
         assert!((e - (-0.24 - 0.0165)).abs() < 1e-9, "{e}");
+    }
+
+    #[test]
+    fn backing_up_measures_the_heading_of_the_back() {
+        // a goal 5 m behind the chair (at −x), chair facing +x: forward, the error is π;
+        // backing up, the back faces the goal: 0
+        let goal = OpenSpaceGoal(Pose::new(-5.0, 0.0, 0.0));
+        let p = PredictionConfig::default();
+        let g = GoalValue::new(&goal, &p, &Pose::default(), 0.9).expect("reachable");
+        assert!((g.d_rot(&Pose::default()) - std::f64::consts::PI).abs() < 1e-9);
+        assert!(g.backing(true).d_rot(&Pose::default()).abs() < 1e-9);
     }
 
     #[test]

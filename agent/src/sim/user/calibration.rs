@@ -21,6 +21,8 @@
 
 use std::path::{Path, PathBuf};
 
+use wheelchair_core::metrics::smoothness;
+
 /// The logs' sample period, s.
 pub const LOG_PERIOD_S: f64 = 0.1;
 /// Columns of a log line (COLUMNS.md): turn (left/right) 29, forward 30, label 31.
@@ -72,24 +74,18 @@ pub fn read_log(path: &Path) -> Result<Vec<Sample>, String> {
         .collect())
 }
 
-/// The absolute second-order prediction errors of a series sampled at a fixed rate (SPEC §14).
+/// The absolute second-order prediction errors of a series sampled at a fixed rate (SPEC §14):
+/// the magnitudes of [`wheelchair_core::metrics::smoothness::prediction_errors`], so that the
+/// calibration and the metrics measure α the same way.
 pub fn prediction_errors(series: &[f64]) -> Vec<f64> {
-    series
-        .windows(4)
-        .map(|w| (w[3] - (2.5 * w[2] - 2.0 * w[1] + 0.5 * w[0])).abs())
+    smoothness::prediction_errors(series)
+        .into_iter()
+        .map(f64::abs)
         .collect()
 }
 
-/// The `q`-quantile (0–1) by the nearest rank of sorted values; NaN for no values.
-pub fn quantile(values: &[f64], q: f64) -> f64 {
-    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted.sort_by(f64::total_cmp);
-    let rank = (q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64).round() as usize;
-    sorted.get(rank).copied().unwrap_or(f64::NAN)
-}
+/// The `q`-quantile by the nearest rank (the metrics' own).
+pub use smoothness::quantile;
 
 /// The residuals from a centred moving mean of `2·half + 1` samples.
 pub fn high_pass(series: &[f64], half: usize) -> Vec<f64> {

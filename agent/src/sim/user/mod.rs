@@ -87,7 +87,7 @@ impl SimulatedUser {
         Ok(Self {
             spec: spec.clone(),
             tick_s,
-            pursuit: Pursuit::new(world.grid, goal.pose, world.config),
+            pursuit: Pursuit::driving(world.grid, goal.pose, world.config, spec.reverse),
             perception: Perception::new(spec.delay_s),
             attention: Attention::new(spec.inattention),
             hand: Hand::new(spec.tremor),

@@ -22,7 +22,11 @@
 //!    and at least `k·φ` in magnitude ([`HEADING_GAIN_PER_S`]) so that a slow chair still
 //!    turns. When the target is more than `φ_rotate` = [`ROTATE_IN_PLACE_RAD`] off the nose the
 //!    user rotates in place toward it (`v = 0`, `ω = ±s_rotate·ω_max`).
-//! 4. **Stick**: the user has learned the chair's mapping ([`manual_command`]): `(v, ω)` is
+//! 4. **Reverse** (`[driver] reverse = true`, the WST reverse tasks): the user drives backward
+//!    to the goal. A chair at `(x, y, θ)` backing at `(−v, ω)` moves exactly as one at
+//!    `(x, y, θ + π)` driving at `(v, ω)`, so the rule above runs on the flipped pose, with the
+//!    reverse speed limit as the top speed, and its `v` is negated.
+//! 5. **Stick**: the user has learned the chair's mapping ([`manual_command`]): `(v, ω)` is
 //!    turned back into axes with the dead band added back radially, so that the chair does
 //!    what the user means.
 //!
@@ -62,11 +66,24 @@ pub struct Pursuit {
     limits: Limits,
     dead_band: f64,
     is_done: bool,
+    is_reverse: bool,
 }
 
 impl Pursuit {
-    /// Builds the static costmap of `grid` and the cost-to-go field of `goal` on it.
+    /// Builds the static costmap of `grid` and the cost-to-go field of `goal` on it; a user
+    /// that drives forward.
     pub fn new(grid: &wheelchair_core::map::OccupancyGrid, goal: Pose, config: &Config) -> Self {
+        Self::driving(grid, goal, config, false)
+    }
+
+    /// As [`Pursuit::new`]; `is_reverse`: the user backs to the goal (step 4 of the module
+    /// docs).
+    pub fn driving(
+        grid: &wheelchair_core::map::OccupancyGrid,
+        goal: Pose,
+        config: &Config,
+        is_reverse: bool,
+    ) -> Self {
         let costmap = LayeredCostmap::new(grid, &config.costmap, &config.robot.footprint);
         let field = CostField::compute(Arc::new(costmap.master().clone()), goal, &config.planner);
         Self {
@@ -74,6 +91,7 @@ impl Pursuit {
             limits: config.robot.limits,
             dead_band: config.joystick_dead_band,
             is_done: false,
+            is_reverse,
         }
     }
 
@@ -97,6 +115,16 @@ impl Pursuit {
             self.is_done = true;
             return [0.0, 0.0];
         }
+        // backing up: the rule runs on the flipped chair (module docs, step 4)
+        let (pose, speed_mps, limits) = if self.is_reverse {
+            let flipped = Pose::new(pose.x, pose.y, pose.theta + std::f64::consts::PI);
+            let mut limits = self.limits;
+            limits.max_forward_speed_mps = limits.max_reverse_speed_mps;
+            (flipped, -speed_mps, limits)
+        } else {
+            (*pose, speed_mps, self.limits)
+        };
+        let pose = &pose;
         let target = self
             .field
             .lookahead_target(pose, LOOKAHEAD_M)
@@ -111,7 +139,8 @@ impl Pursuit {
         if speed_mps > CREEP_SPEED_MPS && braking_m >= remaining_m - STOP_RADIUS_M {
             return [0.0, 0.0];
         }
-        let (v_mps, w_radps) = pure_pursuit(pose, target, remaining_m, &self.limits);
+        let (v_mps, w_radps) = pure_pursuit(pose, target, remaining_m, &limits);
+        let v_mps = if self.is_reverse { -v_mps } else { v_mps };
         stick_for(v_mps, w_radps, &self.limits, self.dead_band)
     }
 }
@@ -224,6 +253,28 @@ mod tests {
                 "({v}, {w}) -> stick ({f}, {t}) -> {cmd:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_reversing_user_backs_toward_a_goal_behind_and_turns_its_tail_toward_it() {
+        let config = Config::default();
+        let grid = open_world();
+        // goal 3 m behind a chair facing +x
+        let mut pursuit = Pursuit::driving(&grid, Pose::new(3.0, 4.0, 0.0), &config, true);
+        let [f, t] = pursuit.intent(&Pose::new(6.0, 4.0, 0.0), 0.0);
+        assert!(f < -0.5 && t.abs() < 0.05, "straight back: ({f}, {t})");
+        // goal behind and to the left (+y): backing toward it turns the tail left, i.e. the
+        // nose right (ω < 0)
+        let mut pursuit = Pursuit::driving(&grid, Pose::new(3.0, 5.0, 0.0), &config, true);
+        let [f, t] = pursuit.intent(&Pose::new(6.0, 4.0, 0.0), 0.0);
+        assert!(f < 0.0 && t < 0.0, "back and left: ({f}, {t})");
+        // at the reverse limit the stick is full back, and the chair is not asked for more
+        let cmd = wheelchair_core::sensing::joystick::manual_command(
+            Joystick::new(f, t),
+            config.joystick_dead_band,
+            &config.robot.limits,
+        );
+        assert!(cmd.v_mps >= -config.robot.limits.max_reverse_speed_mps - 1e-9);
     }
 
     #[test]

@@ -26,6 +26,7 @@ fn spec(tremor: f64, delay_s: f64, inattention: f64) -> SimulatedDriverSpec {
         tremor,
         delay_s,
         inattention,
+        reverse: false,
     }
 }
 
