@@ -540,7 +540,9 @@ impl Controller {
             // prediction and assistance share the result.
             let fields = Arc::clone(&self.fields);
             let prediction = self.config.prediction;
-            let states = self.goal_states(&fields, &prediction, &pose);
+            // while the user backs up, the rotation terms measure where the back points
+            let backing = cmd_user.v_mps < 0.0;
+            let states = self.goal_states(&fields, &prediction, &pose, backing);
             self.update_goals(&states, &pose, cmd_user, informative, now_s);
             self.supervise(
                 &states,
@@ -649,6 +651,7 @@ impl Controller {
         fields: &'f FieldSet,
         prediction: &'f PredictionConfig,
         pose: &Pose,
+        backing: bool,
     ) -> Vec<GoalState<'f>> {
         self.goals
             .goals()
@@ -659,7 +662,7 @@ impl Controller {
                     return GoalState::Unplanned;
                 };
                 match GoalValue::new(field, prediction, pose, self.config.planner.lookahead_m) {
-                    Some(value) => GoalState::Reachable(value),
+                    Some(value) => GoalState::Reachable(value.backing(backing)),
                     None => GoalState::Unreachable,
                 }
             })

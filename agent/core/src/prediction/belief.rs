@@ -126,6 +126,8 @@ impl Belief {
     /// `evidence[i]` is `V_g(x) − Q_g(x, u)` for goal `i` over the prediction step `step_s`, or
     /// `None` to leave it out (indeterminate). `informative` is false when the joystick is in
     /// its dead band: the belief then only forgets.
+    // `i` indexes four parallel per-goal arrays (prior, log-belief, reachability, evidence)
+    #[allow(clippy::needless_range_loop)]
     pub fn update(
         &mut self,
         evidence: &[Option<f64>],
