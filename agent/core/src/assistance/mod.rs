@@ -89,6 +89,15 @@ mod tests {
     use crate::prediction::PredictionConfig;
     use crate::prediction::goal_value::tests::OpenSpaceGoal;
 
+    /// The 11 × 11 window of a chair at 1 m/s going straight, any speed allowed.
+    fn window_at_full_speed(user: Twist, limits: &crate::config::Limits) -> Vec<Twist> {
+        let any = candidates::SpeedRange {
+            lo_mps: -0.5,
+            hi_mps: 1.0,
+        };
+        candidates::dynamic_window(Twist::new(1.0, 0.0), user, limits, 0.02, 11, any)
+    }
+
     fn weights(a: &AssistanceConfig, p: &PredictionConfig) -> Weights {
         Weights {
             lambda_v: a.lambda_v,
@@ -122,17 +131,7 @@ mod tests {
             },
         ];
         let user = Twist::new(1.0, 0.0);
-        let cands = candidates::dynamic_window(
-            Twist::new(1.0, 0.0),
-            user,
-            &limits,
-            0.02,
-            11,
-            candidates::SpeedRange {
-                lo_mps: -0.5,
-                hi_mps: 1.0,
-            },
-        );
+        let cands = window_at_full_speed(user, &limits);
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
         assert!(
@@ -155,17 +154,7 @@ mod tests {
             candidates: &g,
         }];
         let user = Twist::new(1.0, 0.0);
-        let cands = candidates::dynamic_window(
-            Twist::new(1.0, 0.0),
-            user,
-            &limits,
-            0.02,
-            11,
-            candidates::SpeedRange {
-                lo_mps: -0.5,
-                hi_mps: 1.0,
-            },
-        );
+        let cands = window_at_full_speed(user, &limits);
         let (best, _) =
             best_command(&pose, user, &goals, &cands, &weights(&a, &p), |_| 0).expect("a command");
         assert!(best.w_radps > 0.0, "{best:?}");
@@ -187,17 +176,7 @@ mod tests {
             candidates: &g,
         }];
         let user = Twist::new(1.0, 0.0);
-        let cands = candidates::dynamic_window(
-            Twist::new(1.0, 0.0),
-            user,
-            &limits,
-            0.02,
-            11,
-            candidates::SpeedRange {
-                lo_mps: -0.5,
-                hi_mps: 1.0,
-            },
-        );
+        let cands = window_at_full_speed(user, &limits);
         // an inflated band along and right of the straight path: 1 s ahead, only a left turn of
         // at least 0.02 rad/s (y ≈ ½·ω·1 m > 0.01 m) escapes it
         let cost = |q: &Pose| if q.y < 0.01 { 200 } else { 0 };
