@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 use wheelchair_core::config::{Config, ConfigError, RawConfig};
 
+use crate::bus::config::{AGENT_SECTIONS, AgentConfig, RawAgentSections};
+
 /// The configuration file read when `--config` is not given, relative to the current directory.
 pub const DEFAULT_CONFIG_PATH: &str = "config/agent.toml";
 
@@ -43,7 +45,11 @@ pub enum ConfigFileError {
 pub struct ConfigSource {
     /// the file, or `None` for the built-in defaults
     pub file: Option<PathBuf>,
+    /// the core's sections (`RawConfig`)
     pub table: toml::Table,
+    /// the agent-only sections (`[telemetry]`, `[inputs]`: [`crate::bus::config`]), split off
+    /// so the core's `deny_unknown_fields` never sees them
+    pub agent_table: toml::Table,
 }
 
 impl ConfigSource {
@@ -54,7 +60,11 @@ impl ConfigSource {
             // RawConfig is plain numbers, booleans and arrays: it always serialises.
             Err(e) => panic!("the default configuration does not serialise: {e}"),
         };
-        Self { file: None, table }
+        Self {
+            file: None,
+            table,
+            agent_table: toml::Table::new(),
+        }
     }
 
     /// Reads a configuration file (syntax only; keys are checked by [`ConfigSource::config`]).
@@ -63,10 +73,17 @@ impl ConfigSource {
             file: file.to_path_buf(),
             source,
         })?;
-        let table = parse_table(&text, file)?;
+        let mut table = parse_table(&text, file)?;
+        let mut agent_table = toml::Table::new();
+        for section in AGENT_SECTIONS {
+            if let Some(value) = table.remove(*section) {
+                agent_table.insert((*section).to_string(), value);
+            }
+        }
         Ok(Self {
             file: Some(file.to_path_buf()),
             table,
+            agent_table,
         })
     }
 
@@ -98,6 +115,23 @@ impl ConfigSource {
         self.file
             .clone()
             .unwrap_or_else(|| PathBuf::from("<built-in defaults>"))
+    }
+
+    /// The validated agent-only sections for a loop at `control_rate_hz`.
+    pub fn agent_config(&self, control_rate_hz: f64) -> Result<AgentConfig, ConfigFileError> {
+        let raw: RawAgentSections = serde_path_to_error::deserialize(self.agent_table.clone())
+            .map_err(|e| ConfigFileError::Invalid {
+                file: self.file_for_errors(),
+                key: e.path().to_string(),
+                message: e.into_inner().to_string().trim_end().to_string(),
+            })?;
+        AgentConfig::from_raw(&raw, control_rate_hz).map_err(|(key, message)| {
+            ConfigFileError::Invalid {
+                file: self.file_for_errors(),
+                key,
+                message,
+            }
+        })
     }
 
     /// The validated configuration of this source alone.
@@ -235,7 +269,19 @@ mod tests {
         assert_eq!(raw, RawConfig::default());
         // and every key is written out: the file's table equals the serialised defaults
         assert_eq!(source.table, ConfigSource::built_in().table);
-        source.config().expect("valid");
+        let config = source.config().expect("valid");
+        // the agent-only sections too: every key written, and equal to the defaults
+        let agent: RawAgentSections = source
+            .agent_table
+            .clone()
+            .try_into()
+            .expect("agent sections parse");
+        assert_eq!(agent, RawAgentSections::default());
+        let defaults = toml::Table::try_from(RawAgentSections::default()).expect("serialises");
+        assert_eq!(source.agent_table, defaults);
+        source
+            .agent_config(config.control_rate_hz)
+            .expect("valid agent sections");
     }
 
     #[test]
@@ -246,6 +292,26 @@ mod tests {
         assert!(err.contains("a.toml"), "{err}");
         assert!(err.contains("`emergency.brake_decel`"), "{err}");
         assert!(err.contains("unknown field"), "{err}");
+    }
+
+    #[test]
+    fn unknown_telemetry_key_names_file_and_dotted_key() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = write(&dir, "t.toml", "[telemetry]\nstate_rate = 5.0\n");
+        let source = ConfigSource::read(&file).expect("reads");
+        source.config().expect("the core sections are still valid");
+        let err = source.agent_config(50.0).expect_err("unknown").to_string();
+        assert!(err.contains("t.toml: `telemetry.state_rate`"), "{err}");
+        let file = write(&dir, "u.toml", "[telemetry]\nbelief_hz = 0.0\n");
+        let err = ConfigSource::read(&file)
+            .expect("reads")
+            .agent_config(50.0)
+            .expect_err("range")
+            .to_string();
+        assert!(
+            err.contains("`telemetry.belief_hz`: 0: must be > 0 Hz"),
+            "{err}"
+        );
     }
 
     #[test]

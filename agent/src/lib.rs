@@ -4,9 +4,13 @@
 //! - [`config_file`]: `config/agent.toml` (and a scenario's `[config]` overrides) → `Config`;
 //! - [`scenario`]: scenario files (SPEC §16) → a validated `Scenario`;
 //! - [`sim`]: the deterministic simulator that drives `Controller::step`;
-//! - [`record`]: where the recording lines go (JSONL, memory).
+//! - [`record`]: where the recording lines go (JSONL, memory);
+//! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
+//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests.
 
+pub mod bus;
 pub mod config_file;
 pub mod record;
+pub mod runtime;
 pub mod scenario;
 pub mod sim;

@@ -5,20 +5,28 @@
 //! summary. It exits 0 when the run happened, whatever its outcome, and non-zero with a message
 //! naming the file, the key and the problem when the scenario or configuration cannot be used.
 //!
+//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml] [--chair-id ID] [Zenoh flags]` runs the
+//! onboard agent at `control.rate_hz` in real time, on the simulator or on inputs over Zenoh,
+//! publishing under `wheelchair/<chair-id>/` (SPEC §11). `wheelchair router [Zenoh flags]` runs
+//! a Zenoh router (a session in router mode), e.g. with `--zenoh-config deploy/router.json5`.
+//!
 //! Configuration: `--config FILE` when given; otherwise `config/agent.toml` under the current
 //! directory if it exists (running from the repository root); otherwise the built-in defaults,
 //! which are the same values as that file.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
+use wheelchair_agent::bus::args::{NodeMode, ZenohArgs};
 use wheelchair_agent::config_file::ConfigSource;
 use wheelchair_agent::record::JsonlWriter;
+use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
+use wheelchair_schemas::keys::ChairId;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -45,6 +53,35 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Run the onboard agent in real time over Zenoh, on the simulator or external inputs.
+    Agent(AgentArgs),
+    /// Run a Zenoh router (a Zenoh session in router mode) until Ctrl-C.
+    Router {
+        #[command(flatten)]
+        zenoh: ZenohArgs,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+struct AgentArgs {
+    /// the agent configuration [default: config/agent.toml if present, else built-in]
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// run on the built-in simulator with this scenario (SPEC §16), in real time
+    #[arg(long, conflicts_with = "map")]
+    sim: Option<PathBuf>,
+    /// without --sim: the map (map_server YAML); inputs arrive on input/joystick,
+    /// input/scan and input/odometry
+    #[arg(long, required_unless_present = "sim")]
+    map: Option<PathBuf>,
+    /// the chair's id: its keys are wheelchair/<ID>/...
+    #[arg(long, default_value = "chair-1")]
+    chair_id: String,
+    /// stop after this many seconds [default: run until Ctrl-C]
+    #[arg(long)]
+    duration_s: Option<f64>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
 }
 
 fn main() -> ExitCode {
@@ -64,7 +101,91 @@ fn run(cli: Cli) -> Result<()> {
             record,
             config,
         } => sim(scenario, record, config),
+        Command::Agent(args) => agent(args),
+        Command::Router { zenoh } => router(zenoh),
     }
+}
+
+fn tokio_runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+fn agent(args: AgentArgs) -> Result<()> {
+    let chair = ChairId::parse(&args.chair_id).map_err(|e| anyhow!("--chair-id: {e}"))?;
+    let source = ConfigSource::locate(args.config.as_deref())?;
+    let (config, spec) = match (&args.sim, &args.map) {
+        (Some(file), _) => {
+            let scenario = Scenario::load(file)?;
+            let config =
+                source.config_with_overrides(&scenario.config_overrides, &scenario.file)?;
+            (config, SourceSpec::Sim(Box::new(scenario)))
+        }
+        (None, Some(map)) => {
+            let grid = wheelchair_core::map::map_server::load_map(map)?;
+            (source.config()?, SourceSpec::External(Box::new(grid)))
+        }
+        (None, None) => return Err(anyhow!("give --sim SCENARIO or --map MAP.yaml")),
+    };
+    let agent = source.agent_config(config.control_rate_hz)?;
+    let duration = match args.duration_s {
+        Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
+        Some(s) => {
+            return Err(anyhow!(
+                "--duration-s {s}: must be a positive number of seconds"
+            ));
+        }
+        None => None,
+    };
+    let options = AgentOptions {
+        chair: chair.clone(),
+        config,
+        agent,
+        source: spec,
+        duration,
+        zenoh: args.zenoh.config()?,
+    };
+    let runtime = tokio_runtime()?;
+    let status = runtime.block_on(async move {
+        let handle = wheelchair_agent::runtime::start(options).await?;
+        eprintln!(
+            "agent {chair} running ({}); keys wheelchair/{chair}/**; Ctrl-C to stop",
+            source.describe()
+        );
+        handle.run_until_ctrl_c().await
+    })?;
+    println!(
+        "ticks {} ({:.1} s), overruns {}, missed ticks {}, dropped publishes {}, collisions {}",
+        status.tick,
+        status.t,
+        status.overruns,
+        status.missed_ticks,
+        status.dropped_publishes,
+        status.collisions
+    );
+    Ok(())
+}
+
+fn router(mut zenoh: ZenohArgs) -> Result<()> {
+    if zenoh.mode.is_none() {
+        zenoh.mode = Some(NodeMode::Router);
+    }
+    let config = zenoh.config()?;
+    let runtime = tokio_runtime()?;
+    runtime.block_on(async move {
+        let session = wheelchair_agent::bus::args::open(config).await?;
+        eprintln!("zenoh router {} running; Ctrl-C to stop", session.zid());
+        tokio::signal::ctrl_c()
+            .await
+            .context("cannot listen for Ctrl-C")?;
+        session
+            .close()
+            .await
+            .map_err(|e| anyhow!("cannot close the session: {e}"))
+    })
 }
 
 fn sim(scenario_file: PathBuf, record: PathBuf, config_file: Option<PathBuf>) -> Result<()> {

@@ -11,10 +11,11 @@
 
 use std::collections::BTreeMap;
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// How strongly the emergency layer or a fail-safe changed the command on a tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InterventionKind {
     /// the command passed unchanged
@@ -67,7 +68,7 @@ pub struct TickRecord {
 }
 
 /// One event line: `{"t": s, "event": "<kind>", ...details}`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct EventRecord {
     /// time of the event, s
     pub t: f64,
@@ -76,7 +77,7 @@ pub struct EventRecord {
 }
 
 /// What happened; serialised as `"event": "<snake_case name>"` beside its fields.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum EventKind {
     /// the run started

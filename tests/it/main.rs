@@ -6,3 +6,4 @@ mod emergency;
 mod failsafe;
 mod modes;
 mod prediction;
+mod zenoh;

@@ -215,13 +215,7 @@ impl Simulator<Controller> {
     /// controller on the same map. `config` is the agent configuration with the scenario's
     /// overrides already applied.
     pub fn new(scenario: Scenario, config: Config) -> Result<Self, SimError> {
-        let grid = match &scenario.map {
-            MapSource::World(spec) => rasterize(spec).map_err(|source| SimError::World {
-                file: scenario.file.clone(),
-                source,
-            })?,
-            MapSource::Yaml(path) => load_map(path)?,
-        };
+        let grid = scenario_grid(&scenario)?;
         Self::with_grid(scenario, config, grid)
     }
 
@@ -231,25 +225,46 @@ impl Simulator<Controller> {
         config: Config,
         grid: OccupancyGrid,
     ) -> Result<Self, SimError> {
-        let mut controller = Controller::new(config.clone(), &grid);
-        let invalid = |key: String, message: String| SimError::Invalid {
-            file: scenario.file.clone(),
-            key,
-            message,
-        };
-        for (i, goal) in scenario.goals.iter().enumerate() {
-            controller
-                .add_goal(&goal.id, goal.pose)
-                .map_err(|e| invalid(format!("goals[{i}].pose"), e.to_string()))?;
-        }
-        controller
-            .set_mode(mode_request(
-                scenario.mode,
-                scenario.autonomous_goal.clone(),
-            ))
-            .map_err(|e| invalid("mode".into(), e.to_string()))?;
+        let controller = scenario_controller(&scenario, &config, &grid)?;
         Simulator::with_controller(scenario, config, grid, controller)
     }
+}
+
+/// The map of a scenario: `[world]` rasterised, or `[map]` loaded.
+pub fn scenario_grid(scenario: &Scenario) -> Result<OccupancyGrid, SimError> {
+    Ok(match &scenario.map {
+        MapSource::World(spec) => rasterize(spec).map_err(|source| SimError::World {
+            file: scenario.file.clone(),
+            source,
+        })?,
+        MapSource::Yaml(path) => load_map(path)?,
+    })
+}
+
+/// The core's controller on a scenario's map, with the scenario's goals and mode.
+pub fn scenario_controller(
+    scenario: &Scenario,
+    config: &Config,
+    grid: &OccupancyGrid,
+) -> Result<Controller, SimError> {
+    let mut controller = Controller::new(config.clone(), grid);
+    let invalid = |key: String, message: String| SimError::Invalid {
+        file: scenario.file.clone(),
+        key,
+        message,
+    };
+    for (i, goal) in scenario.goals.iter().enumerate() {
+        controller
+            .add_goal(&goal.id, goal.pose)
+            .map_err(|e| invalid(format!("goals[{i}].pose"), e.to_string()))?;
+    }
+    controller
+        .set_mode(mode_request(
+            scenario.mode,
+            scenario.autonomous_goal.clone(),
+        ))
+        .map_err(|e| invalid("mode".into(), e.to_string()))?;
+    Ok(controller)
 }
 
 impl<C: ControlTick> Simulator<C> {
@@ -318,6 +333,17 @@ impl<C: ControlTick> Simulator<C> {
 
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
+    }
+
+    /// The control tick the simulator drives.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// The control tick, for a client's request between two ticks (the agent's Zenoh
+    /// requests).
+    pub fn controller_mut(&mut self) -> &mut C {
+        &mut self.controller
     }
 
     pub fn config(&self) -> &Config {

@@ -1,0 +1,194 @@
+//! The agent's side of Zenoh: the publisher task, the input subscribers, the control and state
+//! queryables and the liveliness token. None of it runs on the control tick: the tick only
+//! `try_send`s telemetry into a bounded queue, reads inputs from `watch` channels, and answers
+//! requests handed to it through a channel (see [`crate::runtime`]).
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Result, anyhow};
+use tokio::sync::{mpsc, oneshot, watch};
+use wheelchair_schemas::bus::ControlReply;
+use wheelchair_schemas::keys::{ChairId, key, suffix};
+use zenoh::Session;
+use zenoh::bytes::Encoding;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::query::Query;
+
+use super::requests::ControlKind;
+use super::telemetry::Topic;
+use crate::runtime::inputs::InputSenders;
+
+/// How long a `ctl/*` queryable waits for the tick to answer.
+pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
+
+/// A request handed to the tick, with where its reply goes.
+#[derive(Debug)]
+pub struct ControlMsg {
+    pub kind: ControlKind,
+    pub body: Vec<u8>,
+    pub reply: oneshot::Sender<ControlReply>,
+}
+
+/// One telemetry message for the publisher task.
+pub type Outgoing = (Topic, Vec<u8>);
+
+/// What stays declared while the agent runs.
+#[derive(Debug)]
+pub struct BusNode {
+    pub token: LivelinessToken,
+    pub tasks: Vec<tokio::task::JoinHandle<()>>,
+}
+
+/// Declares everything under `wheelchair/<chair>/` and starts the tasks.
+pub async fn start(
+    session: &Session,
+    chair: &ChairId,
+    outgoing: mpsc::Receiver<Outgoing>,
+    control: mpsc::Sender<ControlMsg>,
+    inputs: InputSenders,
+    goals: watch::Receiver<Arc<Vec<u8>>>,
+    map: Arc<Vec<u8>>,
+) -> Result<BusNode> {
+    let zerr = |what: String| move |e: zenoh::Error| anyhow!("Zenoh: cannot declare {what}: {e}");
+    let mut tasks = Vec::new();
+
+    // telemetry
+    let mut publishers = Vec::new();
+    for topic in Topic::ALL {
+        let k = key(chair, topic.suffix());
+        let publisher = session
+            .declare_publisher(k.clone())
+            .encoding(Encoding::APPLICATION_JSON)
+            .await
+            .map_err(zerr(format!("publisher {k}")))?;
+        publishers.push(publisher);
+    }
+    tasks.push(tokio::spawn(publish_loop(publishers, outgoing)));
+
+    // inputs
+    for (suffix, which) in [
+        (suffix::INPUT_JOYSTICK, 0),
+        (suffix::INPUT_ODOMETRY, 1),
+        (suffix::INPUT_SCAN, 2),
+    ] {
+        let k = key(chair, suffix);
+        let senders = inputs.clone();
+        session
+            .declare_subscriber(k.clone())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                match which {
+                    0 => senders.offer(&bytes, &senders.joystick),
+                    1 => senders.offer(&bytes, &senders.odometry),
+                    _ => senders.offer(&bytes, &senders.scan),
+                }
+            })
+            .background()
+            .await
+            .map_err(zerr(format!("subscriber {k}")))?;
+    }
+
+    // control requests
+    for (suffix, kind) in [
+        (suffix::CTL_GOALS, ControlKind::Goals),
+        (suffix::CTL_MODE, ControlKind::Mode),
+        (suffix::CTL_STOP, ControlKind::Stop),
+    ] {
+        let k = key(chair, suffix);
+        let queryable = session
+            .declare_queryable(k.clone())
+            .await
+            .map_err(zerr(format!("queryable {k}")))?;
+        let control = control.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(query) = queryable.recv_async().await {
+                let reply = forward(&control, kind, &query).await;
+                let bytes = serde_json::to_vec(&reply).unwrap_or_default();
+                if let Err(e) = query
+                    .reply(k.clone(), bytes)
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .await
+                {
+                    eprintln!("warning: {k}: cannot reply: {e}");
+                }
+            }
+        }));
+    }
+
+    // state queryables: the goal set (cached by the tick) and the map
+    let goals_key = key(chair, suffix::GOALS);
+    let map_key = key(chair, suffix::MAP);
+    for (k, source) in [(goals_key, Some(goals)), (map_key, None)] {
+        let queryable = session
+            .declare_queryable(k.clone())
+            .await
+            .map_err(zerr(format!("queryable {k}")))?;
+        let map = Arc::clone(&map);
+        tasks.push(tokio::spawn(async move {
+            while let Ok(query) = queryable.recv_async().await {
+                let bytes = match &source {
+                    Some(goals) => goals.borrow().as_ref().clone(),
+                    None => map.as_ref().clone(),
+                };
+                if let Err(e) = query
+                    .reply(k.clone(), bytes)
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .await
+                {
+                    eprintln!("warning: {k}: cannot reply: {e}");
+                }
+            }
+        }));
+    }
+
+    let alive = key(chair, suffix::ALIVE);
+    let token = session
+        .liveliness()
+        .declare_token(alive.clone())
+        .await
+        .map_err(zerr(format!("liveliness token {alive}")))?;
+    Ok(BusNode { token, tasks })
+}
+
+/// Hands a request to the tick and waits (bounded) for its answer.
+async fn forward(
+    control: &mpsc::Sender<ControlMsg>,
+    kind: ControlKind,
+    query: &Query,
+) -> ControlReply {
+    let body = query
+        .payload()
+        .map(|p| p.to_bytes().to_vec())
+        .unwrap_or_default();
+    let (reply, answer) = oneshot::channel();
+    match control.try_send(ControlMsg { kind, body, reply }) {
+        Ok(()) => match tokio::time::timeout(REPLY_TIMEOUT, answer).await {
+            Ok(Ok(reply)) => reply,
+            Ok(Err(_)) => ControlReply::refused("the control loop has stopped"),
+            Err(_) => ControlReply::refused(format!(
+                "the control loop did not answer within {} s",
+                REPLY_TIMEOUT.as_secs_f64()
+            )),
+        },
+        Err(mpsc::error::TrySendError::Full(_)) => {
+            ControlReply::refused("too many requests waiting for the control loop")
+        }
+        Err(mpsc::error::TrySendError::Closed(_)) => {
+            ControlReply::refused("the control loop has stopped")
+        }
+    }
+}
+
+/// Puts every queued message on its key. A put that fails (no route, a closed session) is
+/// dropped: telemetry is best effort, and the tick never sees it.
+async fn publish_loop(
+    publishers: Vec<zenoh::pubsub::Publisher<'static>>,
+    mut outgoing: mpsc::Receiver<Outgoing>,
+) {
+    while let Some((topic, bytes)) = outgoing.recv().await {
+        if let Some(publisher) = publishers.get(topic.index()) {
+            let _ = publisher.put(bytes).await;
+        }
+    }
+}

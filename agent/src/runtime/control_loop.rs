@@ -1,0 +1,317 @@
+//! The fixed-rate control loop (SPEC §2, §10): one tick per period of a `tokio::time::interval`
+//! with `MissedTickBehavior::Skip`, on its own thread and its own single-threaded runtime, so
+//! nothing else ever runs between its ticks. The loop awaits nothing but the interval: inputs
+//! come from `watch` channels, requests from a channel it drains with `try_recv`, and telemetry
+//! leaves through a bounded queue with `try_send` (dropped and counted when full). Losing the
+//! router or the network therefore cannot delay a tick or change a command.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use tokio::sync::{mpsc, watch};
+use tokio::time::MissedTickBehavior;
+use wheelchair_core::controller::Inputs;
+use wheelchair_core::geometry::{Pose, Twist};
+use wheelchair_schemas::bus::{HealthMsg, WatchdogsMsg};
+use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
+
+use super::AgentStatus;
+use super::health::TickTiming;
+use super::tick::AgentTick;
+use crate::bus::config::AgentConfig;
+use crate::bus::node::{ControlMsg, Outgoing};
+use crate::bus::requests;
+use crate::bus::telemetry::{self, Topic};
+use crate::record::events::{event_kind, intervention_kind, serde_name};
+use crate::sim::{ControlTick, Simulator};
+
+/// Where the tick's world comes from.
+#[derive(Debug)]
+pub enum Source {
+    /// the built-in simulator, one simulated tick per wall-clock tick
+    Sim(Box<Simulator<AgentTick>>),
+    /// inputs over Zenoh (`input/joystick`, `input/scan`, `input/odometry`)
+    External(Box<AgentTick>),
+}
+
+impl Source {
+    fn tick(&self) -> &AgentTick {
+        match self {
+            Source::Sim(sim) => sim.controller(),
+            Source::External(tick) => tick,
+        }
+    }
+
+    fn tick_mut(&mut self) -> &mut AgentTick {
+        match self {
+            Source::Sim(sim) => sim.controller_mut(),
+            Source::External(tick) => tick,
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        match self {
+            Source::Sim(_) => "sim",
+            Source::External(_) => "external",
+        }
+    }
+}
+
+/// Everything the loop owns.
+#[derive(Debug)]
+pub struct LoopParts {
+    pub source: Source,
+    pub agent: AgentConfig,
+    pub publish: mpsc::Sender<Outgoing>,
+    pub control: mpsc::Receiver<ControlMsg>,
+    pub goals_cache: watch::Sender<Arc<Vec<u8>>>,
+    pub status: watch::Sender<AgentStatus>,
+    pub stop: Arc<AtomicBool>,
+    pub duration: Option<Duration>,
+    pub map: Arc<Vec<u8>>,
+}
+
+/// The bounded, never-waiting way out.
+#[derive(Debug)]
+struct Outbox {
+    tx: mpsc::Sender<Outgoing>,
+    dropped: u64,
+}
+
+impl Outbox {
+    fn send<T: Serialize>(&mut self, topic: Topic, msg: &T) {
+        let Ok(bytes) = serde_json::to_vec(msg) else {
+            return;
+        };
+        self.send_bytes(topic, bytes);
+    }
+
+    fn send_bytes(&mut self, topic: Topic, bytes: Vec<u8>) {
+        match self.tx.try_send((topic, bytes)) {
+            Ok(()) => {}
+            Err(mpsc::error::TrySendError::Full(_)) => self.dropped += 1,
+            Err(mpsc::error::TrySendError::Closed(_)) => {}
+        }
+    }
+}
+
+/// The sensor's pose in the map frame for a chair at `pose` with the laser at `mount`.
+fn sensor_pose(pose: &Pose, mount: &Pose) -> Pose {
+    let p = pose.point_in_world(nalgebra::Point2::new(mount.x, mount.y));
+    Pose::new(p.x, p.y, pose.theta + mount.theta)
+}
+
+/// Runs the loop until `stop` is set or `duration` has passed; returns the final status.
+pub async fn run(parts: LoopParts) -> AgentStatus {
+    let LoopParts {
+        mut source,
+        agent,
+        publish,
+        mut control,
+        goals_cache,
+        status,
+        stop,
+        duration,
+        map,
+    } = parts;
+    let config = source.tick().controller.config().clone();
+    let period = Duration::from_secs_f64(config.tick_s());
+    let mut interval = tokio::time::interval(period);
+    interval.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut outbox = Outbox {
+        tx: publish,
+        dropped: 0,
+    };
+    let mut timing = TickTiming::new(period, agent.health_window_ticks);
+    let epoch = Instant::now();
+    let mut current = AgentStatus::default();
+    let mut published_goals_version = None;
+    let mut published_scan_stamp = f64::NEG_INFINITY;
+    let mut ended = false;
+    let mut previous_start: Option<tokio::time::Instant> = None;
+    let is_sim = matches!(source, Source::Sim(_));
+
+    outbox.send_bytes(Topic::Map, map.as_ref().clone());
+    loop {
+        let scheduled = interval.tick().await;
+        let started = tokio::time::Instant::now();
+        if stop.load(Ordering::Relaxed) || duration.is_some_and(|d| epoch.elapsed() >= d) {
+            break;
+        }
+        timing.started(scheduled, started);
+        let mut events: Vec<EventRecord> = Vec::new();
+        let now_before = match &source {
+            Source::Sim(sim) => sim.time_s(),
+            Source::External(_) => epoch.elapsed().as_secs_f64(),
+        };
+
+        // requests, between two ticks; the goals queryable's cache is updated before the
+        // replies go, so a client that reads `goals` after its reply sees its change
+        let mut replies = Vec::new();
+        while let Ok(msg) = control.try_recv() {
+            let applied = requests::apply(&mut source.tick_mut().controller, msg.kind, &msg.body);
+            if let Some(kind) = applied.event {
+                events.push(EventRecord {
+                    t: now_before,
+                    kind,
+                });
+            }
+            replies.push((msg.reply, applied.reply));
+        }
+        if !replies.is_empty() {
+            let controller = &source.tick().controller;
+            if published_goals_version != Some(controller.goals().version()) {
+                let bytes = serde_json::to_vec(&telemetry::goals(controller)).unwrap_or_default();
+                goals_cache.send_replace(Arc::new(bytes));
+            }
+            for (to, reply) in replies {
+                let _ = to.send(reply);
+            }
+        }
+
+        // the tick
+        let t = match &mut source {
+            Source::Sim(sim) => {
+                let out = sim.step();
+                current.contact_ticks += u64::from(out.record.collision);
+                current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
+                for e in out.events {
+                    let is_end =
+                        matches!(e.kind, EventKind::End { .. } | EventKind::Success { .. });
+                    if matches!(e.kind, EventKind::Collision { .. }) {
+                        current.collisions += 1;
+                    }
+                    if !(is_end && ended) {
+                        events.push(e);
+                    }
+                    ended |= is_end;
+                }
+                out.record.t
+            }
+            Source::External(tick) => {
+                let now_s = epoch.elapsed().as_secs_f64();
+                let odometry = tick.inputs.odometry(agent.odometry_timeout_s);
+                let (pose, velocity) =
+                    odometry.unwrap_or((Pose::new(f64::NAN, f64::NAN, f64::NAN), Twist::ZERO));
+                let scan = match odometry {
+                    Some((pose, _)) => {
+                        let mount = tick.controller.config().laser.mount;
+                        tick.inputs.new_scan(now_s, sensor_pose(&pose, &mount))
+                    }
+                    None => None,
+                };
+                let inputs = Inputs {
+                    now_s,
+                    joystick: None,
+                    scan,
+                    pose,
+                    velocity,
+                };
+                tick.plan(now_s);
+                let out = tick.step(&inputs);
+                events.extend(out.events.iter().map(|e| EventRecord {
+                    t: now_s,
+                    kind: event_kind(e),
+                }));
+                now_s
+            }
+        };
+
+        // telemetry
+        let tick = source.tick();
+        if let Some(last) = &tick.last {
+            let out = &last.outputs;
+            let n = out.tick;
+            if agent.state.is_due(n) {
+                let msg = telemetry::state(t, &last.inputs.pose, last.inputs.velocity, out);
+                outbox.send(Topic::State, &msg);
+            }
+            if agent.commands.is_due(n) {
+                let j = last.joystick;
+                outbox.send(Topic::CmdUser, &telemetry::command(t, n, out.cmd_user, j));
+                outbox.send(
+                    Topic::CmdAssisted,
+                    &telemetry::command(t, n, out.cmd_assisted, j),
+                );
+                outbox.send(Topic::CmdSafe, &telemetry::command(t, n, out.cmd_safe, j));
+            }
+            if agent.belief.is_due(n) {
+                outbox.send(Topic::Belief, &telemetry::belief(t, out));
+            }
+            if agent.footprints.is_due(n) {
+                let msg = telemetry::footprints(t, &tick.controller, out, agent.footprint_poses);
+                outbox.send(Topic::Footprints, &msg);
+            }
+            if agent.scan.is_due(n)
+                && let Some(scan) = &tick.last_scan
+                && scan.stamp_s > published_scan_stamp
+            {
+                published_scan_stamp = scan.stamp_s;
+                outbox.send(Topic::Scan, &telemetry::scan(scan, agent.scan_beams));
+            }
+            if agent.costmap.is_due(n) {
+                let msg = telemetry::costmap(t, tick.controller.costmap().master());
+                outbox.send(Topic::Costmap, &msg);
+            }
+            let version = tick.controller.goals().version();
+            if published_goals_version != Some(version) || agent.goals.is_due(n) {
+                let goals = telemetry::goals(&tick.controller);
+                let bytes = serde_json::to_vec(&goals).unwrap_or_default();
+                if published_goals_version != Some(version) {
+                    goals_cache.send_replace(Arc::new(bytes.clone()));
+                    published_goals_version = Some(version);
+                }
+                outbox.send_bytes(Topic::Goals, bytes);
+            }
+            for e in &events {
+                outbox.send(Topic::Events, e);
+            }
+            current.tick = n;
+            current.t = t;
+            current.mode = out.mode.name().to_string();
+            current.cmd_safe = out.cmd_safe.as_array();
+            let intervention = intervention_kind(out.intervention);
+            current.intervention_ticks += u64::from(intervention != InterventionKind::None);
+            current.stop_ticks += u64::from(intervention == InterventionKind::Stop);
+            if agent.health.is_due(n) {
+                let msg = HealthMsg {
+                    t,
+                    tick: n,
+                    rate_hz: config.control_rate_hz,
+                    source: source.name().to_string(),
+                    window_ticks: u32::try_from(timing.work.len()).unwrap_or(u32::MAX),
+                    tick_time: timing.work.timing(),
+                    period: timing.intervals.timing(),
+                    overruns: timing.overruns,
+                    missed_ticks: timing.missed_ticks,
+                    dropped_publishes: outbox.dropped,
+                    invalid_inputs: tick.inputs.invalid.load(Ordering::Relaxed),
+                    watchdogs: WatchdogsMsg {
+                        joystick: serde_name(&out.watchdogs.joystick),
+                        laser: serde_name(&out.watchdogs.laser),
+                        odometry: (!is_sim).then(|| {
+                            if last.inputs.pose.is_finite() {
+                                "fresh"
+                            } else {
+                                "stale"
+                            }
+                            .to_string()
+                        }),
+                    },
+                    uptime_s: epoch.elapsed().as_secs_f64(),
+                };
+                outbox.send(Topic::Health, &msg);
+            }
+        }
+        let work = started.elapsed();
+        timing.finished(previous_start.map(|p| started.duration_since(p)), work);
+        previous_start = Some(started);
+        current.overruns = timing.overruns;
+        current.missed_ticks = timing.missed_ticks;
+        current.dropped_publishes = outbox.dropped;
+        status.send_replace(current.clone());
+    }
+    current
+}

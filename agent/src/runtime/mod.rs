@@ -1,0 +1,246 @@
+//! The onboard agent (`wheelchair agent`): the fixed-rate control loop around the core's
+//! controller, fed by the built-in simulator in real time or by inputs over Zenoh, with
+//! telemetry, control requests and a liveliness token under `wheelchair/<chair-id>/`.
+//!
+//! Threads: `control-tick` runs the loop ([`control_loop`]) on its own single-threaded tokio
+//! runtime; `planner` computes cost-to-go fields ([`planner`]); the caller's tokio runtime
+//! runs Zenoh and the bus tasks ([`crate::bus::node`]). Only channels that never block the tick
+//! connect them.
+
+pub mod control_loop;
+pub mod health;
+pub mod inputs;
+pub mod planner;
+pub mod tick;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context, Result, anyhow};
+use tokio::sync::{mpsc, oneshot, watch};
+use wheelchair_core::config::Config;
+use wheelchair_core::controller::Controller;
+use wheelchair_core::map::OccupancyGrid;
+use wheelchair_schemas::keys::ChairId;
+
+use crate::bus::config::AgentConfig;
+use crate::bus::node::{self, BusNode};
+use crate::bus::telemetry;
+use crate::scenario::Scenario;
+use crate::sim::{Simulator, scenario_controller, scenario_grid};
+use control_loop::{LoopParts, Source};
+use planner::PlannerThread;
+use tick::AgentTick;
+
+/// Requests that may wait for the tick at once.
+const CONTROL_QUEUE: usize = 32;
+
+/// What the loop reports after every tick (for tests, tools and the exit summary).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentStatus {
+    pub tick: u64,
+    /// controller clock, s
+    pub t: f64,
+    pub mode: String,
+    pub cmd_safe: [f64; 2],
+    /// ticks on which a safety rule slowed or stopped the command
+    pub intervention_ticks: u64,
+    pub stop_ticks: u64,
+    /// simulator only: collisions (episodes), ticks in contact, smallest clearance, m
+    pub collisions: u64,
+    pub contact_ticks: u64,
+    pub min_clearance_m: f64,
+    pub overruns: u64,
+    pub missed_ticks: u64,
+    pub dropped_publishes: u64,
+}
+
+impl Default for AgentStatus {
+    fn default() -> Self {
+        Self {
+            tick: 0,
+            t: 0.0,
+            mode: String::new(),
+            cmd_safe: [0.0, 0.0],
+            intervention_ticks: 0,
+            stop_ticks: 0,
+            collisions: 0,
+            contact_ticks: 0,
+            min_clearance_m: f64::INFINITY,
+            overruns: 0,
+            missed_ticks: 0,
+            dropped_publishes: 0,
+        }
+    }
+}
+
+/// Where the agent's world comes from.
+#[derive(Debug, Clone)]
+pub enum SourceSpec {
+    /// `--sim SCENARIO`: the simulator in real time (config already has the scenario's
+    /// overrides)
+    Sim(Box<Scenario>),
+    /// inputs over Zenoh, on this map
+    External(Box<OccupancyGrid>),
+}
+
+/// Everything `wheelchair agent` was asked to do.
+#[derive(Debug)]
+pub struct AgentOptions {
+    pub chair: ChairId,
+    pub config: Config,
+    pub agent: AgentConfig,
+    pub source: SourceSpec,
+    /// stop after this long (wall clock); `None` runs until [`AgentHandle::stop`]
+    pub duration: Option<Duration>,
+    pub zenoh: zenoh::Config,
+}
+
+/// A running agent.
+#[derive(Debug)]
+pub struct AgentHandle {
+    /// updated after every tick
+    pub status: watch::Receiver<AgentStatus>,
+    stop: Arc<AtomicBool>,
+    done: oneshot::Receiver<AgentStatus>,
+    session: zenoh::Session,
+    node: BusNode,
+}
+
+/// Opens the Zenoh session, declares the key space and starts the loop. Must be called
+/// inside a multi-threaded tokio runtime (it runs the bus tasks).
+pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
+    let AgentOptions {
+        chair,
+        config,
+        agent,
+        source,
+        duration,
+        zenoh,
+    } = options;
+    let grid = match &source {
+        SourceSpec::Sim(scenario) => scenario_grid(scenario)?,
+        SourceSpec::External(grid) => grid.as_ref().clone(),
+    };
+    let map = Arc::new(serde_json::to_vec(&telemetry::map(&grid))?);
+    let (input_senders, input_board) = inputs::input_channels();
+    let planner = PlannerThread::spawn().context("cannot start the planning thread")?;
+    let initial_goals;
+    let source = match source {
+        SourceSpec::Sim(scenario) => {
+            let controller = scenario_controller(&scenario, &config, &grid)?;
+            initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
+            let tick = AgentTick::new(controller, planner, input_board);
+            Source::Sim(Box::new(Simulator::with_controller(
+                *scenario, config, grid, tick,
+            )?))
+        }
+        SourceSpec::External(_) => {
+            let controller = Controller::new(config, &grid);
+            initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
+            Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
+        }
+    };
+
+    let session = crate::bus::args::open(zenoh).await?;
+    let (publish_tx, publish_rx) = mpsc::channel(agent.publish_queue);
+    let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE);
+    // the goals queryable answers from the first moment with the initial set
+    let (goals_tx, goals_rx) = watch::channel(Arc::new(initial_goals));
+    let node = node::start(
+        &session,
+        &chair,
+        publish_rx,
+        control_tx,
+        input_senders,
+        goals_rx,
+        Arc::clone(&map),
+    )
+    .await?;
+
+    let (status_tx, status_rx) = watch::channel(AgentStatus::default());
+    let stop = Arc::new(AtomicBool::new(false));
+    let (done_tx, done_rx) = oneshot::channel();
+    let parts = LoopParts {
+        source,
+        agent,
+        publish: publish_tx,
+        control: control_rx,
+        goals_cache: goals_tx,
+        status: status_tx,
+        stop: Arc::clone(&stop),
+        duration,
+        map,
+    };
+    std::thread::Builder::new()
+        .name("control-tick".into())
+        .spawn(move || {
+            let runtime = match tokio::runtime::Builder::new_current_thread()
+                .enable_time()
+                .build()
+            {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: cannot start the control loop's runtime: {e}");
+                    return;
+                }
+            };
+            let status = runtime.block_on(control_loop::run(parts));
+            let _ = done_tx.send(status);
+        })
+        .context("cannot start the control thread")?;
+    Ok(AgentHandle {
+        status: status_rx,
+        stop,
+        done: done_rx,
+        session,
+        node,
+    })
+}
+
+impl AgentHandle {
+    /// Asks the loop to stop after its current tick.
+    pub fn stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the loop has ended (by `duration` or [`AgentHandle::stop`]).
+    pub fn is_finished(&mut self) -> bool {
+        !matches!(
+            self.done.try_recv(),
+            Err(oneshot::error::TryRecvError::Empty)
+        )
+    }
+
+    /// Waits for the loop to end (call [`AgentHandle::stop`] first, or give a duration), then
+    /// closes the Zenoh session. Returns the final status.
+    pub async fn finished(self) -> Result<AgentStatus> {
+        let status = self
+            .done
+            .await
+            .map_err(|_| anyhow!("the control loop ended without a status"))?;
+        for task in &self.node.tasks {
+            task.abort();
+        }
+        drop(self.node.token);
+        self.session
+            .close()
+            .await
+            .map_err(|e| anyhow!("cannot close the Zenoh session: {e}"))?;
+        Ok(status)
+    }
+
+    /// Waits for the loop to end or Ctrl-C, whichever comes first, then stops cleanly.
+    pub async fn run_until_ctrl_c(mut self) -> Result<AgentStatus> {
+        let stop = Arc::clone(&self.stop);
+        tokio::select! {
+            r = tokio::signal::ctrl_c() => {
+                r.context("cannot listen for Ctrl-C")?;
+                stop.store(true, Ordering::Relaxed);
+            }
+            _ = self.status.wait_for(|_| false) => {}
+        }
+        self.finished().await
+    }
+}

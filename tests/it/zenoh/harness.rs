@@ -1,0 +1,214 @@
+//! Routers, agents and clients on loopback for the Zenoh tests.
+
+use std::future::IntoFuture;
+use std::path::Path;
+use std::time::Duration;
+
+use ::zenoh::{Config, Session};
+use wheelchair_agent::config_file::ConfigSource;
+use wheelchair_agent::runtime::{AgentHandle, AgentOptions, SourceSpec};
+use wheelchair_agent::scenario::Scenario;
+use wheelchair_schemas::bus::ControlReply;
+use wheelchair_schemas::keys::ChairId;
+use wheelchair_tests::{repo_root, scenario_path};
+
+/// Awaits `fut` for at most `secs` seconds; panics naming `what` on timeout.
+pub async fn within<T>(secs: f64, what: &str, fut: impl IntoFuture<Output = T>) -> T {
+    match tokio::time::timeout(Duration::from_secs_f64(secs), fut.into_future()).await {
+        Ok(v) => v,
+        Err(_) => panic!("timed out after {secs} s waiting for {what}"),
+    }
+}
+
+/// A free TCP port on 127.0.0.1 (bound, read back, released).
+pub fn free_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
+    listener.local_addr().expect("local addr").port()
+}
+
+fn set(config: &mut Config, key: &str, value: serde_json::Value) {
+    config
+        .insert_json5(key, &value.to_string())
+        .unwrap_or_else(|e| panic!("zenoh config {key} = {value}: {e}"));
+}
+
+/// A plain router (no access control) listening on `port`.
+pub async fn plain_router(port: u16) -> Session {
+    let mut config = Config::default();
+    set(&mut config, "mode", serde_json::json!("router"));
+    set(
+        &mut config,
+        "listen/endpoints",
+        serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+    );
+    set(
+        &mut config,
+        "scouting/multicast/enabled",
+        serde_json::json!(false),
+    );
+    within(10.0, "the router to open", ::zenoh::open(config))
+        .await
+        .expect("router opens")
+}
+
+/// The clinic router of `deploy/router.json5` (access control, usrpwd), listening on `port`
+/// with the credentials file `credentials`.
+pub async fn clinic_router(port: u16, credentials: &Path) -> Session {
+    let file = repo_root().join("deploy/router.json5");
+    let mut config = Config::from_file(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    set(
+        &mut config,
+        "listen/endpoints",
+        serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+    );
+    set(
+        &mut config,
+        "transport/auth/usrpwd/dictionary_file",
+        serde_json::json!(credentials.display().to_string()),
+    );
+    within(10.0, "the clinic router to open", ::zenoh::open(config))
+        .await
+        .expect("clinic router opens")
+}
+
+/// A client configuration connecting to the router on `port`, as `user` when given.
+pub fn client_config(port: u16, user: Option<(&str, &str)>) -> Config {
+    let mut config = Config::default();
+    set(&mut config, "mode", serde_json::json!("client"));
+    set(
+        &mut config,
+        "connect/endpoints",
+        serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+    );
+    set(
+        &mut config,
+        "scouting/multicast/enabled",
+        serde_json::json!(false),
+    );
+    if let Some((name, password)) = user {
+        set(
+            &mut config,
+            "transport/auth/usrpwd/user",
+            serde_json::json!(name),
+        );
+        set(
+            &mut config,
+            "transport/auth/usrpwd/password",
+            serde_json::json!(password),
+        );
+    }
+    config
+}
+
+/// A client session.
+pub async fn client(port: u16, user: Option<(&str, &str)>) -> Session {
+    within(
+        10.0,
+        "a client session to open",
+        ::zenoh::open(client_config(port, user)),
+    )
+    .await
+    .expect("client opens")
+}
+
+/// Starts an agent on the simulator with a scenario of `config/scenarios/`.
+pub async fn sim_agent(scenario: &str, chair: &str, zenoh: Config) -> AgentHandle {
+    let scenario = Scenario::load(&scenario_path(scenario)).unwrap_or_else(|e| panic!("{e}"));
+    let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let config = source
+        .config_with_overrides(&scenario.config_overrides, &scenario.file)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let agent = source
+        .agent_config(config.control_rate_hz)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let options = AgentOptions {
+        chair: ChairId::parse(chair).expect("chair id"),
+        config,
+        agent,
+        source: SourceSpec::Sim(Box::new(scenario)),
+        duration: None,
+        zenoh,
+    };
+    within(
+        10.0,
+        "the agent to start",
+        wheelchair_agent::runtime::start(options),
+    )
+    .await
+    .unwrap_or_else(|e| panic!("agent starts: {e:#}"))
+}
+
+/// Waits until `observer` sees the chair's liveliness token. The agent declares it after its
+/// queryables, so once it is visible the router knows where to send requests.
+pub async fn wait_alive(observer: &Session, chair: &str) {
+    let key = format!("wheelchair/{chair}/alive");
+    let tokens = within(
+        5.0,
+        "a liveliness subscriber",
+        observer.liveliness().declare_subscriber(&key).history(true),
+    )
+    .await
+    .expect("liveliness subscriber");
+    within(10.0, &format!("{key} to appear"), tokens.recv_async())
+        .await
+        .expect("token");
+}
+
+/// Stops an agent and waits for it.
+pub async fn stop_agent(agent: AgentHandle) {
+    agent.stop();
+    within(10.0, "the agent to stop", agent.finished())
+        .await
+        .expect("agent stops cleanly");
+}
+
+/// Sends a request body to `key` and returns the one reply, parsed.
+pub async fn request(session: &Session, key: &str, body: &[u8]) -> ControlReply {
+    let replies = within(
+        5.0,
+        "the query to be sent",
+        session
+            .get(key)
+            .payload(body.to_vec())
+            .timeout(Duration::from_secs(3)),
+    )
+    .await
+    .expect("get");
+    let reply = within(5.0, &format!("a reply on {key}"), replies.recv_async())
+        .await
+        .unwrap_or_else(|_| panic!("no reply on {key} to {}", String::from_utf8_lossy(body)));
+    let sample = reply
+        .result()
+        .unwrap_or_else(|e| panic!("error reply on {key}: {e:?}"));
+    let bytes = sample.payload().to_bytes();
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| {
+        panic!(
+            "{key}: reply is not a ControlReply ({e}): {}",
+            String::from_utf8_lossy(&bytes)
+        )
+    })
+}
+
+/// Queries `key` and returns every reply payload (waits for the query to finish).
+pub async fn query_all(session: &Session, key: &str, timeout_s: f64) -> Vec<Vec<u8>> {
+    let replies = within(
+        5.0,
+        "the query to be sent",
+        session.get(key).timeout(Duration::from_secs_f64(timeout_s)),
+    )
+    .await
+    .expect("get");
+    let mut out = Vec::new();
+    while let Ok(reply) = within(timeout_s + 5.0, "the query to finish", replies.recv_async()).await
+    {
+        match reply.result() {
+            Ok(sample) => out.push(sample.payload().to_bytes().to_vec()),
+            Err(e) => eprintln!(
+                "{key}: error reply: {}",
+                e.payload().try_to_string().unwrap_or_default()
+            ),
+        }
+    }
+    out
+}
