@@ -5,10 +5,14 @@
 //! - [`scenario`]: scenario files (SPEC §16) → a validated `Scenario`;
 //! - [`sim`]: the deterministic simulator that drives `Controller::step`;
 //! - [`record`]: where the recording lines go (JSONL, memory), and the metrics of a recording;
-//! - [`wst`]: the Wheelchair Skills Test battery and its report.
+//! - [`wst`]: the Wheelchair Skills Test battery and its report;
+//! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
+//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests.
 
+pub mod bus;
 pub mod config_file;
 pub mod record;
+pub mod runtime;
 pub mod scenario;
 pub mod sim;
 pub mod wst;

@@ -7,3 +7,4 @@ mod failsafe;
 mod modes;
 mod prediction;
 mod wst;
+mod zenoh;
