@@ -13,6 +13,7 @@ use wheelchair_schemas::keys::{ChairId, key, suffix};
 use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
+use zenoh::qos::Priority;
 use zenoh::query::Query;
 
 use super::requests::ControlKind;
@@ -57,9 +58,18 @@ pub async fn start(
     let mut publishers = Vec::new();
     for topic in Topic::ALL {
         let k = key(chair, topic.suffix());
+        // the motor command and the safety-relevant state leave at once, ahead of bulk
+        // telemetry: express (no batching) and a higher priority lane
+        let (express, priority) = if topic.is_urgent() {
+            (true, Priority::InteractiveHigh)
+        } else {
+            (false, Priority::DEFAULT)
+        };
         let publisher = session
             .declare_publisher(k.clone())
             .encoding(Encoding::APPLICATION_JSON)
+            .express(express)
+            .priority(priority)
             .await
             .map_err(zerr(format!("publisher {k}")))?;
         publishers.push(publisher);

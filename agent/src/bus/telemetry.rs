@@ -54,6 +54,12 @@ impl Topic {
         Topic::Health,
     ];
 
+    /// The commands, sent unbatched on a higher-priority lane (`cmd/safe` is what the motors
+    /// get; a remote view of it should not queue behind a costmap).
+    pub fn is_urgent(self) -> bool {
+        matches!(self, Topic::CmdUser | Topic::CmdAssisted | Topic::CmdSafe)
+    }
+
     pub fn suffix(self) -> &'static str {
         match self {
             Topic::State => suffix::STATE,

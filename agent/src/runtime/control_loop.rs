@@ -224,18 +224,19 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         if let Some(last) = &tick.last {
             let out = &last.outputs;
             let n = out.tick;
-            if agent.state.is_due(n) {
-                let msg = telemetry::state(t, &last.inputs.pose, last.inputs.velocity, out);
-                outbox.send(Topic::State, &msg);
-            }
+            // the motor command first: nothing else of this tick queues ahead of it
             if agent.commands.is_due(n) {
                 let j = last.joystick;
+                outbox.send(Topic::CmdSafe, &telemetry::command(t, n, out.cmd_safe, j));
                 outbox.send(Topic::CmdUser, &telemetry::command(t, n, out.cmd_user, j));
                 outbox.send(
                     Topic::CmdAssisted,
                     &telemetry::command(t, n, out.cmd_assisted, j),
                 );
-                outbox.send(Topic::CmdSafe, &telemetry::command(t, n, out.cmd_safe, j));
+            }
+            if agent.state.is_due(n) {
+                let msg = telemetry::state(t, &last.inputs.pose, last.inputs.velocity, out);
+                outbox.send(Topic::State, &msg);
             }
             if agent.belief.is_due(n) {
                 outbox.send(Topic::Belief, &telemetry::belief(t, out));

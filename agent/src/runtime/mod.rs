@@ -132,9 +132,10 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
             let controller = scenario_controller(&scenario, &config, &grid)?;
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             let tick = AgentTick::new(controller, planner, input_board);
-            Source::Sim(Box::new(Simulator::with_controller(
-                *scenario, config, grid, tick,
-            )?))
+            let mut sim = Simulator::with_controller(*scenario, config, grid, tick)?;
+            // the agent runs for hours: no per-tick metrics history
+            sim.discard_samples();
+            Source::Sim(Box::new(sim))
         }
         SourceSpec::External(_) => {
             let controller = Controller::new(config, &grid);

@@ -223,8 +223,9 @@ pub struct Simulator<C: ControlTick = Controller> {
     outcome: Option<Outcome>,
     /// what the metrics know of the task (also written in the start event)
     task: TaskFacts,
-    /// every tick so far, as metrics samples
+    /// every tick so far, as metrics samples (none when `keep_samples` is off)
     samples: Vec<Sample>,
+    keep_samples: bool,
     /// α of the driver's manual baseline, for the summary's entropy
     baseline_alpha: Option<[f64; 2]>,
 }
@@ -368,6 +369,7 @@ impl<C: ControlTick> Simulator<C> {
             outcome: None,
             task,
             samples: Vec::with_capacity(expected_ticks.min(1 << 20)),
+            keep_samples: true,
             baseline_alpha: None,
         })
     }
@@ -634,7 +636,9 @@ impl<C: ControlTick> Simulator<C> {
             collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
             attending: self.driver.is_attending(),
         };
-        self.samples.push(sample_of(&record));
+        if self.keep_samples {
+            self.samples.push(sample_of(&record));
+        }
         TickOutput { record, events }
     }
 
@@ -667,6 +671,14 @@ impl<C: ControlTick> Simulator<C> {
     /// (SPEC §14) instead of the run's own.
     pub fn set_baseline_alpha(&mut self, alpha: Option<[f64; 2]>) {
         self.baseline_alpha = alpha;
+    }
+
+    /// Stops keeping a metrics sample of every tick, and forgets those kept: for a simulator
+    /// that runs for as long as the agent does, whose memory must stay flat. The summary's
+    /// metrics then cover no ticks.
+    pub fn discard_samples(&mut self) {
+        self.keep_samples = false;
+        self.samples = Vec::new();
     }
 
     /// What the metrics know of the task.

@@ -100,6 +100,20 @@ pub fn client_config(port: u16, user: Option<(&str, &str)>) -> Config {
     config
 }
 
+/// The deployed chair's configuration (`deploy/agent.json5`): a peer that connects to the router
+/// on `router_port` and listens on 127.0.0.1:`local_port` for the chair's own robot bridge, so
+/// the bridge talks to the agent directly, whatever happens to the router.
+pub fn chair_peer_config(router_port: u16, local_port: u16) -> Config {
+    let mut config = client_config(router_port, None);
+    set(&mut config, "mode", serde_json::json!("peer"));
+    set(
+        &mut config,
+        "listen/endpoints",
+        serde_json::json!([format!("tcp/127.0.0.1:{local_port}")]),
+    );
+    config
+}
+
 /// A client session.
 pub async fn client(port: u16, user: Option<(&str, &str)>) -> Session {
     within(
