@@ -2,18 +2,104 @@
 
 pub mod events;
 pub mod jsonl;
+pub mod rerun;
 
 use std::io;
 
+use nalgebra::Point2;
+use wheelchair_core::geometry::Pose;
+use wheelchair_core::goals::Goal;
+use wheelchair_core::map::OccupancyGrid;
+use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{EventRecord, RecordLine, SummaryRecord, TickRecord};
 
+use crate::sim::pedestrians::Disc;
+
+pub use self::rerun::{RerunRecorder, RerunSinks};
 pub use jsonl::JsonlWriter;
 
 /// A destination for the lines of a run, in order.
+///
+/// The lines are what the JSONL recording holds. Recorders that draw the run (Rerun) also want
+/// the world the lines happen in; they override [`Recorder::world`] and [`Recorder::tick_with`],
+/// whose defaults ignore it, so line-only recorders implement just the three line methods.
 pub trait Recorder {
     fn tick(&mut self, record: &TickRecord) -> io::Result<()>;
     fn event(&mut self, record: &EventRecord) -> io::Result<()>;
     fn summary(&mut self, record: &SummaryRecord) -> io::Result<()>;
+
+    /// The static world of the run, once, before the first line.
+    fn world(&mut self, world: &WorldView<'_>) -> io::Result<()> {
+        let _ = world;
+        Ok(())
+    }
+
+    /// A tick line with what the simulator saw beside it; records the line by default.
+    fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
+        let _ = scene;
+        self.tick(record)
+    }
+}
+
+/// What does not change during a run, for recorders that draw it.
+#[derive(Debug, Clone, Copy)]
+pub struct WorldView<'a> {
+    /// the scenario's name
+    pub scenario: &'a str,
+    /// the map the chair drives on (and the controller plans on)
+    pub grid: &'a OccupancyGrid,
+    /// the unpadded footprint's vertices in the chair frame, m, in order around the polygon
+    pub footprint_in_chair: &'a [Point2<f64>],
+    /// the goals at the start
+    pub goals: &'a [Goal],
+}
+
+/// What one tick saw beyond its tick line, for recorders that draw it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TickScene {
+    /// the emergency layer's forward-simulated poses of the incoming command, decimated
+    pub simulated: Vec<Pose>,
+    /// the scan the controller was given on this tick, if one arrived
+    pub scan: Option<LaserScan>,
+    /// the pedestrians at the tick's time
+    pub pedestrians: Vec<Disc>,
+    /// the goal set after this tick, when it changed on this tick
+    pub goals: Option<Vec<Goal>>,
+}
+
+/// Sends every line to two recorders, `first` then `second` (a JSONL file and a Rerun
+/// recording of the same run).
+#[derive(Debug)]
+pub struct Fanout<A, B> {
+    pub first: A,
+    pub second: B,
+}
+
+impl<A: Recorder, B: Recorder> Recorder for Fanout<A, B> {
+    fn tick(&mut self, record: &TickRecord) -> io::Result<()> {
+        self.first.tick(record)?;
+        self.second.tick(record)
+    }
+
+    fn event(&mut self, record: &EventRecord) -> io::Result<()> {
+        self.first.event(record)?;
+        self.second.event(record)
+    }
+
+    fn summary(&mut self, record: &SummaryRecord) -> io::Result<()> {
+        self.first.summary(record)?;
+        self.second.summary(record)
+    }
+
+    fn world(&mut self, world: &WorldView<'_>) -> io::Result<()> {
+        self.first.world(world)?;
+        self.second.world(world)
+    }
+
+    fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
+        self.first.tick_with(record, scene)?;
+        self.second.tick_with(record, scene)
+    }
 }
 
 /// Keeps every line in memory (tests, tools).
@@ -52,6 +138,29 @@ impl Recorder for MemoryRecorder {
     fn summary(&mut self, record: &SummaryRecord) -> io::Result<()> {
         self.lines.push(RecordLine::Summary(record.clone()));
         Ok(())
+    }
+}
+
+/// An optional recorder: `None` drops every line.
+impl<R: Recorder> Recorder for Option<R> {
+    fn tick(&mut self, record: &TickRecord) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.tick(record))
+    }
+
+    fn event(&mut self, record: &EventRecord) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.event(record))
+    }
+
+    fn summary(&mut self, record: &SummaryRecord) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.summary(record))
+    }
+
+    fn world(&mut self, world: &WorldView<'_>) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.world(world))
+    }
+
+    fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.tick_with(record, scene))
     }
 }
 

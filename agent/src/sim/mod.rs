@@ -22,7 +22,9 @@
 //! 6. success is checked at the new pose.
 //!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
-//! clearance at that pose and whether a contact happened during the tick.
+//! clearance at that pose and whether a contact happened during the tick. Beside it, the tick's
+//! [`TickScene`] carries what a drawing needs and the JSONL line leaves out: the emergency
+//! layer's forward-simulated poses, the scan, the pedestrians, and the goals when they changed.
 
 pub mod chair;
 pub mod collision;
@@ -37,8 +39,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{Controller, Inputs, JoystickSample, ModeRequest, Outputs};
+use wheelchair_core::controller::{
+    Controller, ControllerEvent, Inputs, JoystickSample, ModeRequest, Outputs,
+};
 use wheelchair_core::geometry::{Pose, angle_diff};
+use wheelchair_core::goals::Goal;
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
@@ -48,8 +53,8 @@ use wheelchair_schemas::{
     TickRecord,
 };
 
-use crate::record::Recorder;
 use crate::record::events::{event_kind, intervention_kind, serde_name};
+use crate::record::{Recorder, TickScene, WorldView};
 use crate::scenario::{MapSource, Mode as ScenarioMode, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
@@ -103,11 +108,13 @@ impl Outcome {
     }
 }
 
-/// What one tick produced: its record and the events that happened during it, in time order.
+/// What one tick produced: its record and the events that happened during it, in time order,
+/// and what the simulator saw beside them (for recorders that draw the run).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TickOutput {
     pub record: TickRecord,
     pub events: Vec<EventRecord>,
+    pub scene: TickScene,
 }
 
 /// Running totals for the summary.
@@ -133,6 +140,11 @@ pub trait ControlTick {
     /// A client's request (the scenario's `[[requests]]`), between two ticks.
     fn request(&mut self, action: &RequestAction) {
         let _ = action;
+    }
+
+    /// The goal set now, for recordings (none by default).
+    fn goal_list(&self) -> &[Goal] {
+        &[]
     }
 }
 
@@ -172,6 +184,10 @@ impl ControlTick for Controller {
             RequestAction::RemoveGoal { id } => self.remove_goal(id).map_err(|e| e.to_string()),
         };
     }
+
+    fn goal_list(&self) -> &[Goal] {
+        self.goals().goals()
+    }
 }
 
 /// The controller's request for a scenario mode.
@@ -188,6 +204,8 @@ fn mode_request(mode: ScenarioMode, goal: Option<String>) -> ModeRequest {
 pub struct Simulator<C: ControlTick = Controller> {
     scenario: Scenario,
     config: Config,
+    /// the map as loaded, kept for recordings that draw it
+    grid: OccupancyGrid,
     map: SolidMap,
     controller: C,
     chair: Chair,
@@ -296,6 +314,7 @@ impl<C: ControlTick> Simulator<C> {
             faults: FaultSchedule::new(&scenario.faults),
             scenario,
             config,
+            grid,
             map,
             controller,
             chair,
@@ -355,6 +374,16 @@ impl<C: ControlTick> Simulator<C> {
             &self.chair.state().pose,
             &self.crowd.at(self.time_s()),
         )
+    }
+
+    /// What does not change during the run, for recorders that draw it.
+    pub fn world_view(&self) -> WorldView<'_> {
+        WorldView {
+            scenario: &self.scenario.name,
+            grid: &self.grid,
+            footprint_in_chair: self.config.robot.footprint.vertices(),
+            goals: self.controller.goal_list(),
+        }
     }
 
     /// The event that opens a recording.
@@ -444,7 +473,7 @@ impl<C: ControlTick> Simulator<C> {
             self.next_request += 1;
         }
         self.controller.plan(t);
-        let out = self.controller.step(&inputs);
+        let mut out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
 
         // intervention bookkeeping; the controller says when it changed
@@ -468,6 +497,16 @@ impl<C: ControlTick> Simulator<C> {
             t,
             kind: event_kind(e),
         }));
+        let goals_changed = out
+            .events
+            .iter()
+            .any(|e| matches!(e, ControllerEvent::GoalsChanged { .. }));
+        let scene = TickScene {
+            simulated: std::mem::take(&mut out.emergency.simulated),
+            scan: inputs.scan,
+            pedestrians: pedestrians_now,
+            goals: goals_changed.then(|| self.controller.goal_list().to_vec()),
+        };
         // physics
         let h = dt / f64::from(PHYSICS_SUBSTEPS);
         let mut touched: Option<(Contact, Pose, f64)> = None;
@@ -562,7 +601,11 @@ impl<C: ControlTick> Simulator<C> {
             safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
             collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
         };
-        TickOutput { record, events }
+        TickOutput {
+            record,
+            events,
+            scene,
+        }
     }
 
     /// The summary of the run so far.
@@ -592,10 +635,11 @@ impl<C: ControlTick> Simulator<C> {
     /// Runs until `duration_s` or success, writing every line to `recorder`: the start event,
     /// each tick followed by its events, and the summary last.
     pub fn run(&mut self, recorder: &mut dyn Recorder) -> std::io::Result<SummaryRecord> {
+        recorder.world(&self.world_view())?;
         recorder.event(&self.start_event())?;
         while !self.is_finished() {
             let out = self.step();
-            recorder.tick(&out.record)?;
+            recorder.tick_with(&out.record, &out.scene)?;
             for event in &out.events {
                 recorder.event(event)?;
             }

@@ -1,0 +1,475 @@
+//! The Rerun recording of a run (SPEC §13): an `.rrd` file, a live viewer, or both, written
+//! from the same lines as the JSONL recording (put it beside a [`super::JsonlWriter`] in a
+//! [`super::Fanout`]).
+//!
+//! Timelines: `sim_time` (a duration, the simulator's virtual clock, s) and `tick` (the
+//! controller's tick number, a sequence); the SDK adds `log_time` (wall clock) by itself.
+//! Events and the summary are logged at their own `t` on `sim_time` and at the latest tick.
+//!
+//! Entities (map frame, metres and radians; everything on the ground plane `z = 0`):
+//!
+//! | path | archetype | when |
+//! | --- | --- | --- |
+//! | `world` | `ViewCoordinates` (right-handed, z up) | static |
+//! | `world/map` | `GridMap` (L/U8, ROS values, RViz map colours) | static |
+//! | `world/chair` | `Transform3D` (chair pose) | every tick |
+//! | `world/chair/footprint` | `LineStrips3D` (unpadded footprint, chair frame) | static |
+//! | `world/goals` | `Points3D` with the goal ids as labels | start, and when the goals change |
+//! | `world/emergency/simulated` | `LineStrips3D`: footprints at the forward-simulated poses | every tick |
+//! | `world/emergency/safe_pose` | `LineStrips3D`: footprint at the safe pose, green | every tick (empty when none) |
+//! | `world/emergency/collision_pose` | `LineStrips3D`: footprint at the first pose in collision, red | every tick (empty when none) |
+//! | `world/laser` | `Points3D`: the returns, in the map frame | ticks with a scan |
+//! | `world/pedestrians` | `Points3D` with radii | every tick, when there are any |
+//! | `belief/<goal id>` | `Scalars` (nothing while indeterminate) | every tick |
+//! | `cmd/{user,assisted,safe}/{v,w}` | `Scalars`, m/s and rad/s | every tick |
+//! | `velocity/{v,w}`, `joystick/{forward,turn}` | `Scalars` | every tick |
+//! | `safety/clearance_m`, `safety/intervention` (0 none, 1 slow, 2 stop) | `Scalars` | every tick |
+//! | `events` | `TextLog`, one line per event and the summary | as they happen |
+//!
+//! Why 3D archetypes on a plane rather than the 2D ones: Rerun's 2D view draws y downwards
+//! (image convention), which would mirror the map and turn left turns into right turns, and the
+//! `GridMap` archetype — the occupancy grid shown as the ROS tools show it — is drawn by the 3D
+//! view only. Seen from above, the 3D view shows the map the right way round.
+//!
+//! Errors of the SDK come back as `io::Error`s, as a [`Recorder`]'s do.
+
+use std::io;
+use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use nalgebra::Point2;
+use rerun::components::{Colormap, ImageFormat};
+use rerun::datatypes::Angle;
+use rerun::external::re_uri;
+use rerun::log::ChunkBatcherConfig;
+use rerun::sink::{FileSink, GrpcSink, LogSink};
+use rerun::{
+    ChannelDatatype, ColorModel, GridMap, LineStrips3D, Points3D, RecordingStream,
+    RecordingStreamBuilder, Rgba32, RotationAxisAngle, Scalars, SeriesLines, TextLog, Transform3D,
+    ViewCoordinates,
+};
+use wheelchair_core::geometry::Pose;
+use wheelchair_core::goals::Goal;
+use wheelchair_core::map::OccupancyGrid;
+use wheelchair_core::sensing::scan::LaserScan;
+use wheelchair_schemas::{EventRecord, InterventionKind, SummaryRecord, TickRecord};
+
+use super::{Recorder, TickScene, WorldView};
+
+/// The application id the viewer groups our recordings under.
+pub const APPLICATION_ID: &str = "wheelchair";
+
+/// The longest [`RerunRecorder::finish`] waits for the data to reach the file or the viewer.
+pub const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Batching for a file only: the SDK's default cuts a chunk per entity every 200 ms of wall
+/// clock, which for a simulation running many times faster than real time means many small
+/// chunks; cutting them by size only (2 MiB) makes the `.rrd` about half as large. A live
+/// viewer keeps the SDK's low-latency batching.
+const FILE_BATCHING: ChunkBatcherConfig = ChunkBatcherConfig {
+    flush_tick: Duration::MAX,
+    ..ChunkBatcherConfig::DEFAULT
+};
+
+/// How long [`RerunRecorder::create`] tries to reach a viewer before giving up.
+const VIEWER_CONNECT_TIMEOUT: Duration = Duration::from_secs(2);
+
+const GREEN: Rgba32 = Rgba32::from_rgb(40, 200, 60);
+const RED: Rgba32 = Rgba32::from_rgb(230, 40, 40);
+const AMBER: Rgba32 = Rgba32::from_rgb(240, 170, 30);
+const BLUE: Rgba32 = Rgba32::from_rgb(60, 120, 230);
+const GREY: Rgba32 = Rgba32::from_rgb(150, 150, 150);
+
+/// Line width of drawn footprints, m.
+const FOOTPRINT_LINE_RADIUS_M: f32 = 0.01;
+/// Size of a laser return, m.
+const LASER_POINT_RADIUS_M: f32 = 0.02;
+/// Size of a goal marker, m.
+const GOAL_POINT_RADIUS_M: f32 = 0.08;
+
+/// Where a Rerun recording goes.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RerunSinks {
+    /// an `.rrd` file to write
+    pub rrd: Option<PathBuf>,
+    /// a viewer to stream to, as `rerun+http://HOST:PORT/proxy` (what `rerun` prints when it
+    /// starts; the default viewer listens on `rerun+http://127.0.0.1:9876/proxy`)
+    pub connect_url: Option<String>,
+}
+
+impl RerunSinks {
+    pub fn is_empty(&self) -> bool {
+        self.rrd.is_none() && self.connect_url.is_none()
+    }
+}
+
+/// Draws a run into a Rerun recording stream (see the module docs for what goes where).
+#[derive(Debug)]
+pub struct RerunRecorder {
+    stream: RecordingStream,
+    /// the unpadded footprint as a closed polygon in the chair frame
+    footprint_in_chair: Vec<Point2<f64>>,
+    /// the goal ids that have a belief series, so each gets its style once
+    belief_series: Vec<String>,
+    /// the tick of the latest tick line (events are logged at it)
+    last_tick: u64,
+}
+
+impl RerunRecorder {
+    /// Opens the sinks. `recording_name` names the recording in the viewer (the scenario).
+    pub fn create(sinks: &RerunSinks, recording_name: &str) -> io::Result<Self> {
+        let mut outputs: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(path) = &sinks.rrd {
+            outputs.push(Box::new(FileSink::new(path).map_err(|e| {
+                io::Error::other(format!("{}: cannot create the .rrd: {e}", path.display()))
+            })?));
+        }
+        if let Some(url) = &sinks.connect_url {
+            let uri: re_uri::ProxyUri = url.parse().map_err(|e| {
+                io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!(
+                        "{url:?}: not a Rerun viewer address (rerun+http://HOST:PORT/proxy): {e}"
+                    ),
+                )
+            })?;
+            check_listening(&uri, url)?;
+            outputs.push(Box::new(GrpcSink::new(uri)));
+        }
+        let mut builder =
+            RecordingStreamBuilder::new(APPLICATION_ID).recording_name(recording_name);
+        if sinks.connect_url.is_none() {
+            builder = builder.batcher_config(FILE_BATCHING);
+        }
+        let stream = builder.set_sinks(outputs).map_err(io::Error::other)?;
+        Ok(Self::with_stream(stream))
+    }
+
+    /// Draws into a stream made elsewhere (tests use a memory sink).
+    pub fn with_stream(stream: RecordingStream) -> Self {
+        Self {
+            stream,
+            footprint_in_chair: Vec::new(),
+            belief_series: Vec::new(),
+            last_tick: 0,
+        }
+    }
+
+    /// Waits until everything logged reached the sinks (at most [`FLUSH_TIMEOUT`]).
+    pub fn finish(self) -> io::Result<()> {
+        self.stream
+            .flush_with_timeout(FLUSH_TIMEOUT)
+            .map_err(io::Error::other)
+    }
+
+    fn set_time(&self, t_s: f64, tick: u64) {
+        self.stream.set_duration_secs("sim_time", t_s);
+        self.stream
+            .set_time_sequence("tick", i64::try_from(tick).unwrap_or(i64::MAX));
+    }
+
+    fn log(&self, path: &str, archetype: &impl rerun::AsComponents) -> io::Result<()> {
+        self.stream.log(path, archetype).map_err(io::Error::other)
+    }
+
+    fn log_static(&self, path: &str, archetype: &impl rerun::AsComponents) -> io::Result<()> {
+        self.stream
+            .log_static(path, archetype)
+            .map_err(io::Error::other)
+    }
+
+    fn scalar(&self, path: &str, value: f64) -> io::Result<()> {
+        self.log(path, &Scalars::single(value))
+    }
+
+    /// The footprint at `pose` as one closed strip in the map frame.
+    fn footprint_at(&self, pose: &Pose) -> Vec<[f32; 3]> {
+        let (sin, cos) = pose.theta.sin_cos();
+        closed(&self.footprint_in_chair)
+            .map(|p| {
+                to_ground(Point2::new(
+                    pose.x + cos * p.x - sin * p.y,
+                    pose.y + sin * p.x + cos * p.y,
+                ))
+            })
+            .collect()
+    }
+
+    fn log_footprint(&self, path: &str, pose: Option<[f64; 3]>, color: Rgba32) -> io::Result<()> {
+        let strips: Vec<Vec<[f32; 3]>> = pose
+            .map(|[x, y, theta]| self.footprint_at(&Pose::new(x, y, theta)))
+            .into_iter()
+            .collect();
+        self.log(
+            path,
+            &LineStrips3D::new(strips)
+                .with_colors([color])
+                .with_radii([FOOTPRINT_LINE_RADIUS_M]),
+        )
+    }
+
+    fn log_goals(&self, goals: &[Goal]) -> io::Result<()> {
+        self.log(
+            "world/goals",
+            &Points3D::new(
+                goals
+                    .iter()
+                    .map(|g| to_ground(Point2::new(g.pose.x, g.pose.y))),
+            )
+            .with_labels(goals.iter().map(|g| g.id.clone()))
+            .with_radii([GOAL_POINT_RADIUS_M])
+            .with_colors([BLUE])
+            .with_show_labels(true),
+        )
+    }
+
+    fn log_series_style(&self, path: &str, name: &str) -> io::Result<()> {
+        self.log_static(path, &SeriesLines::new().with_names([name]))
+    }
+}
+
+impl Recorder for RerunRecorder {
+    /// Tick lines without a scene (a recorder that is not driven by the simulator): the pose,
+    /// the emergency poses and the scalars.
+    fn tick(&mut self, record: &TickRecord) -> io::Result<()> {
+        self.tick_with(record, &TickScene::default())
+    }
+
+    fn event(&mut self, record: &EventRecord) -> io::Result<()> {
+        self.set_time(record.t, self.last_tick);
+        let (name, details) = event_text(record);
+        let level = match name.as_str() {
+            "collision" => "ERROR",
+            "intervention" | "watchdog" | "fault_start" | "request_rejected"
+            | "goal_indeterminate" => "WARN",
+            _ => "INFO",
+        };
+        self.log(
+            "events",
+            &TextLog::new(format!("{name} {details}")).with_level(level),
+        )
+    }
+
+    fn summary(&mut self, record: &SummaryRecord) -> io::Result<()> {
+        let text = serde_json::to_string(&record.summary).map_err(io::Error::other)?;
+        self.set_time(record.summary.time_s, self.last_tick);
+        self.log(
+            "events",
+            &TextLog::new(format!("summary {text}")).with_level("INFO"),
+        )
+    }
+
+    fn world(&mut self, world: &WorldView<'_>) -> io::Result<()> {
+        self.footprint_in_chair = world.footprint_in_chair.to_vec();
+        self.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        self.log_static("world/map", &grid_map(world.grid)?)?;
+        let outline: Vec<[f32; 3]> = closed(&self.footprint_in_chair).map(to_ground).collect();
+        self.log_static(
+            "world/chair/footprint",
+            &LineStrips3D::new([outline])
+                .with_colors([BLUE])
+                .with_radii([FOOTPRINT_LINE_RADIUS_M]),
+        )?;
+        for (path, name) in [
+            ("cmd/user/v", "user v (m/s)"),
+            ("cmd/user/w", "user w (rad/s)"),
+            ("cmd/assisted/v", "assisted v (m/s)"),
+            ("cmd/assisted/w", "assisted w (rad/s)"),
+            ("cmd/safe/v", "safe v (m/s)"),
+            ("cmd/safe/w", "safe w (rad/s)"),
+            ("velocity/v", "velocity v (m/s)"),
+            ("velocity/w", "velocity w (rad/s)"),
+            ("joystick/forward", "joystick forward"),
+            ("joystick/turn", "joystick turn"),
+            ("safety/clearance_m", "clearance (m)"),
+            (
+                "safety/intervention",
+                "intervention (0 none, 1 slow, 2 stop)",
+            ),
+        ] {
+            self.log_series_style(path, name)?;
+        }
+        self.set_time(0.0, 0);
+        self.log_goals(world.goals)
+    }
+
+    fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
+        self.last_tick = record.tick;
+        self.set_time(record.t, record.tick);
+
+        let [x, y, theta] = record.pose;
+        self.log(
+            "world/chair",
+            &Transform3D::from_translation_rotation(
+                [x as f32, y as f32, 0.0],
+                RotationAxisAngle::new([0.0, 0.0, 1.0], Angle::from_radians(theta as f32)),
+            ),
+        )?;
+        let simulated: Vec<Vec<[f32; 3]>> = scene
+            .simulated
+            .iter()
+            .map(|p| self.footprint_at(p))
+            .collect();
+        self.log(
+            "world/emergency/simulated",
+            &LineStrips3D::new(simulated)
+                .with_colors([AMBER])
+                .with_radii([FOOTPRINT_LINE_RADIUS_M * 0.5]),
+        )?;
+        self.log_footprint("world/emergency/safe_pose", record.safe_pose, GREEN)?;
+        self.log_footprint("world/emergency/collision_pose", record.collision_pose, RED)?;
+        if let Some(scan) = &scene.scan {
+            self.log(
+                "world/laser",
+                &Points3D::new(laser_points(scan))
+                    .with_radii([LASER_POINT_RADIUS_M])
+                    .with_colors([RED]),
+            )?;
+        }
+        if !scene.pedestrians.is_empty() {
+            self.log(
+                "world/pedestrians",
+                &Points3D::new(scene.pedestrians.iter().map(|d| to_ground(d.centre)))
+                    .with_radii(scene.pedestrians.iter().map(|d| d.radius_m as f32))
+                    .with_colors([GREY]),
+            )?;
+        }
+        if let Some(goals) = &scene.goals {
+            self.log_goals(goals)?;
+        }
+
+        for (id, probability) in &record.belief {
+            let path = format!("belief/{id}");
+            if !self.belief_series.contains(id) {
+                self.log_series_style(&path, &format!("P({id})"))?;
+                self.belief_series.push(id.clone());
+            }
+            if let Some(p) = probability {
+                self.scalar(&path, *p)?;
+            }
+        }
+        for (prefix, [v, w]) in [
+            ("cmd/user", record.cmd_user),
+            ("cmd/assisted", record.cmd_assisted),
+            ("cmd/safe", record.cmd_safe),
+            ("velocity", record.velocity),
+        ] {
+            self.scalar(&format!("{prefix}/v"), v)?;
+            self.scalar(&format!("{prefix}/w"), w)?;
+        }
+        self.scalar("joystick/forward", record.joystick[0])?;
+        self.scalar("joystick/turn", record.joystick[1])?;
+        self.scalar("safety/clearance_m", record.clearance_m)?;
+        self.scalar(
+            "safety/intervention",
+            match record.intervention {
+                InterventionKind::None => 0.0,
+                InterventionKind::Slow => 1.0,
+                InterventionKind::Stop => 2.0,
+            },
+        )
+    }
+}
+
+/// Fails unless something accepts TCP connections at the viewer's address. The SDK's gRPC sink
+/// retries forever and, once its queue is full, blocks the logging thread, so a run streaming
+/// to a viewer that is not there would stall instead of failing.
+fn check_listening(uri: &re_uri::ProxyUri, url: &str) -> io::Result<()> {
+    let host = uri.origin.host.to_string();
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    let addresses: Vec<SocketAddr> = (host, uri.origin.port).to_socket_addrs()?.collect();
+    let reachable = addresses
+        .iter()
+        .any(|address| TcpStream::connect_timeout(address, VIEWER_CONNECT_TIMEOUT).is_ok());
+    if reachable {
+        Ok(())
+    } else {
+        Err(io::Error::new(
+            io::ErrorKind::ConnectionRefused,
+            format!(
+                "no Rerun viewer at {url} (start one with `rerun`, or `rerun --serve-grpc` \
+                 to buffer for a later viewer)"
+            ),
+        ))
+    }
+}
+
+/// The polygon's vertices with the first repeated at the end.
+fn closed(vertices: &[Point2<f64>]) -> impl Iterator<Item = Point2<f64>> + '_ {
+    vertices.iter().chain(vertices.first()).copied()
+}
+
+fn to_ground(p: Point2<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, 0.0]
+}
+
+/// The returns of a scan in the map frame (beams without a hit are left out).
+fn laser_points(scan: &LaserScan) -> Vec<[f32; 3]> {
+    let sensor = scan.sensor_pose;
+    scan.ranges
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| scan.is_hit(**r))
+        .map(|(i, r)| {
+            let bearing_rad = sensor.theta + scan.beam_angle(i);
+            to_ground(Point2::new(
+                sensor.x + r * bearing_rad.cos(),
+                sensor.y + r * bearing_rad.sin(),
+            ))
+        })
+        .collect()
+}
+
+/// The occupancy grid as a `GridMap`: one byte per cell with the ROS values (0 free, 100
+/// occupied, 255 = −1 unknown), image row 0 at the top (the grid's last row), placed by the
+/// grid's origin.
+fn grid_map(grid: &OccupancyGrid) -> io::Result<GridMap> {
+    let g = grid.geometry;
+    let too_big = |_| {
+        io::Error::other(format!(
+            "map of {}×{} cells is too large",
+            g.width, g.height
+        ))
+    };
+    let width = u32::try_from(g.width).map_err(too_big)?;
+    let height = u32::try_from(g.height).map_err(too_big)?;
+    Ok(GridMap::new(
+        grid_bytes_top_row_first(grid),
+        ImageFormat::from_color_model([width, height], ColorModel::L, ChannelDatatype::U8),
+        g.resolution_m as f32,
+    )
+    .with_translation([g.origin.x as f32, g.origin.y as f32, 0.0])
+    .with_rotation_axis_angle(RotationAxisAngle::new(
+        [0.0, 0.0, 1.0],
+        Angle::from_radians(g.origin.theta as f32),
+    ))
+    .with_colormap(Colormap::RvizMap))
+}
+
+/// The cells as bytes (−1 becomes 255, as in ROS), the grid's top row (its last) first, as
+/// images are stored.
+fn grid_bytes_top_row_first(grid: &OccupancyGrid) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(grid.data.len());
+    for row in grid.data.chunks(grid.geometry.width.max(1)).rev() {
+        bytes.extend(row.iter().map(|&v| v.to_ne_bytes()[0]));
+    }
+    bytes
+}
+
+/// An event as its name and its other fields (JSON).
+fn event_text(record: &EventRecord) -> (String, String) {
+    let mut value = match serde_json::to_value(&record.kind) {
+        Ok(value) => value,
+        Err(e) => return ("unprintable".into(), e.to_string()),
+    };
+    let name = value
+        .as_object_mut()
+        .and_then(|fields| fields.remove("event"))
+        .and_then(|name| name.as_str().map(str::to_owned))
+        .unwrap_or_else(|| "event".into());
+    (name, value.to_string())
+}
+
+#[cfg(test)]
+mod tests;
