@@ -1,9 +1,11 @@
 //! The `wheelchair` command line.
 //!
-//! `wheelchair sim --scenario FILE --record OUT.jsonl [--config FILE]` runs a scenario headless
-//! on the simulator, faster than real time, writes the JSONL recording and prints a short
-//! summary. It exits 0 when the run happened, whatever its outcome, and non-zero with a message
-//! naming the file, the key and the problem when the scenario or configuration cannot be used.
+//! `wheelchair sim --scenario FILE --record OUT.jsonl [--rrd OUT.rrd] [--rerun-connect URL]
+//! [--config FILE]` runs a scenario headless on the simulator, faster than real time, writes the
+//! JSONL recording (and, when asked, a Rerun recording of the same run to a file and/or a live
+//! viewer) and prints a short summary. It exits 0 when the run happened, whatever its outcome,
+//! and non-zero with a message naming the file, the key and the problem when the scenario or
+//! configuration cannot be used.
 //!
 //! `wheelchair metrics FILE.jsonl [--baseline MANUAL.jsonl]` reads a recording and prints its
 //! SPEC §14 metrics as JSON (α from the baseline recording's stick when given).
@@ -12,9 +14,10 @@
 //! of `config/scenarios/wst/` on all cores and writes every run's JSONL and `report.md` with
 //! its plots into DIR (see `docs/wst.md`).
 //!
-//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml] [--chair-id ID] [Zenoh flags]` runs the
-//! onboard agent at `control.rate_hz` in real time, on the simulator or on inputs over Zenoh,
-//! publishing under `wheelchair/<chair-id>/` (SPEC §11). `wheelchair router [Zenoh flags]` runs
+//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml] [--chair-id ID] [--rrd OUT.rrd]
+//! [--rerun-connect URL] [Zenoh flags]` runs the onboard agent at `control.rate_hz` in real
+//! time, on the simulator or on inputs over Zenoh, publishing under `wheelchair/<chair-id>/`
+//! (SPEC §11), with a Rerun recording when asked. `wheelchair router [Zenoh flags]` runs
 //! a Zenoh router (a session in router mode), e.g. with `--zenoh-config deploy/router.json5`.
 //!
 //! Configuration: `--config FILE` when given; otherwise `config/agent.toml` under the current
@@ -29,8 +32,8 @@ use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
 use wheelchair_agent::bus::args::{NodeMode, ZenohArgs};
 use wheelchair_agent::config_file::ConfigSource;
-use wheelchair_agent::record::JsonlWriter;
 use wheelchair_agent::record::metrics::{Recording, run_metrics};
+use wheelchair_agent::record::{Fanout, JsonlWriter, RerunRecorder, RerunSinks};
 use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
@@ -58,6 +61,8 @@ enum Command {
         /// where to write the JSONL recording
         #[arg(long)]
         record: PathBuf,
+        #[command(flatten)]
+        rerun: RerunArgs,
         /// the agent configuration [default: config/agent.toml if present, else built-in]
         #[arg(long)]
         config: Option<PathBuf>,
@@ -111,6 +116,27 @@ enum Command {
     },
 }
 
+/// Where a Rerun recording of the run goes (SPEC §13).
+#[derive(Debug, clap::Args)]
+struct RerunArgs {
+    /// also write a Rerun recording of the run to this `.rrd` file
+    #[arg(long, value_name = "OUT.rrd")]
+    rrd: Option<PathBuf>,
+    /// also stream the run to a Rerun viewer at this address (start one with `rerun`; it
+    /// listens on rerun+http://127.0.0.1:9876/proxy)
+    #[arg(long, value_name = "URL")]
+    rerun_connect: Option<String>,
+}
+
+impl RerunArgs {
+    fn sinks(self) -> RerunSinks {
+        RerunSinks {
+            rrd: self.rrd,
+            connect_url: self.rerun_connect,
+        }
+    }
+}
+
 #[derive(Debug, clap::Args)]
 struct AgentArgs {
     /// the agent configuration [default: config/agent.toml if present, else built-in]
@@ -130,6 +156,8 @@ struct AgentArgs {
     #[arg(long)]
     duration_s: Option<f64>,
     #[command(flatten)]
+    rerun: RerunArgs,
+    #[command(flatten)]
     zenoh: ZenohArgs,
 }
 
@@ -148,8 +176,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim {
             scenario,
             record,
+            rerun,
             config,
-        } => sim(scenario, record, config),
+        } => sim(scenario, record, rerun.sinks(), config),
         Command::Agent(args) => agent(args),
         Command::Router { zenoh } => router(zenoh),
         Command::Metrics { file, baseline } => metrics(&file, baseline.as_deref()),
@@ -283,6 +312,7 @@ fn agent(args: AgentArgs) -> Result<()> {
         source: spec,
         duration,
         zenoh: args.zenoh.config()?,
+        rerun: args.rerun.sinks(),
     };
     let runtime = tokio_runtime()?;
     let status = runtime.block_on(async move {
@@ -324,21 +354,52 @@ fn router(mut zenoh: ZenohArgs) -> Result<()> {
     })
 }
 
-fn sim(scenario_file: PathBuf, record: PathBuf, config_file: Option<PathBuf>) -> Result<()> {
+fn sim(
+    scenario_file: PathBuf,
+    record: PathBuf,
+    rerun_sinks: RerunSinks,
+    config_file: Option<PathBuf>,
+) -> Result<()> {
     let scenario = Scenario::load(&scenario_file)?;
     let source = ConfigSource::locate(config_file.as_deref())?;
     let config = source.config_with_overrides(&scenario.config_overrides, &scenario.file)?;
     let mut simulator = Simulator::new(scenario, config)?;
-    let mut writer = JsonlWriter::create(&record)
+    let rerun = if rerun_sinks.is_empty() {
+        None
+    } else {
+        Some(RerunRecorder::create(
+            &rerun_sinks,
+            &simulator.scenario().name,
+        )?)
+    };
+    let writer = JsonlWriter::create(&record)
         .with_context(|| format!("{}: cannot create the recording", record.display()))?;
+    let rerun_target = describe_rerun(&rerun_sinks);
 
     let wall_clock = Instant::now();
-    let summary = simulator
-        .run(&mut writer)
-        .with_context(|| format!("{}: cannot write the recording", record.display()))?;
+    let mut recorders = Fanout {
+        first: writer,
+        second: rerun,
+    };
+    let summary = simulator.run(&mut recorders);
+    let Fanout {
+        first: writer,
+        second: rerun,
+    } = recorders;
+    let summary = summary.with_context(|| {
+        format!(
+            "cannot write the recording to {}{rerun_target}",
+            record.display()
+        )
+    })?;
     writer
         .finish()
         .with_context(|| format!("{}: cannot write the recording", record.display()))?;
+    if let Some(rerun) = rerun {
+        rerun
+            .finish()
+            .with_context(|| format!("cannot finish the Rerun recording{rerun_target}"))?;
+    }
     let wall_s = wall_clock.elapsed().as_secs_f64();
 
     let s = &summary.summary;
@@ -368,6 +429,18 @@ fn sim(scenario_file: PathBuf, record: PathBuf, config_file: Option<PathBuf>) ->
         "clearance  min {:.3} m, final {:.3} m; distance driven {:.2} m",
         s.min_clearance_m, s.final_clearance_m, s.distance_m
     );
-    println!("recording  {}", record.display());
+    println!("recording  {}{rerun_target}", record.display());
     Ok(())
+}
+
+/// `" and OUT.rrd"`, `" and rerun+http://…"` or nothing, to follow the JSONL path in messages.
+fn describe_rerun(sinks: &RerunSinks) -> String {
+    let mut text = String::new();
+    if let Some(path) = &sinks.rrd {
+        text.push_str(&format!(" and {}", path.display()));
+    }
+    if let Some(url) = &sinks.connect_url {
+        text.push_str(&format!(" and {url}"));
+    }
+    text
 }

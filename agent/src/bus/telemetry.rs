@@ -16,10 +16,7 @@ use wheelchair_schemas::bus::{
 use wheelchair_schemas::keys::suffix;
 
 use crate::record::events::{intervention_kind, serde_name};
-
-pub fn pose_array(pose: &Pose) -> [f64; 3] {
-    [pose.x, pose.y, pose.theta]
-}
+pub use crate::record::events::pose_array;
 
 /// The telemetry topics the agent publishes, one Zenoh publisher each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

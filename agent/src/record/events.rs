@@ -1,9 +1,44 @@
-//! The controller's events in the recording's vocabulary (`wheelchair_schemas::EventKind`).
+//! The controller's events and ticks in the recording's vocabulary (`wheelchair_schemas`).
 //! The core knows nothing about wire formats; this is the one place that translates.
 
-use wheelchair_core::controller::ControllerEvent;
+use wheelchair_core::controller::{ControllerEvent, Outputs};
+use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::safety::emergency::Intervention;
-use wheelchair_schemas::{EventKind, InterventionKind};
+use wheelchair_schemas::{EventKind, InterventionKind, TickRecord};
+
+/// `[x, y, θ]`.
+pub fn pose_array(pose: &Pose) -> [f64; 3] {
+    [pose.x, pose.y, pose.theta]
+}
+
+/// The tick line of what the controller saw (`pose`, `velocity` at `t`) and decided (`out`).
+/// What only a simulator knows is left as on a real chair: no contact seen, clearance not
+/// measured (NaN), attention unknown; the simulator fills them in.
+pub fn tick_record(t: f64, pose: &Pose, velocity: Twist, out: &Outputs) -> TickRecord {
+    TickRecord {
+        t,
+        tick: out.tick,
+        mode: out.mode.name().into(),
+        pose: pose_array(pose),
+        velocity: velocity.as_array(),
+        joystick: out.joystick.as_array(),
+        cmd_user: out.cmd_user.as_array(),
+        cmd_assisted: out.cmd_assisted.as_array(),
+        cmd_safe: out.cmd_safe.as_array(),
+        belief: out
+            .belief
+            .iter()
+            .map(|g| (g.id.clone(), g.probability))
+            .collect(),
+        intervention: intervention_kind(out.intervention),
+        reason: out.reason.as_ref().map(serde_name),
+        collision: false,
+        clearance_m: f64::NAN,
+        safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
+        collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
+        attending: None,
+    }
+}
 
 /// The serde name of a core enum value (its `snake_case` name).
 pub fn serde_name(value: &impl serde::Serialize) -> String {

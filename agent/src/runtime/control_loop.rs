@@ -12,19 +12,21 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use tokio::sync::{mpsc, watch};
 use tokio::time::MissedTickBehavior;
-use wheelchair_core::controller::Inputs;
+use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_schemas::bus::{HealthMsg, WatchdogsMsg};
 use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
 use super::AgentStatus;
 use super::health::TickTiming;
+use super::recording::{Line, RecorderThread};
 use super::tick::AgentTick;
 use crate::bus::config::AgentConfig;
 use crate::bus::node::{ControlMsg, Outgoing};
 use crate::bus::requests;
 use crate::bus::telemetry::{self, Topic};
-use crate::record::events::{event_kind, intervention_kind, serde_name};
+use crate::record::TickScene;
+use crate::record::events::{event_kind, intervention_kind, serde_name, tick_record};
 use crate::sim::{ControlTick, Simulator};
 
 /// Where the tick's world comes from.
@@ -71,6 +73,8 @@ pub struct LoopParts {
     pub stop: Arc<AtomicBool>,
     pub duration: Option<Duration>,
     pub map: Arc<Vec<u8>>,
+    /// the Rerun recording, when asked for
+    pub recorder: Option<RecorderThread>,
 }
 
 /// The bounded, never-waiting way out.
@@ -115,6 +119,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         stop,
         duration,
         map,
+        mut recorder,
     } = parts;
     let config = source.tick().controller.config().clone();
     let period = Duration::from_secs_f64(config.tick_s());
@@ -177,6 +182,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 let out = sim.step();
                 current.contact_ticks += u64::from(out.record.collision);
                 current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
+                let t = out.record.t;
+                if let Some(r) = &mut recorder {
+                    r.send(Line::Tick(Box::new((out.record, out.scene))));
+                }
                 for e in out.events {
                     let is_end =
                         matches!(e.kind, EventKind::End { .. } | EventKind::Success { .. });
@@ -188,7 +197,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     }
                     ended |= is_end;
                 }
-                out.record.t
+                t
             }
             Source::External(tick) => {
                 let now_s = epoch.elapsed().as_secs_f64();
@@ -215,6 +224,20 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     t: now_s,
                     kind: event_kind(e),
                 }));
+                if let Some(r) = &mut recorder {
+                    let record = tick_record(now_s, &inputs.pose, inputs.velocity, &out);
+                    let goals_changed = out
+                        .events
+                        .iter()
+                        .any(|e| matches!(e, ControllerEvent::GoalsChanged { .. }));
+                    let scene = TickScene {
+                        simulated: out.emergency.simulated,
+                        scan: inputs.scan,
+                        pedestrians: Vec::new(),
+                        goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
+                    };
+                    r.send(Line::Tick(Box::new((record, scene))));
+                }
                 now_s
             }
         };
@@ -269,6 +292,12 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
             for e in &events {
                 outbox.send(Topic::Events, e);
             }
+            if let Some(r) = &mut recorder {
+                for e in events {
+                    r.send(Line::Event(e));
+                }
+                current.dropped_recording_lines = [r.dropped_ticks, r.dropped_events];
+            }
             current.tick = n;
             current.t = t;
             current.mode = out.mode.name().to_string();
@@ -313,6 +342,11 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         current.missed_ticks = timing.missed_ticks;
         current.dropped_publishes = outbox.dropped;
         status.send_replace(current.clone());
+    }
+    if let Some(r) = recorder {
+        if let Err(e) = r.finish() {
+            eprintln!("error: the Rerun recording is incomplete: {e}");
+        }
     }
     current
 }

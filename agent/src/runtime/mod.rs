@@ -11,6 +11,7 @@ pub mod control_loop;
 pub mod health;
 pub mod inputs;
 pub mod planner;
+pub mod recording;
 pub mod tick;
 
 use std::sync::Arc;
@@ -27,10 +28,12 @@ use wheelchair_schemas::keys::ChairId;
 use crate::bus::config::AgentConfig;
 use crate::bus::node::{self, BusNode};
 use crate::bus::telemetry;
+use crate::record::{RerunSinks, WorldView};
 use crate::scenario::Scenario;
 use crate::sim::{Simulator, scenario_controller, scenario_grid};
 use control_loop::{LoopParts, Source};
 use planner::PlannerThread;
+use recording::RecorderThread;
 use tick::AgentTick;
 
 /// Requests that may wait for the tick at once.
@@ -54,6 +57,8 @@ pub struct AgentStatus {
     pub overruns: u64,
     pub missed_ticks: u64,
     pub dropped_publishes: u64,
+    /// Rerun recording lines dropped because the recorder fell behind: `[ticks, events]`
+    pub dropped_recording_lines: [u64; 2],
 }
 
 impl Default for AgentStatus {
@@ -71,6 +76,7 @@ impl Default for AgentStatus {
             overruns: 0,
             missed_ticks: 0,
             dropped_publishes: 0,
+            dropped_recording_lines: [0, 0],
         }
     }
 }
@@ -95,6 +101,8 @@ pub struct AgentOptions {
     /// stop after this long (wall clock); `None` runs until [`AgentHandle::stop`]
     pub duration: Option<Duration>,
     pub zenoh: zenoh::Config,
+    /// where a Rerun recording of the run goes (none when empty)
+    pub rerun: RerunSinks,
 }
 
 /// A running agent.
@@ -118,6 +126,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         source,
         duration,
         zenoh,
+        rerun,
     } = options;
     let grid = match &source {
         SourceSpec::Sim(scenario) => scenario_grid(scenario)?,
@@ -142,6 +151,25 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
         }
+    };
+    let recorder = if rerun.is_empty() {
+        None
+    } else {
+        let view = match &source {
+            Source::Sim(sim) => sim.world_view(),
+            Source::External(tick) => WorldView {
+                scenario: chair.as_str(),
+                grid: &grid,
+                footprint_in_chair: tick.controller.config().robot.footprint.vertices(),
+                goals: tick.controller.goals().goals(),
+            },
+        };
+        let mut recorder =
+            RecorderThread::start(&rerun, chair.as_str(), &view).context("Rerun recording")?;
+        if let Source::Sim(sim) = &source {
+            recorder.send(recording::Line::Event(sim.start_event()));
+        }
+        Some(recorder)
     };
 
     let session = crate::bus::args::open(zenoh).await?;
@@ -173,6 +201,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         stop: Arc::clone(&stop),
         duration,
         map,
+        recorder,
     };
     std::thread::Builder::new()
         .name("control-tick".into())

@@ -23,7 +23,9 @@
 //!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
 //! clearance at that pose, whether a contact happened during the tick and, with a simulated
-//! user, whether the user attended to driving.
+//! user, whether the user attended to driving. Beside it, the tick's [`TickScene`] carries what a
+//! drawing needs and the JSONL line leaves out: the emergency layer's forward-simulated poses,
+//! the scan, the pedestrians, and the goals when they changed.
 //!
 //! Metrics (SPEC §14): the start event carries the task facts the metrics need (the driver's
 //! goal, the shortest path to it — [`optimal_path_m`] — the top speed and the dead band); each
@@ -46,9 +48,12 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{Controller, Inputs, JoystickSample, ModeRequest, Outputs};
+use wheelchair_core::controller::{
+    Controller, ControllerEvent, Inputs, JoystickSample, ModeRequest, Outputs,
+};
 use wheelchair_core::costmap::layered::LayeredCostmap;
 use wheelchair_core::geometry::{Pose, angle_diff};
+use wheelchair_core::goals::Goal;
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
@@ -60,9 +65,9 @@ use wheelchair_schemas::{
     TickRecord,
 };
 
-use crate::record::Recorder;
-use crate::record::events::{event_kind, intervention_kind, serde_name};
+use crate::record::events::{event_kind, intervention_kind, pose_array, serde_name, tick_record};
 use crate::record::metrics::{run_metrics, sample_of};
+use crate::record::{Recorder, TickScene, WorldView};
 use crate::scenario::{DriverSpec, MapSource, Mode as ScenarioMode, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
@@ -116,11 +121,13 @@ impl Outcome {
     }
 }
 
-/// What one tick produced: its record and the events that happened during it, in time order.
+/// What one tick produced: its record and the events that happened during it, in time order,
+/// and what the simulator saw beside them (for recorders that draw the run).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TickOutput {
     pub record: TickRecord,
     pub events: Vec<EventRecord>,
+    pub scene: TickScene,
 }
 
 /// Running totals for the summary.
@@ -146,6 +153,11 @@ pub trait ControlTick {
     /// A client's request (the scenario's `[[requests]]`), between two ticks.
     fn request(&mut self, action: &RequestAction) {
         let _ = action;
+    }
+
+    /// The goal set now, for recordings (none by default).
+    fn goal_list(&self) -> &[Goal] {
+        &[]
     }
 }
 
@@ -185,6 +197,10 @@ impl ControlTick for Controller {
             RequestAction::RemoveGoal { id } => self.remove_goal(id).map_err(|e| e.to_string()),
         };
     }
+
+    fn goal_list(&self) -> &[Goal] {
+        self.goals().goals()
+    }
 }
 
 /// The controller's request for a scenario mode.
@@ -201,6 +217,8 @@ fn mode_request(mode: ScenarioMode, goal: Option<String>) -> ModeRequest {
 pub struct Simulator<C: ControlTick = Controller> {
     scenario: Scenario,
     config: Config,
+    /// the map as loaded, kept for recordings that draw it
+    grid: OccupancyGrid,
     map: SolidMap,
     controller: C,
     chair: Chair,
@@ -350,6 +368,7 @@ impl<C: ControlTick> Simulator<C> {
             faults: FaultSchedule::new(&scenario.faults),
             scenario,
             config,
+            grid,
             map,
             controller,
             chair,
@@ -424,6 +443,16 @@ impl<C: ControlTick> Simulator<C> {
             &self.chair.state().pose,
             &self.crowd.at(self.time_s()),
         )
+    }
+
+    /// What does not change during the run, for recorders that draw it.
+    pub fn world_view(&self) -> WorldView<'_> {
+        WorldView {
+            scenario: &self.scenario.name,
+            grid: &self.grid,
+            footprint_in_chair: self.config.robot.footprint.vertices(),
+            goals: self.controller.goal_list(),
+        }
     }
 
     /// The event that opens a recording.
@@ -517,7 +546,7 @@ impl<C: ControlTick> Simulator<C> {
             self.next_request += 1;
         }
         self.controller.plan(t);
-        let out = self.controller.step(&inputs);
+        let mut out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
 
         // intervention bookkeeping; the controller says when it changed
@@ -541,6 +570,16 @@ impl<C: ControlTick> Simulator<C> {
             t,
             kind: event_kind(e),
         }));
+        let goals_changed = out
+            .events
+            .iter()
+            .any(|e| matches!(e, ControllerEvent::GoalsChanged { .. }));
+        let scene = TickScene {
+            simulated: std::mem::take(&mut out.emergency.simulated),
+            scan: inputs.scan,
+            pedestrians: pedestrians_now,
+            goals: goals_changed.then(|| self.controller.goal_list().to_vec()),
+        };
         // physics
         let h = dt / f64::from(PHYSICS_SUBSTEPS);
         let mut touched: Option<(Contact, Pose, f64)> = None;
@@ -614,32 +653,19 @@ impl<C: ControlTick> Simulator<C> {
         }
 
         let record = TickRecord {
-            t,
-            tick: out.tick,
-            mode: out.mode.name().into(),
-            pose: pose_array(&state.pose),
-            velocity: state.velocity.as_array(),
-            joystick: out.joystick.as_array(),
-            cmd_user: out.cmd_user.as_array(),
-            cmd_assisted: out.cmd_assisted.as_array(),
-            cmd_safe: out.cmd_safe.as_array(),
-            belief: out
-                .belief
-                .iter()
-                .map(|g| (g.id.clone(), g.probability))
-                .collect(),
-            intervention,
-            reason,
             collision,
             clearance_m: clearance_now_m,
-            safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
-            collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
             attending: self.driver.is_attending(),
+            ..tick_record(t, &state.pose, state.velocity, &out)
         };
         if self.keep_samples {
             self.samples.push(sample_of(&record));
         }
-        TickOutput { record, events }
+        TickOutput {
+            record,
+            events,
+            scene,
+        }
     }
 
     /// The summary of the run so far.
@@ -699,10 +725,11 @@ impl<C: ControlTick> Simulator<C> {
     /// Runs until `duration_s` or success, writing every line to `recorder`: the start event,
     /// each tick followed by its events, and the summary last.
     pub fn run(&mut self, recorder: &mut dyn Recorder) -> std::io::Result<SummaryRecord> {
+        recorder.world(&self.world_view())?;
         recorder.event(&self.start_event())?;
         while !self.is_finished() {
             let out = self.step();
-            recorder.tick(&out.record)?;
+            recorder.tick_with(&out.record, &out.scene)?;
             for event in &out.events {
                 recorder.event(event)?;
             }
@@ -728,10 +755,6 @@ pub fn optimal_path_m(
     planner.w_cost = 0.0;
     let field = CostField::compute(Arc::new(costmap.master().clone()), *goal, &planner);
     field.path_from(start).map(|p| p.length_m())
-}
-
-fn pose_array(pose: &Pose) -> [f64; 3] {
-    [pose.x, pose.y, pose.theta]
 }
 
 #[cfg(test)]

@@ -143,6 +143,7 @@ pub async fn sim_agent(scenario: &str, chair: &str, zenoh: Config) -> AgentHandl
         source: SourceSpec::Sim(Box::new(scenario)),
         duration: None,
         zenoh,
+        rerun: Default::default(),
     };
     within(
         10.0,
