@@ -117,6 +117,10 @@ pub fn clearance_m(
         let inside = map.for_ring_cells(min, max, ring, |ix, iy| {
             let lo = Point2::new(ix as f64 * r, iy as f64 * r);
             let hi = Point2::new(lo.x + r, lo.y + r);
+            if box_gap_lower_bound(min, max, lo, hi) >= best + PRUNE_SLACK_M {
+                // cannot be nearer: `best` would stay as it is
+                return;
+            }
             best = best.min(polygon_box_distance(&polygon, lo, hi));
         });
         if !inside {
@@ -124,6 +128,24 @@ pub fn clearance_m(
         }
     }
     best
+}
+
+/// How far beyond the best distance so far a cell's cheap lower bound must lie for the cell to
+/// be skipped, m: far more than the rounding of either computation, so a skipped cell could
+/// never have lowered the clearance, and the result is the same as without skipping.
+const PRUNE_SLACK_M: f64 = 1e-9;
+
+/// A lower bound of the distance between anything inside the box `[min, max]` and the box
+/// `[lo, hi]`: the larger of the gaps along x and along y (0 when they overlap).
+fn box_gap_lower_bound(
+    min: Point2<f64>,
+    max: Point2<f64>,
+    lo: Point2<f64>,
+    hi: Point2<f64>,
+) -> f64 {
+    let gap_x = (lo.x - max.x).max(min.x - hi.x).max(0.0);
+    let gap_y = (lo.y - max.y).max(min.y - hi.y).max(0.0);
+    gap_x.max(gap_y)
 }
 
 fn bounds(polygon: &[Point2<f64>]) -> (Point2<f64>, Point2<f64>) {

@@ -7,6 +7,10 @@
 //! Geometry is done in the grid frame (metres, axes along the grid), where cell `(ix, iy)` is
 //! the square `[ix·r, (ix+1)·r) × [iy·r, (iy+1)·r)`; map-frame points are moved into it with
 //! [`SolidMap::to_grid_frame`]. Distances are the same in both frames.
+//!
+//! Built once per map, it also holds each cell's Chebyshev distance (in cells) to the nearest
+//! solid cell or the outside of the grid, which lets the laser skip free space
+//! ([`SolidMap::free_cells_around`]).
 
 use nalgebra::Point2;
 use wheelchair_core::map::{GridGeometry, OccupancyGrid};
@@ -22,6 +26,9 @@ const BUCKET_CELLS: usize = 16;
 pub struct SolidMap {
     geometry: GridGeometry,
     solid: Vec<bool>,
+    /// per cell, the Chebyshev distance in cells to the nearest solid cell or outside cell
+    /// (0 for a solid cell), capped at `u16::MAX`
+    free_cells: Vec<u16>,
     /// per bucket, the solid cells with a non-solid 4-neighbour inside the grid
     buckets: Vec<Vec<(u32, u32)>>,
     buckets_x: usize,
@@ -38,9 +45,11 @@ impl SolidMap {
             .collect();
         let buckets_x = geometry.width.div_ceil(BUCKET_CELLS).max(1);
         let buckets_y = geometry.height.div_ceil(BUCKET_CELLS).max(1);
+        let free_cells = chessboard_distances(&solid, geometry.width, geometry.height);
         let mut map = Self {
             geometry,
             solid,
+            free_cells,
             buckets: vec![Vec::new(); buckets_x * buckets_y],
             buckets_x,
             buckets_y,
@@ -90,6 +99,19 @@ impl SolidMap {
             .get(iy as usize * self.geometry.width + ix as usize)
             .copied()
             .unwrap_or(true)
+    }
+
+    /// The Chebyshev distance in cells from cell `(ix, iy)` to the nearest solid cell, counting
+    /// the outside of the grid as solid: `0` for a solid cell and for any cell outside. Every
+    /// cell whose index differs from `(ix, iy)` by less than this on both axes is free.
+    pub fn free_cells_around(&self, ix: i64, iy: i64) -> u16 {
+        if !self.is_inside(ix, iy) {
+            return 0;
+        }
+        self.free_cells
+            .get(iy as usize * self.geometry.width + ix as usize)
+            .copied()
+            .unwrap_or(0)
     }
 
     /// A map-frame point in the grid frame (metres).
@@ -161,5 +183,117 @@ impl SolidMap {
     /// Distance that every cell on ring `ring` keeps from the box the ring was built around.
     pub fn ring_lower_bound_m(&self, ring: usize) -> f64 {
         ring.saturating_sub(1) as f64 * BUCKET_CELLS as f64 * self.geometry.resolution_m
+    }
+}
+
+/// The chessboard distance transform of a `width × height` row-major solid mask, the cells
+/// beyond the grid's edge counting as solid: per cell, `min` over solid cells of
+/// `max(|Δx|, |Δy|)`. Two raster passes over the 8-neighbourhood (Rosenfeld & Pfaltz), which are
+/// exact for this metric; seeded with the distance to the outside, which is itself a valid
+/// chessboard distance field, so the passes only lower it where a solid cell is nearer.
+fn chessboard_distances(solid: &[bool], width: usize, height: usize) -> Vec<u16> {
+    let mut d: Vec<u16> = (0..width * height)
+        .map(|i| {
+            let (ix, iy) = (i % width, i / width);
+            if solid.get(i).copied().unwrap_or(true) {
+                return 0;
+            }
+            let to_outside = (ix + 1).min(iy + 1).min(width - ix).min(height - iy);
+            u16::try_from(to_outside).unwrap_or(u16::MAX)
+        })
+        .collect();
+    let at = |d: &[u16], ix: usize, iy: usize| d.get(iy * width + ix).copied().unwrap_or(0);
+    // forward: the neighbours already visited are left, up-left, up, up-right
+    for iy in 0..height {
+        for ix in 0..width {
+            let mut best = at(&d, ix, iy);
+            if ix > 0 {
+                best = best.min(at(&d, ix - 1, iy).saturating_add(1));
+            }
+            if iy > 0 {
+                best = best.min(at(&d, ix, iy - 1).saturating_add(1));
+                if ix > 0 {
+                    best = best.min(at(&d, ix - 1, iy - 1).saturating_add(1));
+                }
+                if ix + 1 < width {
+                    best = best.min(at(&d, ix + 1, iy - 1).saturating_add(1));
+                }
+            }
+            if let Some(cell) = d.get_mut(iy * width + ix) {
+                *cell = best;
+            }
+        }
+    }
+    // backward: right, down-right, down, down-left
+    for iy in (0..height).rev() {
+        for ix in (0..width).rev() {
+            let mut best = at(&d, ix, iy);
+            if ix + 1 < width {
+                best = best.min(at(&d, ix + 1, iy).saturating_add(1));
+            }
+            if iy + 1 < height {
+                best = best.min(at(&d, ix, iy + 1).saturating_add(1));
+                if ix + 1 < width {
+                    best = best.min(at(&d, ix + 1, iy + 1).saturating_add(1));
+                }
+                if ix > 0 {
+                    best = best.min(at(&d, ix - 1, iy + 1).saturating_add(1));
+                }
+            }
+            if let Some(cell) = d.get_mut(iy * width + ix) {
+                *cell = best;
+            }
+        }
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use wheelchair_core::geometry::Pose;
+    use wheelchair_core::map::{OCCUPANCY_FREE, OCCUPANCY_OCCUPIED};
+
+    /// The distance by definition: the nearest solid cell or cell just outside the grid.
+    fn brute_force(map: &SolidMap, ix: i64, iy: i64) -> u16 {
+        let (w, h) = (map.geometry.width as i64, map.geometry.height as i64);
+        let mut best = i64::MAX;
+        for y in -1..=h {
+            for x in -1..=w {
+                if map.is_solid(x, y) {
+                    best = best.min((x - ix).abs().max((y - iy).abs()));
+                }
+            }
+        }
+        best as u16
+    }
+
+    proptest! {
+        #[test]
+        fn free_cells_around_is_the_chessboard_distance_to_solid_or_outside(
+            width in 1usize..24,
+            height in 1usize..24,
+            density in 0.0f64..0.3,
+            seed in any::<u64>(),
+        ) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let geometry = GridGeometry { width, height, resolution_m: 0.1, origin: Pose::default() };
+            let mut grid = OccupancyGrid::filled(geometry, OCCUPANCY_FREE);
+            for v in &mut grid.data {
+                if rng.random_bool(density) {
+                    *v = OCCUPANCY_OCCUPIED;
+                }
+            }
+            let map = SolidMap::new(&grid);
+            for iy in 0..height as i64 {
+                for ix in 0..width as i64 {
+                    prop_assert_eq!(map.free_cells_around(ix, iy), brute_force(&map, ix, iy));
+                }
+            }
+            prop_assert_eq!(map.free_cells_around(-1, 0), 0);
+            prop_assert_eq!(map.free_cells_around(0, height as i64), 0);
+        }
     }
 }
