@@ -15,8 +15,8 @@ use wheelchair_schemas::bus::{
 };
 use wheelchair_schemas::keys::suffix;
 
-use crate::record::events::{intervention_kind, serde_name};
 pub use crate::record::events::pose_array;
+use crate::record::events::{intervention_kind, serde_name};
 
 /// The telemetry topics the agent publishes, one Zenoh publisher each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -23,6 +23,7 @@ use tokio::sync::{mpsc, oneshot, watch};
 use wheelchair_core::config::Config;
 use wheelchair_core::controller::Controller;
 use wheelchair_core::map::OccupancyGrid;
+use wheelchair_schemas::EventRecord;
 use wheelchair_schemas::keys::ChairId;
 
 use crate::bus::config::AgentConfig;
@@ -136,6 +137,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
     let (input_senders, input_board) = inputs::input_channels();
     let planner = PlannerThread::spawn().context("cannot start the planning thread")?;
     let initial_goals;
+    let recorder;
     let source = match source {
         SourceSpec::Sim(scenario) => {
             let controller = scenario_controller(&scenario, &config, &grid)?;
@@ -144,32 +146,21 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
             let mut sim = Simulator::with_controller(*scenario, config, grid, tick)?;
             // the agent runs for hours: no per-tick metrics history
             sim.discard_samples();
+            recorder = start_recorder(&rerun, &chair, &sim.world_view(), Some(sim.start_event()))?;
             Source::Sim(Box::new(sim))
         }
         SourceSpec::External(_) => {
             let controller = Controller::new(config, &grid);
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
-            Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
-        }
-    };
-    let recorder = if rerun.is_empty() {
-        None
-    } else {
-        let view = match &source {
-            Source::Sim(sim) => sim.world_view(),
-            Source::External(tick) => WorldView {
+            let view = WorldView {
                 scenario: chair.as_str(),
                 grid: &grid,
-                footprint_in_chair: tick.controller.config().robot.footprint.vertices(),
-                goals: tick.controller.goals().goals(),
-            },
-        };
-        let mut recorder =
-            RecorderThread::start(&rerun, chair.as_str(), &view).context("Rerun recording")?;
-        if let Source::Sim(sim) = &source {
-            recorder.send(recording::Line::Event(sim.start_event()));
+                footprint_in_chair: controller.config().robot.footprint.vertices(),
+                goals: controller.goals().goals(),
+            };
+            recorder = start_recorder(&rerun, &chair, &view, None)?;
+            Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
         }
-        Some(recorder)
     };
 
     let session = crate::bus::args::open(zenoh).await?;
@@ -227,6 +218,25 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         session,
         node,
     })
+}
+
+/// The Rerun recording of the run, when `sinks` asks for one: the static world drawn, then
+/// `start` (the simulator's start event).
+fn start_recorder(
+    sinks: &RerunSinks,
+    chair: &ChairId,
+    world: &WorldView<'_>,
+    start: Option<EventRecord>,
+) -> Result<Option<RecorderThread>> {
+    if sinks.is_empty() {
+        return Ok(None);
+    }
+    let mut recorder =
+        RecorderThread::start(sinks, chair.as_str(), world).context("Rerun recording")?;
+    if let Some(event) = start {
+        recorder.send(recording::Line::Event(event));
+    }
+    Ok(Some(recorder))
 }
 
 impl AgentHandle {

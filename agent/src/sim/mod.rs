@@ -65,7 +65,7 @@ use wheelchair_schemas::{
     TickRecord,
 };
 
-use crate::record::events::{event_kind, intervention_kind, pose_array, serde_name, tick_record};
+use crate::record::events::{event_kind, intervention_kind, pose_array, tick_record};
 use crate::record::metrics::{run_metrics, sample_of};
 use crate::record::{Recorder, TickScene, WorldView};
 use crate::scenario::{DriverSpec, MapSource, Mode as ScenarioMode, RequestAction, Scenario};
@@ -551,7 +551,6 @@ impl<C: ControlTick> Simulator<C> {
 
         // intervention bookkeeping; the controller says when it changed
         let intervention = intervention_kind(out.intervention);
-        let reason = out.reason.as_ref().map(serde_name);
         let counts = &mut self.stats.interventions;
         match intervention {
             InterventionKind::None => {}
