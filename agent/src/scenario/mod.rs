@@ -117,6 +117,9 @@ pub struct SimulatedDriverSpec {
     pub inattention: f64,
     /// the user drives backward to the goal (the WST reverse tasks)
     pub reverse: bool,
+    /// after reaching `goal`, the user pauses and drives on to each of these in turn, then back
+    /// to `goal`, for ever (a chair that keeps moving for a live demo); empty: stays at `goal`
+    pub tour: Vec<String>,
 }
 
 /// `[driver]`: who holds the joystick.
@@ -462,6 +465,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("delay_s", d.delay_s.is_some()),
                 ("inattention", d.inattention.is_some()),
                 ("reverse", d.reverse.is_some()),
+                ("tour", d.tour.is_some()),
             ] {
                 if present {
                     return refuse(key, "script");
@@ -519,12 +523,17 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             check("driver.delay_s", at_least(delay_s, 0.0, "s"))?;
             let inattention = d.inattention.unwrap_or(0.0);
             check("driver.inattention", unit_interval(inattention))?;
+            let tour = d.tour.clone().unwrap_or_default();
+            for (i, id) in tour.iter().enumerate() {
+                goal_exists(&format!("driver.tour[{i}]"), id)?;
+            }
             DriverSpec::Simulated(SimulatedDriverSpec {
                 goal,
                 tremor,
                 delay_s,
                 inattention,
                 reverse: d.reverse.unwrap_or(false),
+                tour,
             })
         }
         RawDriverKind::None => {
@@ -535,6 +544,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("delay_s", d.delay_s.is_some()),
                 ("inattention", d.inattention.is_some()),
                 ("reverse", d.reverse.is_some()),
+                ("tour", d.tour.is_some()),
             ] {
                 if present {
                     return refuse(key, "none");

@@ -113,6 +113,8 @@ pub struct RawDriver {
     pub inattention: Option<f64>,
     /// a simulated user that drives backward to its goal
     pub reverse: Option<bool>,
+    /// a simulated user that, after `goal`, drives to each of these in turn and back, for ever
+    pub tour: Option<Vec<String>>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -396,6 +396,7 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
             delay_s: 0.3,
             inattention: 0.2,
             reverse: false,
+            tour: Vec::new(),
         })
     );
     let backward = simulated.replace("inattention = 0.2", "inattention = 0.2\nreverse = true");
@@ -404,6 +405,17 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
         s.driver,
         DriverSpec::Simulated(SimulatedDriverSpec { reverse: true, .. })
     ));
+    let touring = simulated.replace("inattention = 0.2", "inattention = 0.2\ntour = [\"door\"]");
+    let s = Scenario::from_toml(&touring, Path::new(FILE)).expect("a tour runs");
+    assert!(matches!(
+        &s.driver,
+        DriverSpec::Simulated(SimulatedDriverSpec { tour, .. }) if tour == &["door".to_string()]
+    ));
+    let lost = simulated.replace("inattention = 0.2", "inattention = 0.2\ntour = [\"moon\"]");
+    let err = Scenario::parse(&lost, Path::new(FILE))
+        .expect_err("unknown tour goal")
+        .to_string();
+    assert!(err.contains("driver.tour[0]"), "{err}");
     let bad = simulated.replace("inattention = 0.2", "inattention = 1.2");
     let err = Scenario::parse(&bad, Path::new(FILE))
         .expect_err("out of range")

@@ -48,12 +48,20 @@ use tremor::Tremor;
 /// error α and high-frequency noise at 10 Hz; see `docs/simulated-user.md`).
 pub const TYPICAL_TREMOR: f64 = 0.02;
 
+/// How long a touring user waits at each stop, s.
+pub const TOUR_PAUSE_S: f64 = 3.0;
+
 /// A goal-directed user model.
 #[derive(Debug, Clone)]
 pub struct SimulatedUser {
     spec: SimulatedDriverSpec,
     tick_s: f64,
     pursuit: Pursuit,
+    /// the tour after the goal (`[driver] tour`), and the next stop's index in it
+    tour: Vec<Pursuit>,
+    next_stop: usize,
+    /// when the user set off to the next stop after reaching one
+    leave_at_s: Option<f64>,
     perception: Perception,
     attention: Attention,
     hand: Hand,
@@ -84,10 +92,24 @@ impl SimulatedUser {
                 )
             })?;
         let tick_s = world.config.tick_s();
+        let mut tour = Vec::with_capacity(spec.tour.len() + 1);
+        for id in &spec.tour {
+            let stop = world.goals.iter().find(|g| &g.id == id).ok_or_else(|| {
+                format!("the simulated user's tour goal `{id}` is not among the scenario's goals")
+            })?;
+            tour.push(Pursuit::driving(world.grid, stop.pose, world.config, spec.reverse));
+        }
+        let pursuit = Pursuit::driving(world.grid, goal.pose, world.config, spec.reverse);
+        if !tour.is_empty() {
+            tour.push(pursuit.clone());
+        }
         Ok(Self {
             spec: spec.clone(),
             tick_s,
-            pursuit: Pursuit::driving(world.grid, goal.pose, world.config, spec.reverse),
+            pursuit,
+            tour,
+            next_stop: 0,
+            leave_at_s: None,
             perception: Perception::new(spec.delay_s),
             attention: Attention::new(spec.inattention),
             hand: Hand::new(spec.tremor),
@@ -112,6 +134,24 @@ impl SimulatedUser {
         self.pursuit.is_done()
     }
 
+    /// On a tour, a user who has reached a stop waits [`TOUR_PAUSE_S`] and sets off to the next.
+    fn follow_tour(&mut self, t_s: f64) {
+        if self.tour.is_empty() || !self.pursuit.is_done() {
+            return;
+        }
+        match self.leave_at_s {
+            None => self.leave_at_s = Some(t_s + TOUR_PAUSE_S),
+            Some(leave) if t_s >= leave => {
+                if let Some(next) = self.tour.get(self.next_stop) {
+                    self.pursuit = next.clone();
+                }
+                self.next_stop = (self.next_stop + 1) % self.tour.len();
+                self.leave_at_s = None;
+            }
+            Some(_) => {}
+        }
+    }
+
     /// What the user means to do with the stick now (before the hand and the tremor).
     pub fn intent(&self) -> Intent {
         self.intent
@@ -120,6 +160,7 @@ impl SimulatedUser {
     /// The stick at `t_s`, with `chair` as the user sees it now. Call once per control tick,
     /// with increasing times.
     pub fn axes_at(&mut self, t_s: f64, chair: &ChairState, rng: &mut ChaCha8Rng) -> Joystick {
+        self.follow_tour(t_s);
         let perceived = self.perception.perceived_at(t_s, *chair);
         self.is_attending = self.attention.step(self.tick_s, rng);
         if let (true, Some(perceived)) = (self.is_attending, perceived) {

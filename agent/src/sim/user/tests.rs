@@ -27,6 +27,7 @@ fn spec(tremor: f64, delay_s: f64, inattention: f64) -> SimulatedDriverSpec {
         delay_s,
         inattention,
         reverse: false,
+        tour: Vec::new(),
     }
 }
 
