@@ -1,0 +1,13 @@
+//! The clinician dashboard (SPEC §12): an axum server that joins the Zenoh network, finds the
+//! chairs by their liveliness tokens, forwards their telemetry to browsers over WebSocket and
+//! turns a clinician's actions into the agent's `ctl/*` requests.
+//!
+//! [`config`] reads `config/dashboard.toml` (users, roles, password hashes, origins);
+//! [`bus`] is the Zenoh side; [`web`] the HTTP side (page, sign-in, CSRF and origin checks,
+//! the API, the WebSocket); [`audit`] the audit log. The page itself is plain HTML, CSS and JS
+//! under `dashboard/web/`, compiled into the binary.
+
+pub mod audit;
+pub mod bus;
+pub mod config;
+pub mod web;

@@ -1,0 +1,77 @@
+//! `wheelchair-dashboard --bind ADDR:PORT --config config/dashboard.toml [Zenoh flags]` serves
+//! the clinician dashboard (SPEC §12) and joins the Zenoh network with the flags of SPEC §11.
+//! `wheelchair-dashboard hash-password` reads a password on standard input and prints its
+//! Argon2 PHC hash for `config/dashboard.toml`.
+
+use std::io::BufRead;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Result, anyhow};
+use clap::{Parser, Subcommand};
+use wheelchair_agent::bus::args::ZenohArgs;
+use wheelchair_dashboard::bus::Bus;
+use wheelchair_dashboard::config::{Config, hash_password};
+use wheelchair_dashboard::web;
+
+#[derive(Debug, Parser)]
+#[command(name = "wheelchair-dashboard", version, about = "The clinician dashboard", args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// where to serve the page (ADDR:PORT; port 0 picks a free one, printed at start)
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    bind: SocketAddr,
+    /// users, roles, origins (see the comments in config/dashboard.toml)
+    #[arg(long, default_value = "config/dashboard.toml")]
+    config: PathBuf,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Read a password from standard input (one line) and print its Argon2 PHC hash.
+    HashPassword,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if let Some(Command::HashPassword) = cli.command {
+        let mut line = String::new();
+        std::io::stdin().lock().read_line(&mut line)?;
+        let password = line.trim_end_matches(['\r', '\n']);
+        if password.is_empty() {
+            return Err(anyhow!("hash-password: the password on standard input is empty"));
+        }
+        println!("{}", hash_password(password)?);
+        return Ok(());
+    }
+    let config = Config::load(&cli.config)?;
+    if config.users.is_empty() {
+        eprintln!("warning: {} lists no users: nobody can sign in", cli.config.display());
+    }
+    let zenoh = cli.zenoh.config()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("dashboard")
+        .build()?;
+    runtime.block_on(async move {
+        let session = wheelchair_agent::bus::args::open(zenoh).await?;
+        let timeout = Duration::from_secs_f64(config.request_timeout_s);
+        let bus = Bus::start(session, timeout).await?;
+        let listener = tokio::net::TcpListener::bind(cli.bind)
+            .await
+            .map_err(|e| anyhow!("--bind {}: {e}", cli.bind))?;
+        let addr = listener.local_addr()?;
+        let state = web::AppState::new(config, bus, web::own_origins(addr))?;
+        println!("dashboard listening on http://{addr}");
+        axum::serve(listener, web::router(state))
+            .with_graceful_shutdown(async {
+                let _ = tokio::signal::ctrl_c().await;
+            })
+            .await
+            .map_err(|e| anyhow!("server: {e}"))
+    })
+}

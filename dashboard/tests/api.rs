@@ -1,0 +1,396 @@
+//! API tests of the dashboard: sessions, roles, CSRF and origin checks, the WebSocket's
+//! checks, and the audit log; the last test sends requests through to a simulated agent.
+//! Every await has a timeout; waits poll with a deadline; everything binds loopback.
+
+use std::future::IntoFuture;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use tower::ServiceExt;
+use wheelchair_dashboard::audit::AuditRecord;
+use wheelchair_dashboard::bus::Bus;
+use wheelchair_dashboard::config::{Config, hash_password};
+use wheelchair_dashboard::web::{self, AppState};
+
+const ORIGIN: &str = "http://127.0.0.1:9";
+
+async fn within<T>(secs: f64, what: &str, fut: impl IntoFuture<Output = T>) -> T {
+    match tokio::time::timeout(Duration::from_secs_f64(secs), fut.into_future()).await {
+        Ok(v) => v,
+        Err(_) => panic!("timed out after {secs} s waiting for {what}"),
+    }
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
+}
+
+fn config_text(audit: &Path, extra: &str) -> String {
+    format!(
+        "audit_log = {audit:?}\n{extra}\n[[users]]\nname = \"clara\"\nrole = \"clinician\"\npassword_hash = \"{}\"\n[[users]]\nname = \"victor\"\nrole = \"viewer\"\npassword_hash = \"{}\"\n",
+        hash_password("clara-pw").expect("hash"),
+        hash_password("victor-pw").expect("hash"),
+    )
+}
+
+fn zenoh_config(listen: Option<u16>, connect: Option<u16>) -> zenoh::Config {
+    let mut c = zenoh::Config::default();
+    let mut set = |k: &str, v: serde_json::Value| {
+        c.insert_json5(k, &v.to_string())
+            .unwrap_or_else(|e| panic!("{k}: {e}"))
+    };
+    set("mode", serde_json::json!("peer"));
+    set("scouting/multicast/enabled", serde_json::json!(false));
+    set("listen/endpoints", serde_json::json!(match listen {
+        Some(p) => vec![format!("tcp/127.0.0.1:{p}")],
+        None => Vec::new(),
+    }));
+    if let Some(p) = connect {
+        set("connect/endpoints", serde_json::json!([format!("tcp/127.0.0.1:{p}")]));
+    }
+    c
+}
+
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    l.local_addr().expect("addr").port()
+}
+
+struct App {
+    router: Router,
+    audit: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+async fn app(extra: &str, zenoh: zenoh::Config) -> App {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let audit = dir.path().join("audit.jsonl");
+    let config = Config::parse(&config_text(&audit, extra)).expect("config");
+    let session = within(10.0, "zenoh to open", zenoh::open(zenoh))
+        .await
+        .expect("zenoh");
+    let bus = within(10.0, "the bus", Bus::start(session, Duration::from_secs(3)))
+        .await
+        .expect("bus");
+    let state = AppState::new(config, bus, vec![ORIGIN.to_string()]).expect("state");
+    App {
+        router: web::router(state),
+        audit,
+        _dir: dir,
+    }
+}
+
+struct Reply {
+    status: StatusCode,
+    cookie: Option<String>,
+    set_cookie: Option<String>,
+    body: serde_json::Value,
+}
+
+async fn call(
+    app: &Router,
+    method: &str,
+    uri: &str,
+    origin: Option<&str>,
+    cookie: Option<&str>,
+    csrf: Option<&str>,
+    body: &str,
+) -> Reply {
+    let mut req = Request::builder().method(method).uri(uri);
+    if let Some(o) = origin {
+        req = req.header(header::ORIGIN, o);
+    }
+    if let Some(c) = cookie {
+        req = req.header(header::COOKIE, c);
+    }
+    if let Some(t) = csrf {
+        req = req.header(web::CSRF_HEADER, t);
+    }
+    let req = req
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Body::from(body.to_string()))
+        .expect("request");
+    let res = within(15.0, uri, app.clone().oneshot(req))
+        .await
+        .expect("infallible");
+    let status = res.status();
+    let set_cookie = res
+        .headers()
+        .get(header::SET_COOKIE)
+        .map(|v| v.to_str().expect("ascii").to_string());
+    let cookie = set_cookie
+        .as_ref()
+        .and_then(|c| c.split(';').next().map(String::from));
+    let bytes = within(5.0, "the body", axum::body::to_bytes(res.into_body(), 1 << 20))
+        .await
+        .expect("body");
+    let body = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
+    Reply {
+        status,
+        cookie,
+        set_cookie,
+        body,
+    }
+}
+
+/// Signs in; returns (cookie, csrf token).
+async fn sign_in(app: &Router, user: &str, password: &str) -> (String, String) {
+    let body = serde_json::json!({"user": user, "password": password}).to_string();
+    let r = call(app, "POST", "/api/login", Some(ORIGIN), None, None, &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    let csrf = r.body["csrf"].as_str().expect("csrf").to_string();
+    (r.cookie.expect("session cookie"), csrf)
+}
+
+fn audit_lines(path: &Path) -> Vec<AuditRecord> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("audit line {l:?}: {e}")))
+        .collect()
+}
+
+fn error_of(r: &Reply) -> String {
+    r.body["error"].as_str().unwrap_or_default().to_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sign_in_sets_a_strict_http_only_cookie_and_refuses_bad_credentials() {
+    let app = app("", zenoh_config(None, None)).await;
+    let r = call(&app.router, "GET", "/api/me", None, None, None, "").await;
+    assert_eq!(r.status, StatusCode::UNAUTHORIZED);
+    let good = r#"{"user": "clara", "password": "clara-pw"}"#;
+    for (origin, expected) in [(None, "missing Origin"), (Some("http://evil.example"), "not allowed")] {
+        let r = call(&app.router, "POST", "/api/login", origin, None, None, good).await;
+        assert_eq!(r.status, StatusCode::FORBIDDEN, "{origin:?}");
+        assert!(error_of(&r).contains(expected), "{origin:?}: {}", r.body);
+    }
+    for body in [
+        r#"{"user": "clara", "password": "wrong"}"#,
+        r#"{"user": "nobody", "password": "clara-pw"}"#,
+    ] {
+        let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, body).await;
+        assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{body}");
+        assert_eq!(error_of(&r), "wrong user name or password");
+        assert!(r.set_cookie.is_none(), "a refused sign-in sets no cookie");
+    }
+    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, r#"{"user": 1}"#).await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST);
+    assert!(error_of(&r).contains("user"), "{}", r.body);
+
+    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, good).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    let set_cookie = r.set_cookie.clone().expect("cookie");
+    assert!(set_cookie.starts_with("wheelchair_session="), "{set_cookie}");
+    assert!(set_cookie.contains("HttpOnly"), "{set_cookie}");
+    assert!(set_cookie.contains("SameSite=Strict"), "{set_cookie}");
+    assert!(!set_cookie.contains("Secure"), "{set_cookie}");
+    let cookie = r.cookie.expect("cookie");
+    let me = call(&app.router, "GET", "/api/me", None, Some(&cookie), None, "").await;
+    assert_eq!(me.status, StatusCode::OK);
+    assert_eq!(me.body["user"], "clara");
+    assert_eq!(me.body["role"], "clinician");
+    assert_eq!(me.body["csrf"], r.body["csrf"]);
+
+    // sign-out needs the token too, and ends the session
+    let csrf = r.body["csrf"].as_str().expect("csrf");
+    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), None, "").await;
+    assert_eq!(out.status, StatusCode::FORBIDDEN);
+    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), Some(csrf), "").await;
+    assert_eq!(out.status, StatusCode::OK, "{}", out.body);
+    let me = call(&app.router, "GET", "/api/me", None, Some(&cookie), None, "").await;
+    assert_eq!(me.status, StatusCode::UNAUTHORIZED);
+
+    let audit = audit_lines(&app.audit);
+    let logins: Vec<_> = audit.iter().filter(|a| a.action == "login").map(|a| (a.user.as_str(), a.outcome.as_str())).collect();
+    assert_eq!(logins, [("clara", "refused"), ("nobody", "refused"), ("clara", "accepted")]);
+    assert!(audit.iter().any(|a| a.action == "logout" && a.user == "clara"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn secure_cookies_when_configured() {
+    let app = app("secure_cookies = true", zenoh_config(None, None)).await;
+    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, r#"{"user": "victor", "password": "victor-pw"}"#).await;
+    assert_eq!(r.status, StatusCode::OK);
+    assert!(r.set_cookie.expect("cookie").contains("Secure"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn state_changes_need_origin_session_csrf_and_the_clinician_role() {
+    let app = app("", zenoh_config(None, None)).await;
+    let goal = r#"{"op": "add", "id": "bench", "pose": [1, 1, 0]}"#;
+    let uri = "/api/chairs/chair-1/goals";
+    let r = call(&app.router, "POST", uri, Some(ORIGIN), None, Some("x"), goal).await;
+    assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{}", r.body);
+
+    let (viewer, viewer_csrf) = sign_in(&app.router, "victor", "victor-pw").await;
+    let (clin, clin_csrf) = sign_in(&app.router, "clara", "clara-pw").await;
+    assert_ne!(viewer_csrf, clin_csrf);
+    let cases: [(Option<&str>, &str, Option<&str>, StatusCode, &str); 6] = [
+        (Some(ORIGIN), &clin, None, StatusCode::FORBIDDEN, "missing x-csrf-token"),
+        (Some(ORIGIN), &clin, Some(&viewer_csrf), StatusCode::FORBIDDEN, "does not match"),
+        (Some("http://evil.example"), &clin, Some(&clin_csrf), StatusCode::FORBIDDEN, "origin \"http://evil.example\" is not allowed"),
+        (None, &clin, Some(&clin_csrf), StatusCode::FORBIDDEN, "missing Origin"),
+        (Some(ORIGIN), &viewer, Some(&viewer_csrf), StatusCode::FORBIDDEN, "signed in as a viewer"),
+        // everything right, but no chair of that id is live
+        (Some(ORIGIN), &clin, Some(&clin_csrf), StatusCode::NOT_FOUND, "no live chair"),
+    ];
+    for (origin, cookie, csrf, status, expected) in cases {
+        let r = call(&app.router, "POST", uri, origin, Some(cookie), csrf, goal).await;
+        assert_eq!(r.status, status, "{origin:?} {csrf:?}: {}", r.body);
+        assert!(error_of(&r).contains(expected), "expected {expected:?} in {}", r.body);
+    }
+    for (path, body, expected) in [
+        ("goals", r#"{"op": "teleport", "id": "x"}"#, "`op`: unknown variant `teleport`"),
+        ("mode", r#"{"mode": "turbo"}"#, "`mode`: unknown variant `turbo`"),
+        ("goals", "{not json", "invalid request body"),
+    ] {
+        let r = call(&app.router, "POST", &format!("/api/chairs/chair-1/{path}"), Some(ORIGIN), Some(&clin), Some(&clin_csrf), body).await;
+        assert_eq!(r.status, StatusCode::BAD_REQUEST, "{body}: {}", r.body);
+        assert!(error_of(&r).contains(expected), "expected {expected:?} in {}", r.body);
+    }
+    // the viewer's attempt is in the audit log, with who and what
+    let audit = audit_lines(&app.audit);
+    let forbidden: Vec<_> = audit.iter().filter(|a| a.outcome == "forbidden").collect();
+    assert_eq!(forbidden.len(), 1, "{audit:?}");
+    assert_eq!(forbidden[0].user, "victor");
+    assert_eq!(forbidden[0].chair.as_deref(), Some("chair-1"));
+    assert_eq!(forbidden[0].action, "ctl/goals");
+    assert_eq!(forbidden[0].request["id"], "bench");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn websocket_upgrades_check_the_origin_and_the_session() {
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let app = app("", zenoh_config(None, None)).await;
+    let (cookie, _) = sign_in(&app.router, "victor", "victor-pw").await;
+    let listener = within(5.0, "bind", tokio::net::TcpListener::bind("127.0.0.1:0"))
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    let router = app.router.clone();
+    let server = tokio::spawn(async move { axum::serve(listener, router).await });
+    let url = format!("ws://{addr}/api/ws");
+    let attempt = |origin: Option<&'static str>, cookie: Option<String>| {
+        let mut req = url.clone().into_client_request().expect("request");
+        if let Some(o) = origin {
+            req.headers_mut().insert("origin", o.parse().expect("header"));
+        }
+        if let Some(c) = cookie {
+            req.headers_mut().insert("cookie", c.parse().expect("header"));
+        }
+        tokio_tungstenite::connect_async(req)
+    };
+    for (origin, with_cookie, status) in [
+        (Some("http://evil.example"), true, 403),
+        (None, true, 403),
+        (Some(ORIGIN), false, 401),
+    ] {
+        let r = within(10.0, "a refused upgrade", attempt(origin, with_cookie.then(|| cookie.clone()))).await;
+        match r {
+            Err(tokio_tungstenite::tungstenite::Error::Http(res)) => {
+                assert_eq!(res.status().as_u16(), status, "{origin:?} {with_cookie}")
+            }
+            other => panic!("{origin:?} {with_cookie}: expected HTTP {status}, got {:?}", other.map(|_| "a connection")),
+        }
+    }
+    let (mut ws, _) = within(10.0, "the upgrade", attempt(Some(ORIGIN), Some(cookie)))
+        .await
+        .expect("an allowed origin with a session connects");
+    use futures_util::StreamExt;
+    let hello = within(10.0, "hello", ws.next()).await.expect("a frame").expect("ok");
+    let hello: serde_json::Value = serde_json::from_str(hello.to_text().expect("text")).expect("json");
+    assert_eq!(hello["type"], "hello");
+    assert_eq!(hello["role"], "viewer");
+    server.abort();
+}
+
+async fn sim_agent(chair: &str, zenoh: zenoh::Config) -> wheelchair_agent::runtime::AgentHandle {
+    use wheelchair_agent::config_file::ConfigSource;
+    use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
+    use wheelchair_agent::scenario::Scenario;
+    let root = repo_root();
+    let scenario = Scenario::load(&root.join("config/scenarios/demo_collaborative.toml")).expect("scenario");
+    let source = ConfigSource::read(&root.join("config/agent.toml")).expect("agent.toml");
+    let config = source
+        .config_with_overrides(&scenario.config_overrides, &scenario.file)
+        .expect("config");
+    let agent = source.agent_config(config.control_rate_hz).expect("agent config");
+    let options = AgentOptions {
+        chair: wheelchair_schemas::keys::ChairId::parse(chair).expect("id"),
+        config,
+        agent,
+        source: SourceSpec::Sim(Box::new(scenario)),
+        duration: None,
+        zenoh,
+    };
+    within(20.0, "the agent to start", wheelchair_agent::runtime::start(options))
+        .await
+        .expect("agent starts")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn requests_reach_the_agent_its_reply_comes_back_and_everything_is_audited() {
+    let port = free_port();
+    let app = app("", zenoh_config(Some(port), None)).await;
+    let agent = sim_agent("chair-7", zenoh_config(None, Some(port))).await;
+    let (cookie, csrf) = sign_in(&app.router, "clara", "clara-pw").await;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let r = call(&app.router, "GET", "/api/chairs", None, Some(&cookie), None, "").await;
+        let live = r.body["chairs"].as_array().is_some_and(|c| c.iter().any(|c| c["id"] == "chair-7"));
+        if live {
+            break;
+        }
+        assert!(Instant::now() < deadline, "chair-7 never appeared in /api/chairs: {}", r.body);
+        tokio::time::sleep(Duration::from_millis(100)).await; // polling interval
+    }
+    let post = |path: &'static str, body: &'static str| {
+        let (router, cookie, csrf) = (app.router.clone(), cookie.clone(), csrf.clone());
+        async move {
+            call(&router, "POST", &format!("/api/chairs/chair-7/{path}"), Some(ORIGIN), Some(&cookie), Some(&csrf), body).await
+        }
+    };
+    let ok = post("goals", r#"{"op": "add", "id": "bench", "pose": [4.5, 1.2, 1.57]}"#).await;
+    assert_eq!(ok.status, StatusCode::OK, "{}", ok.body);
+    assert_eq!(ok.body["ok"], true);
+    assert!(ok.body["goals"]["goals"].as_array().expect("goals").iter().any(|g| g["id"] == "bench"));
+    let wall = post("goals", r#"{"op": "add", "id": "in-wall", "pose": [6.0, 1.5, 0]}"#).await;
+    assert_eq!(wall.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", wall.body);
+    assert!(error_of(&wall).contains("obstacle"), "the agent's reason: {}", wall.body);
+    let unknown = post("goals", r#"{"op": "remove", "id": "nope"}"#).await;
+    assert!(error_of(&unknown).contains("no goal with id \"nope\""), "{}", unknown.body);
+    let auto = post("mode", r#"{"mode": "autonomous", "goal": "bench"}"#).await;
+    assert_eq!(auto.body["mode"], "autonomous", "{}", auto.body);
+    let stop = post("stop", "").await;
+    assert_eq!(stop.body["mode"], "stopped", "{}", stop.body);
+
+    let audit = audit_lines(&app.audit);
+    let ctl: Vec<_> = audit
+        .iter()
+        .filter(|a| a.action.starts_with("ctl/"))
+        .map(|a| (a.action.as_str(), a.outcome.as_str(), a.user.as_str(), a.chair.as_deref()))
+        .collect();
+    assert_eq!(
+        ctl,
+        [
+            ("ctl/goals", "accepted", "clara", Some("chair-7")),
+            ("ctl/goals", "refused", "clara", Some("chair-7")),
+            ("ctl/goals", "refused", "clara", Some("chair-7")),
+            ("ctl/mode", "accepted", "clara", Some("chair-7")),
+            ("ctl/stop", "accepted", "clara", Some("chair-7")),
+        ]
+    );
+    let refused = audit.iter().find(|a| a.request["id"] == "in-wall").expect("in-wall audited");
+    assert!(refused.error.as_deref().is_some_and(|e| e.contains("obstacle")));
+    assert_eq!(refused.request["by"], "clara");
+    assert!(refused.time.ends_with('Z') && refused.time.len() >= 20, "{}", refused.time);
+    agent.stop();
+    within(10.0, "the agent to stop", agent.finished()).await.expect("stops");
+}

@@ -1,0 +1,239 @@
+// End-to-end tests of the clinician dashboard in headless Chromium (Debian's /usr/bin/chromium,
+// driven by playwright-core). The whole system runs on loopback: a Zenoh router, simulated
+// chairs (`wheelchair agent --sim`) and `wheelchair-dashboard`, all started here from the
+// binaries of the cargo target folder. Every wait polls with a deadline; nothing sleeps to
+// synchronise. Screenshots go to tests/browser/artefacts/ (gitignored).
+//
+//   WHEELCHAIR_BIN, DASHBOARD_BIN  the binaries (default: $CARGO_TARGET_DIR or ../../target, /debug/)
+//   CHROMIUM                       the browser (default /usr/bin/chromium)
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn, execFileSync } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import net from "node:net";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, "../..");
+const target = process.env.CARGO_TARGET_DIR || path.join(root, "target");
+const WHEELCHAIR = process.env.WHEELCHAIR_BIN || path.join(target, "debug/wheelchair");
+const DASHBOARD = process.env.DASHBOARD_BIN || path.join(target, "debug/wheelchair-dashboard");
+const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
+const ARTEFACTS = path.join(here, "artefacts");
+const SCENARIO = "config/scenarios/demo_collaborative.toml";
+
+for (const [what, file] of [["wheelchair", WHEELCHAIR], ["wheelchair-dashboard", DASHBOARD], ["chromium", CHROMIUM]]) {
+  if (!fs.existsSync(file)) throw new Error(`${what} not found at ${file} (build it, or install chromium: apt-get install -y chromium chromium-driver)`);
+}
+
+const procs = [];
+let tmp, router, dashUrl, browser, zenohPort;
+const creds = { clinician: ["clara", "clinician-" + Math.random().toString(36).slice(2)], viewer: ["victor", "viewer-" + Math.random().toString(36).slice(2)] };
+
+/** Polls `fn` until it returns a truthy value; fails naming `what` after `secs`. */
+async function until(what, secs, fn) {
+  const deadline = Date.now() + secs * 1000;
+  let last;
+  for (;;) {
+    try { last = await fn(); if (last) return last; } catch (e) { last = e; }
+    if (Date.now() > deadline) throw new Error(`timed out after ${secs} s waiting for ${what} (last: ${last})`);
+    await new Promise((r) => setTimeout(r, 100)); // polling interval, not synchronisation
+  }
+}
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => resolve(p)); }); s.on("error", reject);
+  });
+}
+
+/** Starts a process; resolves with it once a line of its output matches `ready`. */
+function start(name, file, args, ready, secs = 60) {
+  return new Promise((resolve, reject) => {
+    const p = spawn(file, args, { cwd: root, stdio: ["ignore", "pipe", "pipe"] });
+    procs.push(p);
+    let out = "";
+    const timer = setTimeout(() => reject(new Error(`${name} did not become ready within ${secs} s; output:\n${out}`)), secs * 1000);
+    const onData = (d) => {
+      out += d.toString();
+      const m = out.match(ready);
+      if (m) { clearTimeout(timer); p.stdout.off("data", onData); p.stderr.off("data", onData); p.stdout.resume(); p.stderr.resume(); resolve({ p, match: m }); }
+    };
+    p.stdout.on("data", onData); p.stderr.on("data", onData);
+    p.on("exit", (code) => { clearTimeout(timer); reject(new Error(`${name} exited with ${code}:\n${out}`)); });
+  });
+}
+
+function agent(id) {
+  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", id, "-m", "client", "-e", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /running/);
+}
+
+before(async () => {
+  fs.mkdirSync(ARTEFACTS, { recursive: true });
+  tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dash-e2e-"));
+  const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
+  fs.writeFileSync(path.join(tmp, "dashboard.toml"), [
+    `audit_log = ${JSON.stringify(path.join(tmp, "audit.jsonl"))}`,
+    ...Object.entries(creds).map(([role, [name, pw]]) => `[[users]]\nname = "${name}"\nrole = "${role}"\npassword_hash = "${hash(pw)}"`),
+  ].join("\n") + "\n");
+  zenohPort = await freePort();
+  router = await start("router", WHEELCHAIR, ["router", "-l", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /running/);
+  await agent("chair-1");
+  const d = await start("dashboard", DASHBOARD, ["--bind", "127.0.0.1:0", "--config", path.join(tmp, "dashboard.toml"), "-m", "client", "-e", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /dashboard listening on (http:\/\/\S+)/);
+  dashUrl = d.match[1];
+  browser = await chromium.launch({
+    executablePath: CHROMIUM, headless: true, timeout: 60000,
+    args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  for (const p of procs.reverse()) { p.removeAllListeners("exit"); p.kill("SIGINT"); }
+  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
+});
+
+async function signIn(role) {
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, hasTouch: true });
+  const page = await context.newPage();
+  page.setDefaultTimeout(15000);
+  await page.goto(dashUrl);
+  await page.fill("#login-user", creds[role][0]);
+  await page.fill("#login-password", creds[role][1]);
+  await page.click("#login-submit");
+  await page.waitForSelector("#app:not([hidden])");
+  await page.waitForSelector('.chip[data-chair="chair-1"]');
+  await page.waitForFunction(() => window.__dash.data && window.__dash.data.map && window.__dash.data.state && window.__dash.data.goals.length > 0);
+  return page;
+}
+
+async function pressDrag(page, [x, y], dxPx, dyPx) {
+  const [px, py] = await page.evaluate(([x, y]) => window.__dash.worldToScreen(x, y), [x, y]);
+  await page.mouse.move(px, py);
+  await page.mouse.down();
+  for (let i = 1; i <= 5; i++) await page.mouse.move(px + (dxPx * i) / 5, py + (dyPx * i) / 5);
+  await page.mouse.up();
+}
+
+const pose = (page) => page.evaluate(() => window.__dash.data.state.pose);
+let clinician;
+
+test("a wrong password is refused on the sign-in form", async () => {
+  const context = await browser.newContext();
+  const page = await context.newPage();
+  await page.goto(dashUrl);
+  await page.fill("#login-user", creds.clinician[0]);
+  await page.fill("#login-password", "not-the-password");
+  await page.click("#login-submit");
+  await until("the sign-in error", 10, async () => (await page.textContent("#login-error")).includes("wrong user name or password"));
+  assert.equal(await page.isHidden("#app"), true);
+  await context.close();
+});
+
+test("a clinician signs in and sees the chair move in collaborative mode", async () => {
+  clinician = await signIn("clinician");
+  assert.equal(await page_text(clinician, "#who-role"), "clinician");
+  const start = await pose(clinician);
+  await until("the chair to move 0.2 m", 30, async () => { const p = await pose(clinician); return Math.hypot(p[0] - start[0], p[1] - start[1]) > 0.2; });
+  await until("the mode badge to say collaborative", 10, async () => (await page_text(clinician, "#mode-badge")) === "collaborative");
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "main-view.png") });
+});
+
+async function page_text(page, sel) { return (await page.textContent(sel)).trim(); }
+
+test("a goal placed by press-drag appears with a belief, facing the drag", async () => {
+  await clinician.click("#place");
+  await clinician.fill("#goal-name", "bench");
+  await pressDrag(clinician, [4.5, 1.2], 0, -80); // drag up the screen: facing +y (π/2)
+  await until("the reply", 10, async () => (await clinician.getAttribute("#toast", "data-kind")) === "accepted");
+  await until("the goal in the list with a belief", 15, async () => {
+    const pct = await clinician.$eval('#goal-list [data-goal="bench"] .pct', (e) => e.textContent).catch(() => "");
+    return /\d+ %/.test(pct);
+  });
+  const g = await clinician.evaluate(() => window.__dash.data.goals.find((g) => g.id === "bench"));
+  assert.ok(Math.abs(g.pose[0] - 4.5) < 0.1 && Math.abs(g.pose[1] - 1.2) < 0.1, JSON.stringify(g));
+  assert.ok(Math.abs(g.pose[2] - Math.PI / 2) < 0.05, `heading ${g.pose[2]}, expected π/2`);
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "goal-placed.png") });
+});
+
+test("a goal inside a wall shows the agent's reason and changes nothing", async () => {
+  const before = await clinician.evaluate(() => window.__dash.data.goals.length);
+  await clinician.click("#place");
+  await clinician.fill("#goal-name", "in-wall");
+  await pressDrag(clinician, [6.0, 1.5], 60, 0);
+  await until("the refusal", 10, async () => (await clinician.getAttribute("#toast", "data-kind")) === "refused");
+  const text = await page_text(clinician, "#toast");
+  assert.match(text, /refused — .*obstacle/, text);
+  assert.equal(await clinician.evaluate(() => window.__dash.data.goals.length), before);
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "bad-goal.png") });
+});
+
+test("switching to autonomous shows the new mode on the page", async () => {
+  await clinician.click('#goal-list [data-goal="bench"]');
+  await clinician.click('#modes [data-mode="autonomous"]');
+  await until("the mode badge to say autonomous", 10, async () => (await page_text(clinician, "#mode-badge")) === "autonomous");
+  await until("the mode change in the events", 10, async () => (await page_text(clinician, "#events")).includes("→ autonomous"));
+});
+
+test("stop brings the chair to rest and holds it", async () => {
+  await until("the chair to drive in autonomous mode", 20, async () => Math.abs(await clinician.evaluate(() => window.__dash.data.state.velocity[0])) > 0.05);
+  await clinician.click("#stop");
+  await until("the mode badge to say stopped", 10, async () => (await page_text(clinician, "#mode-badge")) === "stopped");
+  await until("the chair to come to rest", 10, async () => {
+    const v = await clinician.evaluate(() => window.__dash.data.state.velocity);
+    return Math.abs(v[0]) < 0.005 && Math.abs(v[1]) < 0.005;
+  });
+  const rest = await clinician.evaluate(() => window.__dash.data.state);
+  const later = await until("1 s more of the chair's telemetry", 10, async () => {
+    const s = await clinician.evaluate(() => window.__dash.data.state);
+    return s.t >= rest.t + 1.0 && s;
+  });
+  const moved = Math.hypot(later.pose[0] - rest.pose[0], later.pose[1] - rest.pose[1]);
+  assert.ok(moved < 0.01, `the chair moved ${moved} m in the second after coming to rest`);
+  assert.equal(later.mode, "stopped");
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "stopped.png") });
+});
+
+test("a viewer's goal is refused on the page and at the API", async () => {
+  const viewer = await signIn("viewer");
+  assert.equal(await page_text(viewer, "#who-role"), "viewer");
+  const before = await viewer.evaluate(() => window.__dash.data.goals.map((g) => g.id).join(","));
+  await viewer.click("#place");
+  await pressDrag(viewer, [4.5, 2.5], 50, 0);
+  await until("the refusal", 10, async () => (await viewer.getAttribute("#toast", "data-kind")) === "refused");
+  assert.match(await page_text(viewer, "#toast"), /viewer: only a clinician/);
+  const api = await viewer.evaluate(async () => {
+    const r = await fetch("/api/chairs/chair-1/goals", { method: "POST", headers: { "Content-Type": "application/json", "X-CSRF-Token": window.__dash.me.csrf }, body: JSON.stringify({ op: "add", id: "sneaky", pose: [4.5, 2.5, 0] }) });
+    return { status: r.status, body: await r.json() };
+  });
+  assert.equal(api.status, 403, JSON.stringify(api));
+  assert.match(api.body.error, /viewer/);
+  const after = await viewer.evaluate(() => window.__dash.data.goals.map((g) => g.id).join(","));
+  assert.equal(after, before);
+  await viewer.screenshot({ path: path.join(ARTEFACTS, "viewer-refused.png") });
+  await viewer.context().close();
+});
+
+test("frame rate with 4 live chairs", async () => {
+  await Promise.all(["chair-2", "chair-3", "chair-4"].map(agent));
+  await until("4 chairs in the list", 30, async () => (await clinician.$$(".chip")).length === 4);
+  await clinician.click('.chip[data-chair="chair-2"]');
+  await clinician.waitForFunction(() => window.__dash.data && window.__dash.data.map && window.__dash.data.state);
+  const m = await clinician.evaluate(async () => {
+    const f0 = window.__dash.stats.frames, m0 = window.__dash.stats.msgs, t0 = performance.now();
+    let worst = 0; const probe = () => { worst = Math.max(worst, window.__dash.stats.drawMs); };
+    const id = setInterval(probe, 50);
+    await new Promise((r) => setTimeout(r, 5000)); // the measurement window
+    clearInterval(id);
+    const s = (performance.now() - t0) / 1000;
+    return { fps: (window.__dash.stats.frames - f0) / s, msgsPerS: (window.__dash.stats.msgs - m0) / s, worstDrawMs: worst };
+  });
+  console.log(`# fps with 4 chairs live: ${m.fps.toFixed(1)} frames/s, ${m.msgsPerS.toFixed(0)} WebSocket messages/s, worst draw ${m.worstDrawMs.toFixed(1)} ms`);
+  fs.writeFileSync(path.join(ARTEFACTS, "fps.json"), JSON.stringify(m, null, 2));
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "four-chairs.png") });
+  assert.ok(m.fps >= 20, `page frame rate ${m.fps.toFixed(1)} fps < 20`);
+});
