@@ -97,7 +97,12 @@ impl SimulatedUser {
             let stop = world.goals.iter().find(|g| &g.id == id).ok_or_else(|| {
                 format!("the simulated user's tour goal `{id}` is not among the scenario's goals")
             })?;
-            tour.push(Pursuit::driving(world.grid, stop.pose, world.config, spec.reverse));
+            tour.push(Pursuit::driving(
+                world.grid,
+                stop.pose,
+                world.config,
+                spec.reverse,
+            ));
         }
         let pursuit = Pursuit::driving(world.grid, goal.pose, world.config, spec.reverse);
         if !tour.is_empty() {
