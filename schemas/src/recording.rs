@@ -129,6 +129,18 @@ pub enum EventKind {
     GoalReachable { id: String },
     /// a request was refused and changed nothing
     RequestRejected { request: String, error: String },
+    /// a control request that named who sent it (`"by"` in its body, as the dashboard does
+    /// for its signed-in user) was answered: the agent's own audit trail
+    ControlRequest {
+        /// `ctl/goals` | `ctl/mode` | `ctl/stop`
+        request: String,
+        by: String,
+        /// the body as received
+        body: serde_json::Value,
+        ok: bool,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        error: Option<String>,
+    },
     /// the chair came into contact with an obstacle (`map` or `pedestrian`)
     Collision { pose: [f64; 3], obstacle: String },
     /// a scripted fault began (`joystick_dropout` | `laser_dropout` | `laser_freeze`)

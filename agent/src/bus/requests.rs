@@ -41,6 +41,13 @@ pub struct Applied {
     pub event: Option<EventKind>,
 }
 
+/// Who sent a request: the body's `"by"` string (at most 64 characters), if any, with the body.
+pub fn requester(body: &[u8]) -> Option<(String, serde_json::Value)> {
+    let value: serde_json::Value = serde_json::from_slice(body).ok()?;
+    let by: String = value.get("by")?.as_str()?.chars().take(64).collect();
+    Some((by, value))
+}
+
 /// Parses a JSON body; the error names the problem, and says so plainly for NaN and
 /// Infinity (which JSON cannot carry, but Python's `json.dumps` writes).
 fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, String> {
@@ -247,6 +254,16 @@ mod tests {
             assert_eq!(a.event.is_some(), early, "{error}");
             assert_eq!(telemetry::goals(&c), before);
         }
+    }
+
+    #[test]
+    fn the_requester_is_read_from_the_body() {
+        let (by, body) = requester(br#"{"op": "remove", "id": "a", "by": "clara"}"#).expect("by");
+        assert_eq!(by, "clara");
+        assert_eq!(body["id"], "a");
+        assert!(requester(br#"{"op": "remove", "id": "a"}"#).is_none());
+        assert!(requester(br#"{"by": 3}"#).is_none());
+        assert!(requester(b"{not json").is_none());
     }
 
     #[test]

@@ -158,6 +158,18 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     kind,
                 });
             }
+            if let Some((by, body)) = requests::requester(&msg.body) {
+                events.push(EventRecord {
+                    t: now_before,
+                    kind: EventKind::ControlRequest {
+                        request: msg.kind.name().to_string(),
+                        by,
+                        body,
+                        ok: applied.reply.ok,
+                        error: applied.reply.error.clone(),
+                    },
+                });
+            }
             replies.push((msg.reply, applied.reply));
         }
         if !replies.is_empty() {
