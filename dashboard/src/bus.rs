@@ -198,19 +198,15 @@ impl Bus {
 
     async fn fetch(&self, chair: &ChairId, suffix: &str) {
         let k = key(chair, suffix);
-        let replies = match self
-            .session
-            .get(&k)
-            .timeout(self.request_timeout)
-            .await
-        {
+        let replies = match self.session.get(&k).timeout(self.request_timeout).await {
             Ok(r) => r,
             Err(e) => {
                 eprintln!("warning: query {k}: {e}");
                 return;
             }
         };
-        if let Ok(Ok(reply)) = tokio::time::timeout(self.request_timeout, replies.recv_async()).await
+        if let Ok(Ok(reply)) =
+            tokio::time::timeout(self.request_timeout, replies.recv_async()).await
             && let Ok(sample) = reply.result()
         {
             self.offer(&k, &sample.payload().to_bytes());

@@ -197,10 +197,12 @@ mod tests {
         let h = hash_password("s3cret").expect("hash");
         assert!(verify_password("s3cret", &h));
         assert!(!verify_password("s3creT", &h));
-        let ok = format!("[[users]]\nname = \"ana\"\nrole = \"clinician\"\npassword_hash = \"{h}\"\n");
+        let ok =
+            format!("[[users]]\nname = \"ana\"\nrole = \"clinician\"\npassword_hash = \"{h}\"\n");
         let c = Config::parse(&ok).expect("valid");
         assert_eq!(c.users["ana"].role, Role::Clinician);
-        let plain = "[[users]]\nname = \"ana\"\nrole = \"clinician\"\npassword_hash = \"hunter2\"\n";
+        let plain =
+            "[[users]]\nname = \"ana\"\nrole = \"clinician\"\npassword_hash = \"hunter2\"\n";
         let e = Config::parse(plain).expect_err("plain password");
         assert!(e.contains("users[0].password_hash"), "{e}");
         let role = ok.replace("clinician", "admin");

@@ -16,7 +16,12 @@ use wheelchair_dashboard::config::{Config, hash_password};
 use wheelchair_dashboard::web;
 
 #[derive(Debug, Parser)]
-#[command(name = "wheelchair-dashboard", version, about = "The clinician dashboard", args_conflicts_with_subcommands = true)]
+#[command(
+    name = "wheelchair-dashboard",
+    version,
+    about = "The clinician dashboard",
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -43,14 +48,19 @@ fn main() -> Result<()> {
         std::io::stdin().lock().read_line(&mut line)?;
         let password = line.trim_end_matches(['\r', '\n']);
         if password.is_empty() {
-            return Err(anyhow!("hash-password: the password on standard input is empty"));
+            return Err(anyhow!(
+                "hash-password: the password on standard input is empty"
+            ));
         }
         println!("{}", hash_password(password)?);
         return Ok(());
     }
     let config = Config::load(&cli.config)?;
     if config.users.is_empty() {
-        eprintln!("warning: {} lists no users: nobody can sign in", cli.config.display());
+        eprintln!(
+            "warning: {} lists no users: nobody can sign in",
+            cli.config.display()
+        );
     }
     let zenoh = cli.zenoh.config()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -104,7 +104,10 @@ fn err(status: StatusCode, msg: impl Into<String>) -> ApiError {
 }
 
 fn session_err(e: tower_sessions::session::Error) -> ApiError {
-    err(StatusCode::INTERNAL_SERVER_ERROR, format!("session store: {e}"))
+    err(
+        StatusCode::INTERNAL_SERVER_ERROR,
+        format!("session store: {e}"),
+    )
 }
 
 /// The app: routes, session layer, security headers.
@@ -149,7 +152,10 @@ async fn security_headers(mut response: Response) -> Response {
         HeaderValue::from_static("nosniff"),
     );
     h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
-    h.insert(header::REFERRER_POLICY, HeaderValue::from_static("no-referrer"));
+    h.insert(
+        header::REFERRER_POLICY,
+        HeaderValue::from_static("no-referrer"),
+    );
     response
 }
 
@@ -166,7 +172,10 @@ async fn app_js() -> impl IntoResponse {
     )
 }
 async fn style_css() -> impl IntoResponse {
-    ([(header::CONTENT_TYPE, "text/css; charset=utf-8")], STYLE_CSS)
+    (
+        [(header::CONTENT_TYPE, "text/css; charset=utf-8")],
+        STYLE_CSS,
+    )
 }
 
 /// The request's `Origin` must be present and allowed.
@@ -264,8 +273,12 @@ fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError
         };
         err(StatusCode::BAD_REQUEST, msg)
     })?;
-    de.end()
-        .map_err(|e| err(StatusCode::BAD_REQUEST, format!("invalid request body: {e}")))?;
+    de.end().map_err(|e| {
+        err(
+            StatusCode::BAD_REQUEST,
+            format!("invalid request body: {e}"),
+        )
+    })?;
     Ok(v)
 }
 
@@ -307,7 +320,10 @@ async fn login(
         csrf: crate::config::random_token(32),
     };
     session.insert(KEY_USER, &who).await.map_err(session_err)?;
-    state.0.audit.record(&record("accepted", user.role.as_str()));
+    state
+        .0
+        .audit
+        .record(&record("accepted", user.role.as_str()));
     Ok(me_reply(&who).into_response())
 }
 
@@ -476,7 +492,11 @@ const OTHER_STATE_PERIOD: Duration = Duration::from_millis(250);
 async fn client(mut socket: WebSocket, state: AppState, who: Identity) {
     let mut frames = state.0.bus.subscribe();
     let hello = serde_json::json!({"type": "hello", "user": who.user, "role": who.role});
-    if socket.send(Message::Text(hello.to_string().into())).await.is_err() {
+    if socket
+        .send(Message::Text(hello.to_string().into()))
+        .await
+        .is_err()
+    {
         return;
     }
     let mut watched: Option<String> = None;

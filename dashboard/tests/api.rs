@@ -47,12 +47,18 @@ fn zenoh_config(listen: Option<u16>, connect: Option<u16>) -> zenoh::Config {
     };
     set("mode", serde_json::json!("peer"));
     set("scouting/multicast/enabled", serde_json::json!(false));
-    set("listen/endpoints", serde_json::json!(match listen {
-        Some(p) => vec![format!("tcp/127.0.0.1:{p}")],
-        None => Vec::new(),
-    }));
+    set(
+        "listen/endpoints",
+        serde_json::json!(match listen {
+            Some(p) => vec![format!("tcp/127.0.0.1:{p}")],
+            None => Vec::new(),
+        }),
+    );
     if let Some(p) = connect {
-        set("connect/endpoints", serde_json::json!([format!("tcp/127.0.0.1:{p}")]));
+        set(
+            "connect/endpoints",
+            serde_json::json!([format!("tcp/127.0.0.1:{p}")]),
+        );
     }
     c
 }
@@ -64,6 +70,7 @@ fn free_port() -> u16 {
 
 struct App {
     router: Router,
+    bus: Bus,
     audit: PathBuf,
     _dir: tempfile::TempDir,
 }
@@ -78,8 +85,9 @@ async fn app(extra: &str, zenoh: zenoh::Config) -> App {
     let bus = within(10.0, "the bus", Bus::start(session, Duration::from_secs(3)))
         .await
         .expect("bus");
-    let state = AppState::new(config, bus, vec![ORIGIN.to_string()]).expect("state");
+    let state = AppState::new(config, bus.clone(), vec![ORIGIN.to_string()]).expect("state");
     App {
+        bus,
         router: web::router(state),
         audit,
         _dir: dir,
@@ -127,9 +135,13 @@ async fn call(
     let cookie = set_cookie
         .as_ref()
         .and_then(|c| c.split(';').next().map(String::from));
-    let bytes = within(5.0, "the body", axum::body::to_bytes(res.into_body(), 1 << 20))
-        .await
-        .expect("body");
+    let bytes = within(
+        5.0,
+        "the body",
+        axum::body::to_bytes(res.into_body(), 1 << 20),
+    )
+    .await
+    .expect("body");
     let body = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
     Reply {
         status,
@@ -166,7 +178,10 @@ async fn sign_in_sets_a_strict_http_only_cookie_and_refuses_bad_credentials() {
     let r = call(&app.router, "GET", "/api/me", None, None, None, "").await;
     assert_eq!(r.status, StatusCode::UNAUTHORIZED);
     let good = r#"{"user": "clara", "password": "clara-pw"}"#;
-    for (origin, expected) in [(None, "missing Origin"), (Some("http://evil.example"), "not allowed")] {
+    for (origin, expected) in [
+        (None, "missing Origin"),
+        (Some("http://evil.example"), "not allowed"),
+    ] {
         let r = call(&app.router, "POST", "/api/login", origin, None, None, good).await;
         assert_eq!(r.status, StatusCode::FORBIDDEN, "{origin:?}");
         assert!(error_of(&r).contains(expected), "{origin:?}: {}", r.body);
@@ -175,19 +190,49 @@ async fn sign_in_sets_a_strict_http_only_cookie_and_refuses_bad_credentials() {
         r#"{"user": "clara", "password": "wrong"}"#,
         r#"{"user": "nobody", "password": "clara-pw"}"#,
     ] {
-        let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, body).await;
+        let r = call(
+            &app.router,
+            "POST",
+            "/api/login",
+            Some(ORIGIN),
+            None,
+            None,
+            body,
+        )
+        .await;
         assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{body}");
         assert_eq!(error_of(&r), "wrong user name or password");
         assert!(r.set_cookie.is_none(), "a refused sign-in sets no cookie");
     }
-    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, r#"{"user": 1}"#).await;
+    let r = call(
+        &app.router,
+        "POST",
+        "/api/login",
+        Some(ORIGIN),
+        None,
+        None,
+        r#"{"user": 1}"#,
+    )
+    .await;
     assert_eq!(r.status, StatusCode::BAD_REQUEST);
     assert!(error_of(&r).contains("user"), "{}", r.body);
 
-    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, good).await;
+    let r = call(
+        &app.router,
+        "POST",
+        "/api/login",
+        Some(ORIGIN),
+        None,
+        None,
+        good,
+    )
+    .await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.body);
     let set_cookie = r.set_cookie.clone().expect("cookie");
-    assert!(set_cookie.starts_with("wheelchair_session="), "{set_cookie}");
+    assert!(
+        set_cookie.starts_with("wheelchair_session="),
+        "{set_cookie}"
+    );
     assert!(set_cookie.contains("HttpOnly"), "{set_cookie}");
     assert!(set_cookie.contains("SameSite=Strict"), "{set_cookie}");
     assert!(!set_cookie.contains("Secure"), "{set_cookie}");
@@ -200,23 +245,65 @@ async fn sign_in_sets_a_strict_http_only_cookie_and_refuses_bad_credentials() {
 
     // sign-out needs the token too, and ends the session
     let csrf = r.body["csrf"].as_str().expect("csrf");
-    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), None, "").await;
+    let out = call(
+        &app.router,
+        "POST",
+        "/api/logout",
+        Some(ORIGIN),
+        Some(&cookie),
+        None,
+        "",
+    )
+    .await;
     assert_eq!(out.status, StatusCode::FORBIDDEN);
-    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), Some(csrf), "").await;
+    let out = call(
+        &app.router,
+        "POST",
+        "/api/logout",
+        Some(ORIGIN),
+        Some(&cookie),
+        Some(csrf),
+        "",
+    )
+    .await;
     assert_eq!(out.status, StatusCode::OK, "{}", out.body);
     let me = call(&app.router, "GET", "/api/me", None, Some(&cookie), None, "").await;
     assert_eq!(me.status, StatusCode::UNAUTHORIZED);
 
     let audit = audit_lines(&app.audit);
-    let logins: Vec<_> = audit.iter().filter(|a| a.action == "login").map(|a| (a.user.as_str(), a.outcome.as_str())).collect();
-    assert_eq!(logins, [("clara", "refused"), ("nobody", "refused"), ("clara", "accepted")]);
-    assert!(audit.iter().any(|a| a.action == "logout" && a.user == "clara"));
+    let logins: Vec<_> = audit
+        .iter()
+        .filter(|a| a.action == "login")
+        .map(|a| (a.user.as_str(), a.outcome.as_str()))
+        .collect();
+    assert_eq!(
+        logins,
+        [
+            ("clara", "refused"),
+            ("nobody", "refused"),
+            ("clara", "accepted")
+        ]
+    );
+    assert!(
+        audit
+            .iter()
+            .any(|a| a.action == "logout" && a.user == "clara")
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn secure_cookies_when_configured() {
     let app = app("secure_cookies = true", zenoh_config(None, None)).await;
-    let r = call(&app.router, "POST", "/api/login", Some(ORIGIN), None, None, r#"{"user": "victor", "password": "victor-pw"}"#).await;
+    let r = call(
+        &app.router,
+        "POST",
+        "/api/login",
+        Some(ORIGIN),
+        None,
+        None,
+        r#"{"user": "victor", "password": "victor-pw"}"#,
+    )
+    .await;
     assert_eq!(r.status, StatusCode::OK);
     assert!(r.set_cookie.expect("cookie").contains("Secure"));
 }
@@ -226,34 +313,104 @@ async fn state_changes_need_origin_session_csrf_and_the_clinician_role() {
     let app = app("", zenoh_config(None, None)).await;
     let goal = r#"{"op": "add", "id": "bench", "pose": [1, 1, 0]}"#;
     let uri = "/api/chairs/chair-1/goals";
-    let r = call(&app.router, "POST", uri, Some(ORIGIN), None, Some("x"), goal).await;
+    let r = call(
+        &app.router,
+        "POST",
+        uri,
+        Some(ORIGIN),
+        None,
+        Some("x"),
+        goal,
+    )
+    .await;
     assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{}", r.body);
 
     let (viewer, viewer_csrf) = sign_in(&app.router, "victor", "victor-pw").await;
     let (clin, clin_csrf) = sign_in(&app.router, "clara", "clara-pw").await;
     assert_ne!(viewer_csrf, clin_csrf);
     let cases: [(Option<&str>, &str, Option<&str>, StatusCode, &str); 6] = [
-        (Some(ORIGIN), &clin, None, StatusCode::FORBIDDEN, "missing x-csrf-token"),
-        (Some(ORIGIN), &clin, Some(&viewer_csrf), StatusCode::FORBIDDEN, "does not match"),
-        (Some("http://evil.example"), &clin, Some(&clin_csrf), StatusCode::FORBIDDEN, "origin \"http://evil.example\" is not allowed"),
-        (None, &clin, Some(&clin_csrf), StatusCode::FORBIDDEN, "missing Origin"),
-        (Some(ORIGIN), &viewer, Some(&viewer_csrf), StatusCode::FORBIDDEN, "signed in as a viewer"),
+        (
+            Some(ORIGIN),
+            &clin,
+            None,
+            StatusCode::FORBIDDEN,
+            "missing x-csrf-token",
+        ),
+        (
+            Some(ORIGIN),
+            &clin,
+            Some(&viewer_csrf),
+            StatusCode::FORBIDDEN,
+            "does not match",
+        ),
+        (
+            Some("http://evil.example"),
+            &clin,
+            Some(&clin_csrf),
+            StatusCode::FORBIDDEN,
+            "origin \"http://evil.example\" is not allowed",
+        ),
+        (
+            None,
+            &clin,
+            Some(&clin_csrf),
+            StatusCode::FORBIDDEN,
+            "missing Origin",
+        ),
+        (
+            Some(ORIGIN),
+            &viewer,
+            Some(&viewer_csrf),
+            StatusCode::FORBIDDEN,
+            "signed in as a viewer",
+        ),
         // everything right, but no chair of that id is live
-        (Some(ORIGIN), &clin, Some(&clin_csrf), StatusCode::NOT_FOUND, "no live chair"),
+        (
+            Some(ORIGIN),
+            &clin,
+            Some(&clin_csrf),
+            StatusCode::NOT_FOUND,
+            "no live chair",
+        ),
     ];
     for (origin, cookie, csrf, status, expected) in cases {
         let r = call(&app.router, "POST", uri, origin, Some(cookie), csrf, goal).await;
         assert_eq!(r.status, status, "{origin:?} {csrf:?}: {}", r.body);
-        assert!(error_of(&r).contains(expected), "expected {expected:?} in {}", r.body);
+        assert!(
+            error_of(&r).contains(expected),
+            "expected {expected:?} in {}",
+            r.body
+        );
     }
     for (path, body, expected) in [
-        ("goals", r#"{"op": "teleport", "id": "x"}"#, "`op`: unknown variant `teleport`"),
-        ("mode", r#"{"mode": "turbo"}"#, "`mode`: unknown variant `turbo`"),
+        (
+            "goals",
+            r#"{"op": "teleport", "id": "x"}"#,
+            "`op`: unknown variant `teleport`",
+        ),
+        (
+            "mode",
+            r#"{"mode": "turbo"}"#,
+            "`mode`: unknown variant `turbo`",
+        ),
         ("goals", "{not json", "invalid request body"),
     ] {
-        let r = call(&app.router, "POST", &format!("/api/chairs/chair-1/{path}"), Some(ORIGIN), Some(&clin), Some(&clin_csrf), body).await;
+        let r = call(
+            &app.router,
+            "POST",
+            &format!("/api/chairs/chair-1/{path}"),
+            Some(ORIGIN),
+            Some(&clin),
+            Some(&clin_csrf),
+            body,
+        )
+        .await;
         assert_eq!(r.status, StatusCode::BAD_REQUEST, "{body}: {}", r.body);
-        assert!(error_of(&r).contains(expected), "expected {expected:?} in {}", r.body);
+        assert!(
+            error_of(&r).contains(expected),
+            "expected {expected:?} in {}",
+            r.body
+        );
     }
     // the viewer's attempt is in the audit log, with who and what
     let audit = audit_lines(&app.audit);
@@ -280,10 +437,12 @@ async fn websocket_upgrades_check_the_origin_and_the_session() {
     let attempt = |origin: Option<&'static str>, cookie: Option<String>| {
         let mut req = url.clone().into_client_request().expect("request");
         if let Some(o) = origin {
-            req.headers_mut().insert("origin", o.parse().expect("header"));
+            req.headers_mut()
+                .insert("origin", o.parse().expect("header"));
         }
         if let Some(c) = cookie {
-            req.headers_mut().insert("cookie", c.parse().expect("header"));
+            req.headers_mut()
+                .insert("cookie", c.parse().expect("header"));
         }
         tokio_tungstenite::connect_async(req)
     };
@@ -292,20 +451,32 @@ async fn websocket_upgrades_check_the_origin_and_the_session() {
         (None, true, 403),
         (Some(ORIGIN), false, 401),
     ] {
-        let r = within(10.0, "a refused upgrade", attempt(origin, with_cookie.then(|| cookie.clone()))).await;
+        let r = within(
+            10.0,
+            "a refused upgrade",
+            attempt(origin, with_cookie.then(|| cookie.clone())),
+        )
+        .await;
         match r {
             Err(tokio_tungstenite::tungstenite::Error::Http(res)) => {
                 assert_eq!(res.status().as_u16(), status, "{origin:?} {with_cookie}")
             }
-            other => panic!("{origin:?} {with_cookie}: expected HTTP {status}, got {:?}", other.map(|_| "a connection")),
+            other => panic!(
+                "{origin:?} {with_cookie}: expected HTTP {status}, got {:?}",
+                other.map(|_| "a connection")
+            ),
         }
     }
     let (mut ws, _) = within(10.0, "the upgrade", attempt(Some(ORIGIN), Some(cookie)))
         .await
         .expect("an allowed origin with a session connects");
     use futures_util::StreamExt;
-    let hello = within(10.0, "hello", ws.next()).await.expect("a frame").expect("ok");
-    let hello: serde_json::Value = serde_json::from_str(hello.to_text().expect("text")).expect("json");
+    let hello = within(10.0, "hello", ws.next())
+        .await
+        .expect("a frame")
+        .expect("ok");
+    let hello: serde_json::Value =
+        serde_json::from_str(hello.to_text().expect("text")).expect("json");
     assert_eq!(hello["type"], "hello");
     assert_eq!(hello["role"], "viewer");
     server.abort();
@@ -316,12 +487,15 @@ async fn sim_agent(chair: &str, zenoh: zenoh::Config) -> wheelchair_agent::runti
     use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
     use wheelchair_agent::scenario::Scenario;
     let root = repo_root();
-    let scenario = Scenario::load(&root.join("config/scenarios/demo_collaborative.toml")).expect("scenario");
+    let scenario =
+        Scenario::load(&root.join("config/scenarios/demo_collaborative.toml")).expect("scenario");
     let source = ConfigSource::read(&root.join("config/agent.toml")).expect("agent.toml");
     let config = source
         .config_with_overrides(&scenario.config_overrides, &scenario.file)
         .expect("config");
-    let agent = source.agent_config(config.control_rate_hz).expect("agent config");
+    let agent = source
+        .agent_config(config.control_rate_hz)
+        .expect("agent config");
     let options = AgentOptions {
         chair: wheelchair_schemas::keys::ChairId::parse(chair).expect("id"),
         config,
@@ -330,9 +504,13 @@ async fn sim_agent(chair: &str, zenoh: zenoh::Config) -> wheelchair_agent::runti
         duration: None,
         zenoh,
     };
-    within(20.0, "the agent to start", wheelchair_agent::runtime::start(options))
-        .await
-        .expect("agent starts")
+    within(
+        20.0,
+        "the agent to start",
+        wheelchair_agent::runtime::start(options),
+    )
+    .await
+    .expect("agent starts")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -343,29 +521,80 @@ async fn requests_reach_the_agent_its_reply_comes_back_and_everything_is_audited
     let (cookie, csrf) = sign_in(&app.router, "clara", "clara-pw").await;
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        let r = call(&app.router, "GET", "/api/chairs", None, Some(&cookie), None, "").await;
-        let live = r.body["chairs"].as_array().is_some_and(|c| c.iter().any(|c| c["id"] == "chair-7"));
+        let r = call(
+            &app.router,
+            "GET",
+            "/api/chairs",
+            None,
+            Some(&cookie),
+            None,
+            "",
+        )
+        .await;
+        let live = r.body["chairs"]
+            .as_array()
+            .is_some_and(|c| c.iter().any(|c| c["id"] == "chair-7"));
         if live {
             break;
         }
-        assert!(Instant::now() < deadline, "chair-7 never appeared in /api/chairs: {}", r.body);
+        assert!(
+            Instant::now() < deadline,
+            "chair-7 never appeared in /api/chairs: {}",
+            r.body
+        );
         tokio::time::sleep(Duration::from_millis(100)).await; // polling interval
     }
     let post = |path: &'static str, body: &'static str| {
         let (router, cookie, csrf) = (app.router.clone(), cookie.clone(), csrf.clone());
         async move {
-            call(&router, "POST", &format!("/api/chairs/chair-7/{path}"), Some(ORIGIN), Some(&cookie), Some(&csrf), body).await
+            call(
+                &router,
+                "POST",
+                &format!("/api/chairs/chair-7/{path}"),
+                Some(ORIGIN),
+                Some(&cookie),
+                Some(&csrf),
+                body,
+            )
+            .await
         }
     };
-    let ok = post("goals", r#"{"op": "add", "id": "bench", "pose": [4.5, 1.2, 1.57]}"#).await;
+    let ok = post(
+        "goals",
+        r#"{"op": "add", "id": "bench", "pose": [4.5, 1.2, 1.57]}"#,
+    )
+    .await;
     assert_eq!(ok.status, StatusCode::OK, "{}", ok.body);
     assert_eq!(ok.body["ok"], true);
-    assert!(ok.body["goals"]["goals"].as_array().expect("goals").iter().any(|g| g["id"] == "bench"));
-    let wall = post("goals", r#"{"op": "add", "id": "in-wall", "pose": [6.0, 1.5, 0]}"#).await;
-    assert_eq!(wall.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", wall.body);
-    assert!(error_of(&wall).contains("obstacle"), "the agent's reason: {}", wall.body);
+    assert!(
+        ok.body["goals"]["goals"]
+            .as_array()
+            .expect("goals")
+            .iter()
+            .any(|g| g["id"] == "bench")
+    );
+    let wall = post(
+        "goals",
+        r#"{"op": "add", "id": "in-wall", "pose": [6.0, 1.5, 0]}"#,
+    )
+    .await;
+    assert_eq!(
+        wall.status,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "{}",
+        wall.body
+    );
+    assert!(
+        error_of(&wall).contains("obstacle"),
+        "the agent's reason: {}",
+        wall.body
+    );
     let unknown = post("goals", r#"{"op": "remove", "id": "nope"}"#).await;
-    assert!(error_of(&unknown).contains("no goal with id \"nope\""), "{}", unknown.body);
+    assert!(
+        error_of(&unknown).contains("no goal with id \"nope\""),
+        "{}",
+        unknown.body
+    );
     let auto = post("mode", r#"{"mode": "autonomous", "goal": "bench"}"#).await;
     assert_eq!(auto.body["mode"], "autonomous", "{}", auto.body);
     let stop = post("stop", "").await;
@@ -375,7 +604,14 @@ async fn requests_reach_the_agent_its_reply_comes_back_and_everything_is_audited
     let ctl: Vec<_> = audit
         .iter()
         .filter(|a| a.action.starts_with("ctl/"))
-        .map(|a| (a.action.as_str(), a.outcome.as_str(), a.user.as_str(), a.chair.as_deref()))
+        .map(|a| {
+            (
+                a.action.as_str(),
+                a.outcome.as_str(),
+                a.user.as_str(),
+                a.chair.as_deref(),
+            )
+        })
         .collect();
     assert_eq!(
         ctl,
@@ -387,10 +623,56 @@ async fn requests_reach_the_agent_its_reply_comes_back_and_everything_is_audited
             ("ctl/stop", "accepted", "clara", Some("chair-7")),
         ]
     );
-    let refused = audit.iter().find(|a| a.request["id"] == "in-wall").expect("in-wall audited");
-    assert!(refused.error.as_deref().is_some_and(|e| e.contains("obstacle")));
+    let refused = audit
+        .iter()
+        .find(|a| a.request["id"] == "in-wall")
+        .expect("in-wall audited");
+    assert!(
+        refused
+            .error
+            .as_deref()
+            .is_some_and(|e| e.contains("obstacle"))
+    );
     assert_eq!(refused.request["by"], "clara");
-    assert!(refused.time.ends_with('Z') && refused.time.len() >= 20, "{}", refused.time);
+    assert!(
+        refused.time.ends_with('Z') && refused.time.len() >= 20,
+        "{}",
+        refused.time
+    );
+    // the agent's own events name who asked, for accepted and refused requests alike
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let events: Vec<serde_json::Value> = app
+            .bus
+            .snapshot("chair-7")
+            .iter()
+            .filter_map(|f| serde_json::from_str::<serde_json::Value>(f).ok())
+            .filter(|f| f["topic"] == "events" && f["msg"]["event"] == "control_request")
+            .map(|f| f["msg"].clone())
+            .collect();
+        if events.len() >= 5 {
+            assert!(events.iter().all(|e| e["by"] == "clara"), "{events:?}");
+            let wall = events
+                .iter()
+                .find(|e| e["body"]["id"] == "in-wall")
+                .expect("in-wall event");
+            assert_eq!(wall["ok"], false);
+            assert!(
+                wall["error"]
+                    .as_str()
+                    .is_some_and(|e| e.contains("obstacle")),
+                "{wall}"
+            );
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "control_request events from the agent: {events:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await; // polling interval
+    }
     agent.stop();
-    within(10.0, "the agent to stop", agent.finished()).await.expect("stops");
+    within(10.0, "the agent to stop", agent.finished())
+        .await
+        .expect("stops");
 }

@@ -110,7 +110,7 @@ function onMessage(m) {
     case "belief": d.belief = msg; renderGoals(); break;
     case "cmd/user": d.cmdUser = msg; break;
     case "cmd/safe": d.cmdSafe = msg; renderCmds(); break;
-    case "scan": d.scan = msg; break;
+    case "scan": d.scan = scanPoints(msg); break;
     case "events": addEvent(msg); break;
   }
   S.dirty = true;
@@ -134,6 +134,16 @@ function gridImage(msg, colour, cells) {
   }
   ctx.putImageData(img, 0, 0);
   return cv;
+}
+
+function scanPoints(m) {
+  const rng = b64(m.ranges_mm_base64), sp = m.sensor_pose, pts = [];
+  for (let i = 0; i < m.beams; i++) {
+    const mm = rng[2 * i] | (rng[2 * i + 1] << 8); if (!mm) continue;
+    const a = sp[2] + m.angle_min_rad + i * m.angle_increment_rad, r = mm / 1000;
+    pts.push(sp[0] + r * Math.cos(a), sp[1] + r * Math.sin(a));
+  }
+  return pts;
 }
 
 // The path to the likeliest goal: A* over the costmap (lethal and inscribed cells blocked), the
@@ -168,7 +178,7 @@ function planPath() {
 }
 
 // ---------------------------------------------------------------- view
-const canvas = $("map"), ctx = canvas.getContext("2d");
+const canvas = $("map"), ctx = canvas.getContext("2d"), bg = { canvas: null, key: "" };
 function resize() {
   const r = canvas.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
   canvas.width = Math.max(1, Math.round(r.width * dpr)); canvas.height = Math.max(1, Math.round(r.height * dpr));
@@ -196,7 +206,7 @@ canvas.addEventListener("wheel", (e) => { e.preventDefault(); const r = canvas.g
 // ---------------------------------------------------------------- drawing
 function frame() {
   requestAnimationFrame(frame);
-  if (!S.dirty) return;
+  if (!S.dirty && !S.continuous) return; // `continuous`: redraw every frame (measurements)
   const t0 = performance.now();
   draw();
   S.stats.drawMs = performance.now() - t0; S.stats.frames++; S.dirty = false;
@@ -213,12 +223,20 @@ function draw() {
   const d = S.data; $("no-chair").hidden = !!(d && d.map);
   if (!d || !d.map) return;
   if (!S.view.fitted) fit();
-  ctx.imageSmoothingEnabled = false;
-  for (const [img, g] of [[d.mapImg, d.map.geometry], [d.costImg, d.costGeom]]) {
-    if (!img || !g) continue;
-    const [x0, y1] = W2S(g.origin[0], g.origin[1] + g.height * g.resolution_m);
-    ctx.drawImage(img, x0, y1, g.width * g.resolution_m * S.view.scale, g.height * g.resolution_m * S.view.scale);
+  // map and costmap: scaled into a cached background only when the view or the grids change
+  const key = `${S.view.cx},${S.view.cy},${S.view.scale},${canvas.width},${canvas.height}`;
+  if (!bg.canvas || bg.key !== key || bg.map !== d.mapImg || bg.cost !== d.costImg) {
+    bg.canvas = bg.canvas || document.createElement("canvas");
+    bg.canvas.width = canvas.width; bg.canvas.height = canvas.height;
+    const b = bg.canvas.getContext("2d"); b.setTransform(dpr, 0, 0, dpr, 0, 0); b.imageSmoothingEnabled = false;
+    for (const [img, g] of [[d.mapImg, d.map.geometry], [d.costImg, d.costGeom]]) {
+      if (!img || !g) continue;
+      const [x0, y1] = W2S(g.origin[0], g.origin[1] + g.height * g.resolution_m);
+      b.drawImage(img, x0, y1, g.width * g.resolution_m * S.view.scale, g.height * g.resolution_m * S.view.scale);
+    }
+    Object.assign(bg, { key, map: d.mapImg, cost: d.costImg });
   }
+  ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.drawImage(bg.canvas, 0, 0); ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   const sc = S.view.scale;
   // path to the likeliest goal
   if (performance.now() - d.pathAt > 1000) { d.path = planPath(); d.pathAt = performance.now(); }
@@ -229,12 +247,8 @@ function draw() {
   }
   // scan
   if (d.scan) {
-    const rng = b64(d.scan.ranges_mm_base64), sp = d.scan.sensor_pose; ctx.fillStyle = "#e5534b";
-    for (let i = 0; i < d.scan.beams; i++) {
-      const mm = rng[2 * i] | (rng[2 * i + 1] << 8); if (!mm) continue;
-      const a = sp[2] + d.scan.angle_min_rad + i * d.scan.angle_increment_rad, rr = mm / 1000;
-      const [px, py] = W2S(sp[0] + rr * Math.cos(a), sp[1] + rr * Math.sin(a)); ctx.fillRect(px - 1.5, py - 1.5, 3, 3);
-    }
+    ctx.fillStyle = "#e5534b";
+    for (let i = 0; i < d.scan.length; i += 2) { const [px, py] = W2S(d.scan[i], d.scan[i + 1]); ctx.fillRect(px - 1.5, py - 1.5, 3, 3); }
   }
   // goals
   const bel = {}; if (d.belief) for (const b of d.belief.goals) bel[b.id] = b;
@@ -250,8 +264,9 @@ function draw() {
     const p = b && b.probability != null ? Math.round(b.probability * 100) + "%" : ind ? "unreachable" : "";
     const label = `${g.id}${p ? "  " + p : ""}`;
     ctx.font = "600 14px system-ui, sans-serif"; const tw = ctx.measureText(label).width;
-    ctx.fillStyle = "#ffffffe0"; ctx.fillRect(px + rad + 4, py - 11, tw + 10, 22);
-    ctx.fillStyle = ind ? "#6e7781" : "#1d2733"; ctx.fillText(label, px + rad + 9, py + 5);
+    const lx = px + rad + tw + 16 > r.width ? px - rad - tw - 14 : px + rad + 4;
+    ctx.fillStyle = "#ffffffe0"; ctx.fillRect(lx, py - 11, tw + 10, 22);
+    ctx.fillStyle = ind ? "#6e7781" : "#1d2733"; ctx.fillText(label, lx + 5, py + 5);
     if (ind) { ctx.fillStyle = "#57606a"; ctx.font = "700 16px system-ui"; ctx.fillText("?", px - 4, py + 6); }
   }
   // forward-simulated footprints, safe and collision poses
@@ -370,9 +385,20 @@ function renderChairs() {
   }
 }
 function setGoals(msg) { if (!S.data) return; if (S.data.goalsVersion != null && msg.version < S.data.goalsVersion) return; S.data.goalsVersion = msg.version; S.data.goals = msg.goals; S.data.pathAt = 0; renderGoals(); }
+let goalsShape = "";
 function renderGoals() {
-  const ul = $("goal-list"), d = S.data; ul.textContent = ""; if (!d) return;
+  const ul = $("goal-list"), d = S.data; if (!d) { ul.textContent = ""; goalsShape = ""; return; }
   const bel = {}; if (d.belief) for (const b of d.belief.goals) bel[b.id] = b;
+  const shape = JSON.stringify([d.goals.map((g) => g.id), S.selected, d.belief && d.belief.predicted_goal, d.goals.map((g) => bel[g.id] && bel[g.id].indeterminate)]);
+  if (shape === goalsShape) {
+    for (const li of ul.children) {
+      const b = bel[li.dataset.goal];
+      li.querySelector(".pct").textContent = b && b.probability != null ? (b.probability * 100).toFixed(0) + " %" : b && b.indeterminate ? "—" : "";
+      li.querySelector(".bar i").style.width = (b && b.probability != null ? b.probability * 100 : 0) + "%";
+    }
+    return;
+  }
+  goalsShape = shape; ul.textContent = "";
   for (const g of d.goals) {
     const b = bel[g.id], li = document.createElement("li");
     const pred = d.belief && d.belief.predicted_goal === g.id;

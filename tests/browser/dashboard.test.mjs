@@ -223,16 +223,20 @@ test("frame rate with 4 live chairs", async () => {
   await until("4 chairs in the list", 30, async () => (await clinician.$$(".chip")).length === 4);
   await clinician.click('.chip[data-chair="chair-2"]');
   await clinician.waitForFunction(() => window.__dash.data && window.__dash.data.map && window.__dash.data.state);
+  // redraw on every animation frame (not only when a message made the view dirty), so the
+  // count is what the page can draw while 4 chairs stream, not the message rate
   const m = await clinician.evaluate(async () => {
-    const f0 = window.__dash.stats.frames, m0 = window.__dash.stats.msgs, t0 = performance.now();
-    let worst = 0; const probe = () => { worst = Math.max(worst, window.__dash.stats.drawMs); };
-    const id = setInterval(probe, 50);
+    const S = window.__dash; S.continuous = true;
+    const f0 = S.stats.frames, m0 = S.stats.msgs, t0 = performance.now();
+    let worst = 0, sum = 0, n = 0, last = -1;
+    const probe = () => { if (S.stats.frames !== last) { last = S.stats.frames; worst = Math.max(worst, S.stats.drawMs); sum += S.stats.drawMs; n++; } };
+    const id = setInterval(probe, 20);
     await new Promise((r) => setTimeout(r, 5000)); // the measurement window
-    clearInterval(id);
+    clearInterval(id); S.continuous = false;
     const s = (performance.now() - t0) / 1000;
-    return { fps: (window.__dash.stats.frames - f0) / s, msgsPerS: (window.__dash.stats.msgs - m0) / s, worstDrawMs: worst };
+    return { fps: (S.stats.frames - f0) / s, msgsPerS: (S.stats.msgs - m0) / s, meanDrawMs: sum / Math.max(1, n), worstDrawMs: worst };
   });
-  console.log(`# fps with 4 chairs live: ${m.fps.toFixed(1)} frames/s, ${m.msgsPerS.toFixed(0)} WebSocket messages/s, worst draw ${m.worstDrawMs.toFixed(1)} ms`);
+  console.log(`# fps with 4 chairs live: ${m.fps.toFixed(1)} frames/s, ${m.msgsPerS.toFixed(0)} WebSocket messages/s, draw ${m.meanDrawMs.toFixed(1)} ms mean, ${m.worstDrawMs.toFixed(1)} ms worst`);
   fs.writeFileSync(path.join(ARTEFACTS, "fps.json"), JSON.stringify(m, null, 2));
   await clinician.screenshot({ path: path.join(ARTEFACTS, "four-chairs.png") });
   assert.ok(m.fps >= 20, `page frame rate ${m.fps.toFixed(1)} fps < 20`);
