@@ -328,7 +328,15 @@ async fn state_changes_need_origin_session_csrf_and_the_clinician_role() {
     let (viewer, viewer_csrf) = sign_in(&app.router, "victor", "victor-pw").await;
     let (clin, clin_csrf) = sign_in(&app.router, "clara", "clara-pw").await;
     assert_ne!(viewer_csrf, clin_csrf);
-    let cases: [(Option<&str>, &str, Option<&str>, StatusCode, &str); 6] = [
+    /// origin, cookie, CSRF token, expected status, expected words in the error
+    type Case<'a> = (
+        Option<&'a str>,
+        &'a str,
+        Option<&'a str>,
+        StatusCode,
+        &'a str,
+    );
+    let cases: [Case; 6] = [
         (
             Some(ORIGIN),
             &clin,

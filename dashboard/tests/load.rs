@@ -163,13 +163,13 @@ fn twenty_sessions_latency_and_cpu() {
                 let cmd = serde_json::json!({"t": t, "tick": tick, "cmd": [0.5, 0.1]});
                 session.put(format!("wheelchair/load-1/{k}"), cmd.to_string()).await.expect("put");
             }
-            if tick % 5 == 0 {
+            if tick.is_multiple_of(5) {
                 let belief = serde_json::json!({"t": t, "tick": tick, "predicted_goal": "a", "goals": [
                     {"id": "a", "probability": 0.6, "indeterminate": false, "reached": false},
                     {"id": "b", "probability": 0.4, "indeterminate": false, "reached": false}]});
                 session.put("wheelchair/load-1/belief", belief.to_string()).await.expect("put");
             }
-            if tick % 10 == 0 {
+            if tick.is_multiple_of(10) {
                 let sim: Vec<[f64; 3]> = (0..20).map(|i| [1.0 + 0.05 * f64::from(i), 2.0, 0.1]).collect();
                 let fp = serde_json::json!({"t": t, "tick": tick, "footprint": footprint, "simulated": sim,
                     "safe_pose": null, "collision_pose": null, "pose_after_1s": [1.5, 2.0, 0.1], "intervention": "none"});
