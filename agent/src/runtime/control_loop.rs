@@ -163,6 +163,18 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     kind,
                 });
             }
+            if let Some((by, body)) = requests::requester(&msg.body) {
+                events.push(EventRecord {
+                    t: now_before,
+                    kind: EventKind::ControlRequest {
+                        request: msg.kind.name().to_string(),
+                        by,
+                        body,
+                        ok: applied.reply.ok,
+                        error: applied.reply.error.clone(),
+                    },
+                });
+            }
             replies.push((msg.reply, applied.reply));
         }
         if !replies.is_empty() {
@@ -343,10 +355,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         current.dropped_publishes = outbox.dropped;
         status.send_replace(current.clone());
     }
-    if let Some(r) = recorder {
-        if let Err(e) = r.finish() {
-            eprintln!("error: the Rerun recording is incomplete: {e}");
-        }
+    if let Some(r) = recorder
+        && let Err(e) = r.finish()
+    {
+        eprintln!("error: the Rerun recording is incomplete: {e}");
     }
     current
 }
