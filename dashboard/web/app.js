@@ -429,6 +429,7 @@ function renderCmds() {
 function describe(e) {
   switch (e.event) {
     case "intervention": return [e.intervention === "none" ? "Driving freely again" : e.message, e.intervention === "stop" ? "bad" : e.intervention === "slow" ? "warn" : ""];
+    case "intervention_ended": return [`Driving freely again (${e.intervention === "stop" ? "braked" : "slowed"} for ${Number(e.duration_s).toFixed(1)} s)`, ""];
     case "mode_changed": return [`Mode ${e.from} → ${e.to}${e.goal ? " (goal " + e.goal + ")" : ""}${e.cause === "take_over" ? ": the user took over" : e.cause === "goal_lost" ? ": the goal was lost" : ""}`, ""];
     case "goals_changed": return [`Goal ${e.id} ${e.op === "add" ? "added" : e.op === "move" ? "moved" : "removed"}`, ""];
     case "goal_reached": return [`Reached ${e.id}`, ""];

@@ -265,13 +265,26 @@ pub struct GoalRequest {
     pub pose: Option<[f64; 3]>,
 }
 
-/// A mode a client may choose.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+/// A mode a client may choose: the one vocabulary of the modes, shared by the core's
+/// supervisor, the scenario files (`mode = "…"`) and `ctl/mode` requests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ModeName {
+    #[default]
     Manual,
     Collaborative,
     Autonomous,
+}
+
+impl ModeName {
+    /// The name as written in files and requests.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModeName::Manual => "manual",
+            ModeName::Collaborative => "collaborative",
+            ModeName::Autonomous => "autonomous",
+        }
+    }
 }
 
 /// `ctl/mode` request body.

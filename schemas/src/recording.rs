@@ -69,6 +69,16 @@ pub struct TickRecord {
     /// task); absent when the driver is not a simulated user
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attending: Option<bool>,
+    /// collaborative ticks with input: the arbitration's authority over the goals, [0, 1]
+    /// (`docs/arbitration.md`); absent otherwise
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub authority: Option<f64>,
+    /// collaborative ticks with input: the user's unsteadiness, [0, 1]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unsteadiness: Option<f64>,
+    /// an escape manoeuvre moved a stalled chair on this tick
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub escaping: bool,
 }
 
 /// One event line: `{"t": s, "event": "<kind>", ...details}`.
@@ -103,11 +113,21 @@ pub enum EventKind {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         dead_band: Option<f64>,
     },
-    /// the intervention (kind or reason) changed from the previous tick
+    /// an episode of interventions started, grew stronger, or has a new reason (interventions
+    /// that end and start again within `emergency.episode_hold_s` are one episode)
     Intervention {
         intervention: InterventionKind,
         reason: Option<String>,
         /// the reason in plain words
+        message: String,
+    },
+    /// the episode of interventions ended (none for `emergency.episode_hold_s`)
+    InterventionEnded {
+        /// the strongest intervention of the episode, and its reason
+        intervention: InterventionKind,
+        reason: Option<String>,
+        /// from its first intervening tick to its last, s
+        duration_s: f64,
         message: String,
     },
     /// a watchdog changed state (`fresh` | `stale` | `lost`)
@@ -157,9 +177,10 @@ pub enum EventKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InterventionCounts {
-    /// episodes: times the intervention switched to `slow`
+    /// episodes: `intervention` events of kind `slow` (repeats within
+    /// `emergency.episode_hold_s` are one)
     pub slow: u64,
-    /// episodes: times the intervention switched to `stop`
+    /// episodes: `intervention` events of kind `stop` — the hard stops
     pub stop: u64,
     /// ticks with intervention `slow`
     pub slow_ticks: u64,
@@ -282,6 +303,9 @@ mod tests {
             safe_pose: Some([2.0, 2.0, 0.5]),
             collision_pose: None,
             attending: None,
+            authority: None,
+            unsteadiness: None,
+            escaping: false,
         }
     }
 

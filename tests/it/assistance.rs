@@ -99,3 +99,95 @@ fn spec7_4_drives_around_a_box_without_collision_or_stall() {
         "the user never steers"
     );
 }
+
+/// §7 arbitration (revision 2): a user holding a steady line toward one of two goals is not
+/// swung toward the middle while the belief is spread — the heading never leaves the user's
+/// line by more than 10° — and the belief is no slower to concentrate than in manual mode on
+/// the same input (+ 0.5 s).
+#[test]
+fn spec7_a_clear_user_is_not_swung_toward_the_middle() {
+    let path = scenario_path("assistance_5_clear_user_two_goals.toml");
+    let line = 30f64.to_radians();
+    let collaborative = Run::file(&path);
+    assert!(
+        collaborative.ticks.iter().all(|t| t.joystick == [1.0, 0.0]),
+        "the user never corrects"
+    );
+    let (worst_t, worst) = collaborative
+        .ticks
+        .iter()
+        .map(|t| (t.t, wrapped(t.pose[2] - line).abs()))
+        .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    assert!(
+        worst <= 10f64.to_radians(),
+        "heading {:.1}° off the user's line at {worst_t:.2} s",
+        worst.to_degrees()
+    );
+    let mut scenario = Scenario::load(&path).expect("scenario");
+    scenario.mode = Mode::Manual;
+    let manual = Run::scenario(scenario);
+    let t_manual = manual
+        .time_belief_reaches("left", 0.9)
+        .expect("manual: b(left) ≥ 0.9");
+    let t_collaborative = collaborative
+        .time_belief_reaches("left", 0.9)
+        .expect("collaborative: b(left) ≥ 0.9");
+    assert!(
+        t_collaborative <= t_manual + 0.5,
+        "b(left) ≥ 0.9 at {t_collaborative:.2} s collaborative, {t_manual:.2} s manual"
+    );
+}
+
+/// §7 feasible candidates (revision 2): a user pushing forward and right 6 cm from a table,
+/// toward a goal reached by going round it, is got moving within 1 s (backing off or turning
+/// first) and moving toward the goal within 3 s (the geodesic distance to it falling by 2 cm
+/// or more over 0.2 s), never touches the table, and gets there.
+#[test]
+fn spec7_a_user_pushing_into_a_table_is_got_moving_toward_the_goal() {
+    let path = scenario_path("assistance_6_pushing_into_a_table.toml");
+    let scenario = Scenario::load(&path).expect("scenario");
+    let distance = wheelchair_tests::geodesic_to(&scenario, "beyond");
+    let run = Run::scenario(scenario);
+    assert_eq!(run.collision_ticks(), 0, "touched the table");
+    let start = run.ticks[0].pose;
+    let moved_at = run
+        .ticks
+        .iter()
+        .find(|t| {
+            (t.pose[0] - start[0]).hypot(t.pose[1] - start[1]) > 0.01
+                || (t.pose[2] - start[2]).abs() > 0.02
+        })
+        .map(|t| t.t);
+    assert!(
+        moved_at.is_some_and(|t| t <= 1.0),
+        "the chair stood still until {moved_at:?} s while the user pushed"
+    );
+    // ticks are 20 ms apart: 10 ticks = 0.2 s
+    let toward_at = run
+        .ticks
+        .windows(11)
+        .find(|w| {
+            let d = |t: &wheelchair_schemas::TickRecord| distance([t.pose[0], t.pose[1]]);
+            d(&w[0]) - d(&w[10]) >= 0.02
+        })
+        .map(|w| w[0].t);
+    assert!(
+        toward_at.is_some_and(|t| t <= 3.0),
+        "moving toward the goal only from {toward_at:?} s"
+    );
+    assert!(
+        run.summary.success,
+        "did not get round the table: final pose {:?}",
+        run.summary.final_pose
+    );
+    // the emergency layer's hard stops are the exception, not the way the chair got going
+    assert!(
+        run.summary.interventions.stop <= 1,
+        "{} hard stops",
+        run.summary.interventions.stop
+    );
+}
+
+fn wrapped(a: f64) -> f64 {
+    wheelchair_core::geometry::normalize_angle(a)
+}

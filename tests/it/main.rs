@@ -2,6 +2,7 @@
 //! through the simulator with the real controller, asserting the SPEC's numbers.
 
 mod assistance;
+mod autonomy;
 mod emergency;
 mod failsafe;
 mod modes;

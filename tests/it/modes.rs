@@ -91,3 +91,46 @@ fn spec8_goal_made_unreachable_mid_run_turns_indeterminate() {
     assert_eq!(Run::belief(end, "hall"), Some(1.0));
     assert_eq!(end.velocity, [0.0, 0.0]);
 }
+
+/// Take-over then rest (revision 2: the take-over sets a belief, not a lasting prior). A user
+/// heading for "window" takes over from autonomous driving toward "kitchen", drives to
+/// "window" and rests there: "window" leads before the user arrives and keeps the lead while
+/// the user rests, and a goal added while resting starts at its uniform share.
+#[test]
+fn spec8_after_a_take_over_the_old_goal_stays_below_the_new_one_at_rest() {
+    let run = Run::file(&scenario_path("modes_takeover_then_rest.toml"));
+    let take_over = run.events_where(
+        |k| matches!(k, EventKind::ModeChanged { cause, .. } if cause == "take_over"),
+    );
+    assert_eq!(take_over.len(), 1);
+    let at_switch = run.at(take_over[0].t + 0.02);
+    let kitchen = Run::belief(at_switch, "kitchen").expect("reachable");
+    assert!(
+        kitchen >= 0.75,
+        "b(kitchen) = {kitchen} after the take-over"
+    );
+    // the user rests from the last time the stick left its dead band
+    let rest_s = run
+        .ticks
+        .iter()
+        .rev()
+        .find(|t| t.joystick[0].hypot(t.joystick[1]) > 0.1)
+        .map(|t| t.t + 0.02)
+        .expect("the user drove");
+    assert!(
+        run.final_distance_to(4.5, 8.5) < 0.5 && rest_s < 25.0,
+        "the user did not get to the window and rest there: rests from {rest_s} s at {:?}",
+        run.last().pose
+    );
+    for t in run.ticks.iter().filter(|t| t.t >= rest_s) {
+        let (w, k) = (Run::belief(t, "window"), Run::belief(t, "kitchen"));
+        assert!(
+            w > k,
+            "t = {:.2} s: kitchen {k:?} above window {w:?} at rest",
+            t.t
+        );
+    }
+    let added = run.at(30.04);
+    let sofa = Run::belief(added, "sofa").expect("added");
+    assert!((sofa - 0.25).abs() < 0.01, "b(sofa) = {sofa} when added");
+}

@@ -25,17 +25,19 @@ fn assert_beliefs_are_distributions(run: &Run) {
 }
 
 /// §6.1: two goals 45° left and right, 6 m ahead; straight at the left one at full speed:
-/// b(left) ≥ 0.9 within 3 s.
+/// b(left) ≥ 0.9 within 3 s — at the calibration point of the SPEC, about 1.7 s (± 0.3 s) for
+/// a plain model in open space.
 #[test]
-fn spec6_1_driving_at_one_of_two_goals_is_recognised_within_3_s() {
+fn spec6_1_driving_at_one_of_two_goals_is_recognised_at_1_7_s() {
     let run = run("prediction_1_two_goals.toml");
     assert_beliefs_are_distributions(&run);
     let t = run
         .time_belief_reaches("left", 0.9)
         .expect("b(left) reaches 0.9");
-    assert!(t <= 3.0, "b(left) ≥ 0.9 only at {t} s");
-    // and not instantly: the belief integrates evidence (SPEC: about 1.7 s for a plain model)
-    assert!(t >= 0.5, "b(left) ≥ 0.9 already at {t} s");
+    assert!(
+        (t - 1.7).abs() <= 0.3,
+        "b(left) ≥ 0.9 at {t} s, expected 1.7 ± 0.3 s"
+    );
 }
 
 /// §6.2: rotating in place toward a goal raises its belief.
@@ -68,7 +70,7 @@ fn spec6_3_driving_toward_the_door_raises_the_goal_behind_the_wall() {
 
 /// §6.4: drive at A until b(A) ≥ 0.9, then turn and drive at B: b(B) ≥ 0.5 within 4 s.
 #[test]
-fn spec6_4_a_change_of_mind_is_followed_within_4_s() {
+fn spec6_4_a_change_of_mind_is_followed_at_2_9_s() {
     let run = run("prediction_4_change_of_mind.toml");
     assert_beliefs_are_distributions(&run);
     let sure_of_a = run.time_belief_reaches("A", 0.9).expect("b(A) reaches 0.9");
@@ -83,10 +85,11 @@ fn spec6_4_a_change_of_mind_is_followed_within_4_s() {
         .find(|t| t.t > change_s && Run::belief(t, "B").is_some_and(|b| b >= 0.5))
         .expect("b(B) reaches 0.5")
         .t;
+    // within 4 s, at the calibration point of the SPEC: about 2.9 s (± 0.4 s)
+    let after_s = b_up - change_s;
     assert!(
-        b_up - change_s <= 4.0,
-        "b(B) ≥ 0.5 {} s after the change",
-        b_up - change_s
+        (after_s - 2.9).abs() <= 0.4,
+        "b(B) ≥ 0.5 {after_s} s after the change, expected 2.9 ± 0.4 s"
     );
 }
 

@@ -119,3 +119,26 @@ impl Run {
         (p[0] - x).hypot(p[1] - y)
     }
 }
+
+/// The geodesic distance to a goal of a scenario from any point, m: the cost-to-go field of
+/// the goal with `w_cost = 0` on the static costmap of the scenario's map (the unpadded
+/// footprint's inflation, as the planner sees it).
+pub fn geodesic_to(scenario: &Scenario, goal: &str) -> impl Fn([f64; 2]) -> f64 + use<> {
+    use std::sync::Arc;
+    use wheelchair_core::costmap::layered::LayeredCostmap;
+    use wheelchair_core::planner::CostField;
+
+    let config = ConfigSource::read(&repo_root().join("config/agent.toml"))
+        .and_then(|s| s.config_with_overrides(&scenario.config_overrides, &scenario.file))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let grid = wheelchair_agent::sim::scenario_grid(scenario).unwrap_or_else(|e| panic!("{e}"));
+    let pose = scenario
+        .goal(goal)
+        .unwrap_or_else(|| panic!("no goal {goal:?}"))
+        .pose;
+    let costmap = LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint);
+    let mut planner = config.planner;
+    planner.w_cost = 0.0;
+    let field = CostField::compute(Arc::new(costmap.master().clone()), pose, &planner);
+    move |p: [f64; 2]| field.value_at(nalgebra::Point2::new(p[0], p[1]))
+}

@@ -1,17 +1,22 @@
-//! One full control tick in collaborative mode with 8 goals: prediction + assistance +
-//! emergency layer (issue target ≤ 200 µs). The cost-to-go fields are installed beforehand
-//! (they are computed off the tick), and the scan that fills the laser points arrives on the
-//! first tick only, so the measured ticks are the ones between scans (9 out of 10 at 50 Hz
-//! with a 10 Hz laser; the obstacle-layer update has its own benchmark in `costmap`).
+//! One full control tick in collaborative mode with 8 goals: prediction + assistance (with its
+//! candidates checked against the emergency layer) + emergency layer, budget ≤ 200 µs.
+//!
+//! The ticks measured are those of a recorded 10 s drive: the chair moves as an ideal chair
+//! would under the command the controller sends, the user pushes forward and to the left, and
+//! a 10 Hz scan of the room's walls arrives every fifth tick (obstacle layer, inflation window
+//! and laser points included). The cost-to-go fields are installed beforehand (they are
+//! computed off the tick). `tick/collaborative_8_goals` is the mean over the sequence; the
+//! p50, p99 and worst tick of one replay are printed beside it.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{Controller, Inputs, JoystickSample, ModeRequest};
+use wheelchair_core::controller::{Controller, Inputs, JoystickSample};
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::world::{BoxSpec, WorldSpec, rasterize};
 use wheelchair_core::sensing::joystick::Joystick;
 use wheelchair_core::sensing::scan::LaserScan;
+use wheelchair_core::supervisor::ModeName;
 
 const ROOM_M: [f64; 2] = [20.0, 14.0];
 
@@ -91,41 +96,80 @@ fn bench_tick(c: &mut Criterion) {
             .expect("goal");
     }
     controller
-        .set_mode(ModeRequest::Collaborative)
+        .set_mode(ModeName::Collaborative, None)
         .expect("mode");
     let request = controller.planning_request(0.0).expect("fields to plan");
     controller.install_fields(request.run());
 
-    let pose = Pose::new(2.0, 7.0, 0.3);
-    let joystick = Some(JoystickSample {
-        stamp_s: 0.0,
-        axes: Joystick::new(0.9, 0.2),
-    });
-    let first = Inputs {
-        now_s: 0.0,
-        joystick,
-        scan: Some(room_scan(&pose, 0.0)),
-        pose,
-        velocity: Twist::new(0.8, 0.1),
+    // record the drive: inputs tick by tick, the chair following cmd_safe ideally
+    let tick_s = config.tick_s();
+    let limits = config.robot.limits;
+    let mut pose = Pose::new(2.0, 7.0, 0.3);
+    let mut velocity = Twist::ZERO;
+    let mut sequence = Vec::new();
+    for k in 0..500 {
+        let now_s = k as f64 * tick_s;
+        let inputs = Inputs {
+            now_s,
+            joystick: Some(JoystickSample {
+                stamp_s: now_s,
+                axes: Joystick::new(0.9, 0.2),
+            }),
+            scan: (k % 5 == 0).then(|| room_scan(&pose, now_s)),
+            pose,
+            velocity,
+        };
+        let out = controller.step(&inputs);
+        let step = |v: f64, target: f64, a: f64| v + (target - v).clamp(-a * tick_s, a * tick_s);
+        velocity = Twist::new(
+            step(velocity.v_mps, out.cmd_safe.v_mps, limits.accel_limit_mps2),
+            step(
+                velocity.w_radps,
+                out.cmd_safe.w_radps,
+                limits.angular_accel_limit_radps2,
+            ),
+        );
+        pose = wheelchair_core::kinematics::transition(pose, velocity, tick_s);
+        sequence.push(inputs);
+    }
+    // replay on a controller that has seen the sequence before, with the clock running on
+    let duration_s = sequence.len() as f64 * tick_s;
+    let mut lap = 0u64;
+    let mut replay = |controller: &mut Controller, k: usize| {
+        let mut inputs = sequence[k % sequence.len()].clone();
+        if k % sequence.len() == 0 {
+            lap += 1;
+        }
+        let offset_s = lap as f64 * duration_s;
+        inputs.now_s += offset_s;
+        if let Some(j) = &mut inputs.joystick {
+            j.stamp_s += offset_s;
+        }
+        if let Some(scan) = &mut inputs.scan {
+            scan.stamp_s += offset_s;
+        }
+        black_box(controller.step(black_box(&inputs)))
     };
-    controller.step(&first);
-    let mut t = 0.0;
+    let mut timings: Vec<f64> = (0..sequence.len())
+        .map(|k| {
+            let started = std::time::Instant::now();
+            replay(&mut controller, k);
+            started.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    timings.sort_by(f64::total_cmp);
+    let at = |q: f64| timings[((timings.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "tick/collaborative_8_goals over the recorded 10 s (scans every 5th tick): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        at(0.5),
+        at(0.99),
+        at(1.0)
+    );
+    let mut k = 0usize;
     c.bench_function("tick/collaborative_8_goals", |b| {
         b.iter(|| {
-            t += 0.02;
-            // keep the scan fresh in the watchdog's eyes without a new one: stay within 0.3 s
-            let now = t % 0.28;
-            let inputs = Inputs {
-                now_s: now,
-                joystick: Some(JoystickSample {
-                    stamp_s: now,
-                    axes: Joystick::new(0.9, 0.2),
-                }),
-                scan: None,
-                pose,
-                velocity: Twist::new(0.8, 0.1),
-            };
-            black_box(controller.step(black_box(&inputs)))
+            k += 1;
+            replay(&mut controller, k)
         })
     });
 }

@@ -78,6 +78,7 @@ pub struct RawConfig {
     pub prediction: crate::prediction::config::RawPredictionConfig,
     pub assistance: crate::assistance::config::RawAssistanceConfig,
     pub modes: crate::supervisor::RawModesConfig,
+    pub autonomy: crate::autonomy::config::RawAutonomyConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -188,6 +189,7 @@ pub struct RawEmergency {
     pub min_horizon_s: f64,
     pub pose_spacing_m: f64,
     pub pose_spacing_rad: f64,
+    pub episode_hold_s: f64,
 }
 
 impl Default for RawEmergency {
@@ -201,6 +203,7 @@ impl Default for RawEmergency {
             min_horizon_s: 0.5,
             pose_spacing_m: 0.03,
             pose_spacing_rad: 2f64.to_radians(),
+            episode_hold_s: 0.5,
         }
     }
 }
@@ -276,6 +279,8 @@ pub struct EmergencyConfig {
     pub min_horizon_s: f64,
     pub pose_spacing_m: f64,
     pub pose_spacing_rad: f64,
+    /// interventions that end and start again within this time are one episode (events), s
+    pub episode_hold_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -300,6 +305,7 @@ pub struct Config {
     pub prediction: crate::prediction::PredictionConfig,
     pub assistance: crate::assistance::AssistanceConfig,
     pub modes: crate::supervisor::ModesConfig,
+    pub autonomy: crate::autonomy::AutonomyConfig,
 }
 
 impl Default for Config {
@@ -474,6 +480,13 @@ impl Config {
                 0.5,
                 "in [0.001, 0.5] rad",
             )?,
+            episode_hold_s: within(
+                "emergency.episode_hold_s",
+                e.episode_hold_s,
+                0.0,
+                60.0,
+                "in [0, 60] s",
+            )?,
         };
 
         let f = &raw.failsafe;
@@ -502,6 +515,7 @@ impl Config {
             prediction: crate::prediction::PredictionConfig::from_raw(&raw.prediction)?,
             assistance: crate::assistance::AssistanceConfig::from_raw(&raw.assistance)?,
             modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,
+            autonomy: crate::autonomy::AutonomyConfig::from_raw(&raw.autonomy)?,
         })
     }
 

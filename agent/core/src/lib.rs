@@ -1,13 +1,15 @@
 //! The pure control core of the collaborative wheelchair.
 //!
 //! One control tick flows through these modules in order (see `ARCHITECTURE.md`):
-//! [`sensing`] → [`costmap`] → (planner, prediction, assistance: next issue) →
-//! [`safety`] → command, driven by [`controller::Controller::step`].
+//! [`sensing`] → [`costmap`] → [`planner`] → [`prediction`] → [`supervisor`] →
+//! [`assistance`] or [`autonomy`] → [`safety`] → command, driven by
+//! [`controller::Controller::step`].
 //!
 //! This crate knows nothing about clocks, threads, networks or files other than map files:
 //! time comes in as numbers on the inputs, and everything it decides comes out as data.
 
 pub mod assistance;
+pub mod autonomy;
 pub mod config;
 pub mod controller;
 pub mod costmap;

@@ -1,15 +1,21 @@
 //! Modes and the supervisor (SPEC §8, thesis §6.3, §6.5.5): who drives, take-over by joystick,
 //! stop, and which goals are reached.
 //!
-//! The supervisor decides *who* drives; the assistance optimiser decides *how*, and the
-//! emergency layer stays after all of them.
+//! The supervisor decides *who* drives ([`Supervisor::decide`] → [`Decision`]); the assistance
+//! optimiser ([`crate::assistance`]) or autonomous driving ([`crate::autonomy`]) decides *how*,
+//! and the emergency layer stays after all of them. Modes are asked for by name
+//! ([`ModeName`], the one vocabulary of the core, the scenarios and the wire); [`Mode`] is the
+//! supervisor's state, which also knows the autonomous goal and the stopped state.
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
 use crate::config::{ConfigError, within};
 use std::f64::consts::FRAC_PI_2;
 
-use crate::geometry::{Pose, angle_diff};
+use crate::geometry::{Pose, Twist, angle_diff};
+
+pub use wheelchair_schemas::bus::ModeName;
 
 /// Who drives.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -57,15 +63,15 @@ pub enum ModeCause {
 pub struct RawModesConfig {
     /// how long the joystick must stay outside its dead band to take over from autonomous, s
     pub takeover_confirm_s: f64,
-    /// the belief the autonomous goal starts with after a take-over
-    pub takeover_prior: f64,
+    /// the belief the autonomous goal is given at a take-over
+    pub takeover_belief: f64,
 }
 
 impl Default for RawModesConfig {
     fn default() -> Self {
         Self {
             takeover_confirm_s: 0.15,
-            takeover_prior: 0.8,
+            takeover_belief: 0.8,
         }
     }
 }
@@ -74,7 +80,7 @@ impl Default for RawModesConfig {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModesConfig {
     pub takeover_confirm_s: f64,
-    pub takeover_prior: f64,
+    pub takeover_belief: f64,
 }
 
 impl ModesConfig {
@@ -87,9 +93,9 @@ impl ModesConfig {
                 5.0,
                 "in [0, 5] s",
             )?,
-            takeover_prior: within(
-                "modes.takeover_prior",
-                raw.takeover_prior,
+            takeover_belief: within(
+                "modes.takeover_belief",
+                raw.takeover_belief,
                 0.0,
                 1.0,
                 "in [0, 1]",
@@ -105,6 +111,204 @@ impl Default for ModesConfig {
             Err(e) => panic!("the built-in mode defaults are invalid: {e}"),
         }
     }
+}
+
+/// Why a mode request was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModeError {
+    #[error("no goal with id {0:?}")]
+    UnknownGoal(String),
+    #[error("autonomous mode needs a goal and there is none")]
+    NoGoal,
+    #[error("goal {0:?} cannot be reached from where the chair is")]
+    Unreachable(String),
+}
+
+/// A change of mode, for the events.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeChange {
+    pub from: &'static str,
+    pub to: &'static str,
+    pub goal: Option<String>,
+    pub cause: ModeCause,
+}
+
+/// Who drives on this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decision {
+    /// manual: `D(u)` passes
+    User,
+    /// collaborative, with the stick out of its dead band: assistance corrects `D(u)`
+    Assist,
+    /// collaborative and the user let go: the chair slows to a stop
+    Release,
+    /// autonomous, toward the goal of this index
+    Drive(usize),
+    /// stopped, or the autonomous goal was lost: brake to rest
+    Brake,
+}
+
+/// What the supervisor needs to know of the goals.
+#[derive(Debug, Clone, Copy)]
+pub struct GoalsView<'a> {
+    /// the goal ids in goal-set order
+    pub ids: &'a [&'a str],
+    /// whether each goal is known to be unreachable
+    pub unreachable: &'a [bool],
+    /// the most probable reachable goal, if any
+    pub most_probable: Option<usize>,
+}
+
+impl GoalsView<'_> {
+    fn index_of(&self, id: &str) -> Option<usize> {
+        self.ids.iter().position(|g| *g == id)
+    }
+}
+
+/// The mode, the take-over watch and the mode changes not yet told.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    config: ModesConfig,
+    mode: Mode,
+    takeover: TakeOverDetector,
+    changes: Vec<ModeChange>,
+}
+
+impl Supervisor {
+    /// Starts in manual mode.
+    pub fn new(config: ModesConfig) -> Self {
+        Self {
+            config,
+            mode: Mode::Manual,
+            takeover: TakeOverDetector::default(),
+            changes: Vec::new(),
+        }
+    }
+
+    pub fn mode(&self) -> &Mode {
+        &self.mode
+    }
+
+    pub fn config(&self) -> &ModesConfig {
+        &self.config
+    }
+
+    /// The mode changes since the last call, oldest first.
+    pub fn take_changes(&mut self) -> Vec<ModeChange> {
+        std::mem::take(&mut self.changes)
+    }
+
+    /// A client asks for a mode by name. Autonomous needs a goal: the one named (known and not
+    /// known to be unreachable), or the most probable one. `goal` is ignored for the other
+    /// modes. Returns the new mode, or why it was refused (nothing changes then).
+    pub fn request(
+        &mut self,
+        name: ModeName,
+        goal: Option<&str>,
+        goals: &GoalsView<'_>,
+    ) -> Result<Mode, ModeError> {
+        let mode = match name {
+            ModeName::Manual => Mode::Manual,
+            ModeName::Collaborative => Mode::Collaborative,
+            ModeName::Autonomous => {
+                let chosen = match goal {
+                    Some(id) => id.to_string(),
+                    None => goals
+                        .most_probable
+                        .and_then(|i| goals.ids.get(i))
+                        .map(|id| id.to_string())
+                        .ok_or(ModeError::NoGoal)?,
+                };
+                let i = goals
+                    .index_of(&chosen)
+                    .ok_or_else(|| ModeError::UnknownGoal(chosen.clone()))?;
+                if goals.unreachable.get(i) == Some(&true) {
+                    return Err(ModeError::Unreachable(chosen));
+                }
+                Mode::Autonomous { goal: chosen }
+            }
+        };
+        self.switch(mode.clone(), ModeCause::Request);
+        Ok(mode)
+    }
+
+    /// A stop request: brake to rest and hold until a mode is chosen again.
+    pub fn stop(&mut self) {
+        self.switch(Mode::Stopped, ModeCause::Stop);
+    }
+
+    /// Goal `id` was removed: autonomous driving toward it stops.
+    pub fn goal_removed(&mut self, id: &str) {
+        if matches!(&self.mode, Mode::Autonomous { goal } if goal == id) {
+            self.switch(Mode::Stopped, ModeCause::GoalLost);
+        }
+    }
+
+    /// Who drives on this tick. `informative`: the stick is out of its dead band. Returns the
+    /// decision and, on a take-over, the index of the autonomous goal (whose belief the caller
+    /// raises to `modes.takeover_belief`).
+    pub fn decide(
+        &mut self,
+        now_s: f64,
+        informative: bool,
+        goals: &GoalsView<'_>,
+    ) -> (Decision, Option<usize>) {
+        let mut took_over = None;
+        if let Mode::Autonomous { goal } = &self.mode {
+            let goal = goal.clone();
+            if self
+                .takeover
+                .update(now_s, informative, self.config.takeover_confirm_s)
+            {
+                took_over = goals.index_of(&goal);
+                self.switch(Mode::Collaborative, ModeCause::TakeOver);
+            }
+        }
+        let decision = match &self.mode {
+            Mode::Manual => Decision::User,
+            Mode::Collaborative if informative => Decision::Assist,
+            Mode::Collaborative => Decision::Release,
+            Mode::Autonomous { goal } => match goals.index_of(goal) {
+                Some(i) if goals.unreachable.get(i) != Some(&true) => Decision::Drive(i),
+                _ => {
+                    self.switch(Mode::Stopped, ModeCause::GoalLost);
+                    Decision::Brake
+                }
+            },
+            Mode::Stopped => Decision::Brake,
+        };
+        (decision, took_over)
+    }
+
+    fn switch(&mut self, to: Mode, cause: ModeCause) {
+        let goal = match &to {
+            Mode::Autonomous { goal } => Some(goal.clone()),
+            _ => None,
+        };
+        self.changes.push(ModeChange {
+            from: self.mode.name(),
+            to: to.name(),
+            goal,
+            cause,
+        });
+        self.takeover.reset();
+        self.mode = to;
+    }
+}
+
+/// One tick of braking toward rest at the emergency layer's braking decelerations
+/// (`brake_decel_mps2`, `brake_decel_radps2`), from the measured `velocity`.
+pub fn braking_command(
+    velocity: Twist,
+    brake_decel_mps2: f64,
+    brake_decel_radps2: f64,
+    tick_s: f64,
+) -> Twist {
+    let toward_zero = |x: f64, step: f64| x.signum() * (x.abs() - step).max(0.0);
+    Twist::new(
+        toward_zero(velocity.v_mps, brake_decel_mps2 * tick_s),
+        toward_zero(velocity.w_radps, brake_decel_radps2 * tick_s),
+    )
 }
 
 /// Watches the joystick in autonomous mode for a take-over.
@@ -154,6 +358,12 @@ const CLOSEST_APPROACH_MARGIN_M: f64 = 0.02;
 impl ReachTracker {
     pub fn is_reached(&self) -> bool {
         self.reached
+    }
+
+    /// Marks the goal reached (autonomous driving arrived at it); it re-arms as usual.
+    pub fn set_reached(&mut self) {
+        self.reached = true;
+        self.closest_m = None;
     }
 
     /// Feeds the chair's pose; returns true on the tick the goal becomes reached.

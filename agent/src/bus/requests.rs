@@ -5,13 +5,11 @@
 //! outside the map or in a wall, …), and [`apply`] returns an event for the ones refused before
 //! they reach it (malformed JSON, NaN, unknown op or mode, a missing pose).
 
-use wheelchair_core::controller::{Controller, ModeRequest};
+use wheelchair_core::controller::Controller;
 use wheelchair_core::geometry::Pose;
 use wheelchair_core::supervisor::Mode;
 use wheelchair_schemas::EventKind;
-use wheelchair_schemas::bus::{
-    ControlReply, GoalOp, GoalRequest, ModeName, ModeRequestMsg, StopRequest,
-};
+use wheelchair_schemas::bus::{ControlReply, GoalOp, GoalRequest, ModeRequestMsg, StopRequest};
 
 use super::telemetry;
 
@@ -135,12 +133,7 @@ pub fn apply(controller: &mut Controller, kind: ControlKind, body: &[u8]) -> App
                 Ok(r) => r,
                 Err(e) => return refused_early(e),
             };
-            let mode = match request.mode {
-                ModeName::Manual => ModeRequest::Manual,
-                ModeName::Collaborative => ModeRequest::Collaborative,
-                ModeName::Autonomous => ModeRequest::Autonomous { goal: request.goal },
-            };
-            match controller.set_mode(mode) {
+            match controller.set_mode(request.mode, request.goal.as_deref()) {
                 Ok(_) => Applied {
                     reply: accepted(controller),
                     event: None,

@@ -37,6 +37,9 @@ pub fn tick_record(t: f64, pose: &Pose, velocity: Twist, out: &Outputs) -> TickR
         safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
         collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
         attending: None,
+        authority: out.assisted.map(|a| a.authority),
+        unsteadiness: out.assisted.map(|a| a.unsteadiness),
+        escaping: out.assisted.is_some_and(|a| a.escaping),
     }
 }
 
@@ -68,6 +71,17 @@ pub fn event_kind(event: &ControllerEvent) -> EventKind {
         } => EventKind::Intervention {
             intervention: intervention_kind(*intervention),
             reason: reason.as_ref().map(serde_name),
+            message: message.clone(),
+        },
+        ControllerEvent::InterventionEnded {
+            intervention,
+            reason,
+            duration_s,
+            message,
+        } => EventKind::InterventionEnded {
+            intervention: intervention_kind(*intervention),
+            reason: reason.as_ref().map(serde_name),
+            duration_s: *duration_s,
             message: message.clone(),
         },
         ControllerEvent::Watchdog { watchdogs } => EventKind::Watchdog {

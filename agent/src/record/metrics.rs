@@ -197,6 +197,9 @@ mod tests {
             safe_pose: None,
             collision_pose: None,
             attending: Some(true),
+            authority: None,
+            unsteadiness: None,
+            escaping: false,
         }
     }
 

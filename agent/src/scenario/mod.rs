@@ -20,7 +20,7 @@ use wheelchair_core::map::world::{WorldError, WorldSpec};
 use wheelchair_core::sensing::joystick::Joystick;
 
 use crate::config_file::{self, ConfigFileError};
-use raw::{RawDriverKind, RawFaultKind, RawMode, RawRequestOp, RawScenario};
+use raw::{RawDriverKind, RawFaultKind, RawRequestOp, RawScenario};
 
 /// A scenario that cannot be used; always names the file.
 #[derive(Debug, Error)]
@@ -43,24 +43,8 @@ pub enum ScenarioError {
     Config(#[from] ConfigFileError),
 }
 
-/// Who drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Manual,
-    Collaborative,
-    Autonomous,
-}
-
-impl Mode {
-    /// The name used in files and recordings.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Mode::Manual => "manual",
-            Mode::Collaborative => "collaborative",
-            Mode::Autonomous => "autonomous",
-        }
-    }
-}
+/// Who drives: the mode names of the core and the wire (`manual | collaborative | autonomous`).
+pub use wheelchair_core::supervisor::ModeName as Mode;
 
 /// Where the map comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -615,11 +599,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 needs("mode", r.mode.is_some())?;
                 unused("id", r.id.is_some())?;
                 unused("pose", r.pose.is_some())?;
-                let mode = match r.mode {
-                    Some(RawMode::Collaborative) => Mode::Collaborative,
-                    Some(RawMode::Autonomous) => Mode::Autonomous,
-                    _ => Mode::Manual,
-                };
+                let mode = r.mode.unwrap_or_default();
                 if mode != Mode::Autonomous {
                     unused("goal", r.goal.is_some())?;
                 }
@@ -721,11 +701,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         file: file.to_path_buf(),
         name: raw.name,
         description: raw.description,
-        mode: match raw.mode {
-            RawMode::Manual => Mode::Manual,
-            RawMode::Collaborative => Mode::Collaborative,
-            RawMode::Autonomous => Mode::Autonomous,
-        },
+        mode: raw.mode,
         autonomous_goal,
         duration_s: raw.duration_s,
         seed: raw.seed,

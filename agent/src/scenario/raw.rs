@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use serde::Deserialize;
 use wheelchair_core::map::world::WorldSpec;
+use wheelchair_core::supervisor::ModeName;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -13,7 +14,7 @@ pub struct RawScenario {
     #[serde(default)]
     pub description: String,
     #[serde(default)]
-    pub mode: RawMode,
+    pub mode: ModeName,
     pub autonomous_goal: Option<String>,
     pub duration_s: f64,
     #[serde(default)]
@@ -37,15 +38,6 @@ pub struct RawScenario {
     /// overrides of `config/agent.toml`, same layout (e.g. `[config.emergency]`)
     #[serde(default)]
     pub config: toml::Table,
-}
-
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RawMode {
-    #[default]
-    Manual,
-    Collaborative,
-    Autonomous,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -159,7 +151,7 @@ pub enum RawRequestOp {
 pub struct RawRequest {
     pub t: f64,
     pub op: RawRequestOp,
-    pub mode: Option<RawMode>,
+    pub mode: Option<ModeName>,
     pub goal: Option<String>,
     pub id: Option<String>,
     pub pose: Option<[f64; 3]>,

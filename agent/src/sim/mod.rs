@@ -48,9 +48,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{
-    Controller, ControllerEvent, Inputs, JoystickSample, ModeRequest, Outputs,
-};
+use wheelchair_core::controller::{Controller, ControllerEvent, Inputs, JoystickSample, Outputs};
 use wheelchair_core::costmap::layered::LayeredCostmap;
 use wheelchair_core::geometry::{Pose, angle_diff};
 use wheelchair_core::goals::Goal;
@@ -68,7 +66,7 @@ use wheelchair_schemas::{
 use crate::record::events::{event_kind, intervention_kind, pose_array, tick_record};
 use crate::record::metrics::{run_metrics, sample_of};
 use crate::record::{Recorder, TickScene, WorldView};
-use crate::scenario::{DriverSpec, MapSource, Mode as ScenarioMode, RequestAction, Scenario};
+use crate::scenario::{DriverSpec, MapSource, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
 use driver::Driver;
@@ -185,7 +183,7 @@ impl ControlTick for Controller {
                 Ok(())
             }
             RequestAction::Mode { mode, goal } => self
-                .set_mode(mode_request(*mode, goal.clone()))
+                .set_mode(*mode, goal.as_deref())
                 .map(drop)
                 .map_err(|e| e.to_string()),
             RequestAction::AddGoal { id, pose } => {
@@ -200,15 +198,6 @@ impl ControlTick for Controller {
 
     fn goal_list(&self) -> &[Goal] {
         self.goals().goals()
-    }
-}
-
-/// The controller's request for a scenario mode.
-fn mode_request(mode: ScenarioMode, goal: Option<String>) -> ModeRequest {
-    match mode {
-        ScenarioMode::Manual => ModeRequest::Manual,
-        ScenarioMode::Collaborative => ModeRequest::Collaborative,
-        ScenarioMode::Autonomous => ModeRequest::Autonomous { goal },
     }
 }
 
@@ -232,7 +221,6 @@ pub struct Simulator<C: ControlTick = Controller> {
     last_joystick: Option<JoystickSample>,
     last_scan: Option<LaserScan>,
     frozen_scan: Option<LaserScan>,
-    previous_intervention: InterventionKind,
     /// time of the latest contact
     last_contact_s: Option<f64>,
     /// index of the next `[[requests]]` entry to apply
@@ -297,10 +285,7 @@ pub fn scenario_controller(
             .map_err(|e| invalid(format!("goals[{i}].pose"), e.to_string()))?;
     }
     controller
-        .set_mode(mode_request(
-            scenario.mode,
-            scenario.autonomous_goal.clone(),
-        ))
+        .set_mode(scenario.mode, scenario.autonomous_goal.as_deref())
         .map_err(|e| invalid("mode".into(), e.to_string()))?;
     Ok(controller)
 }
@@ -378,7 +363,6 @@ impl<C: ControlTick> Simulator<C> {
             last_joystick: None,
             last_scan: None,
             frozen_scan: None,
-            previous_intervention: InterventionKind::None,
             last_contact_s: None,
             next_request: 0,
             stats: Stats {
@@ -549,21 +533,21 @@ impl<C: ControlTick> Simulator<C> {
         let mut out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
 
-        // intervention bookkeeping; the controller says when it changed
-        let intervention = intervention_kind(out.intervention);
+        // intervention bookkeeping: ticks here, episodes as the controller tells them
         let counts = &mut self.stats.interventions;
-        match intervention {
+        match intervention_kind(out.intervention) {
             InterventionKind::None => {}
             InterventionKind::Slow => counts.slow_ticks += 1,
             InterventionKind::Stop => counts.stop_ticks += 1,
         }
-        if intervention != self.previous_intervention {
-            match intervention {
-                InterventionKind::None => {}
-                InterventionKind::Slow => counts.slow += 1,
-                InterventionKind::Stop => counts.stop += 1,
+        for event in &out.events {
+            if let ControllerEvent::Intervention { intervention, .. } = event {
+                match intervention_kind(*intervention) {
+                    InterventionKind::None => {}
+                    InterventionKind::Slow => counts.slow += 1,
+                    InterventionKind::Stop => counts.stop += 1,
+                }
             }
-            self.previous_intervention = intervention;
         }
         events.extend(out.events.iter().map(|e| EventRecord {
             t,

@@ -80,6 +80,8 @@ impl ControlTick for PassThrough {
             mode: Mode::Manual,
             belief: Vec::new(),
             predicted_goal: None,
+            assisted: None,
+            leg: None,
             events: Vec::new(),
         }
     }

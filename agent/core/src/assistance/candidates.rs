@@ -72,6 +72,18 @@ pub fn dynamic_window(
     out
 }
 
+/// Drops the candidates that turn against a hard user turn (SPEC §7 revision 2: never against
+/// the sign of the user's turn when `|turn| ≥ hard_turn` of full turn). Turning less, or not at
+/// all, stays allowed.
+pub fn keep_turn_sign(candidates: &mut Vec<Twist>, user: Twist, limits: &Limits, hard_turn: f64) {
+    let full = limits.max_turn_rate_radps;
+    if full <= 0.0 || user.w_radps.abs() < hard_turn * full {
+        return;
+    }
+    let sign = user.w_radps.signum();
+    candidates.retain(|a| a.w_radps * sign >= 0.0);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,6 +111,31 @@ mod tests {
         let w_max = c[..121].iter().map(|t| t.w_radps).fold(f64::MIN, f64::max);
         assert!((w_max - 0.03).abs() < 1e-12);
         assert!(c.contains(&user) && c.contains(&Twist::ZERO));
+    }
+
+    #[test]
+    fn a_hard_turn_keeps_its_sign_and_a_soft_one_does_not_bind() {
+        let limits = Config::default().robot.limits;
+        let window = |user: Twist| {
+            let mut c = dynamic_window(
+                Twist::new(0.5, 0.0),
+                user,
+                &limits,
+                0.02,
+                11,
+                SpeedRange::full(&limits),
+            );
+            keep_turn_sign(&mut c, user, &limits, 0.5);
+            c
+        };
+        let hard_right = window(Twist::new(0.5, -0.5));
+        assert!(hard_right.iter().all(|a| a.w_radps <= 0.0));
+        assert!(
+            hard_right.iter().any(|a| a.w_radps == 0.0),
+            "not turning stays allowed"
+        );
+        let soft_right = window(Twist::new(0.5, -0.3));
+        assert!(soft_right.iter().any(|a| a.w_radps > 0.0));
     }
 
     #[test]

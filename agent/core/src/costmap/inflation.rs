@@ -18,7 +18,7 @@
 //! a table indexed by the squared distance, like Nav2's `cached_costs_`. Scratch buffers live in
 //! [`Inflater`] and are reused: no allocation per cell, none per call once warmed up.
 
-use super::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
+use super::{Costmap, FREE, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
 
 /// A world distance in whole cells, rounded up as Nav2's `cellDistance` does (with a 1e-9
 /// tolerance for floating-point quotients that should be integers). Non-finite or negative → 0.
@@ -80,6 +80,22 @@ impl InflationKernel {
         } else {
             let factor = (-self.cost_scaling_factor * (distance_m - self.inscribed_radius_m)).exp();
             (f64::from(MAX_INFLATED) * factor) as u8
+        }
+    }
+
+    /// The distance to the nearest lethal cell that a cell of `cost` is at, m: the inverse of
+    /// the inflation function (an upper bound, since costs are rounded down), 0 for a lethal
+    /// or unknown cell, one cell for an inscribed one, and the inflation radius for a free one
+    /// (it is at least that far).
+    pub fn distance_of_cost(&self, cost: u8) -> f64 {
+        match cost {
+            FREE => self.radius_cells as f64 * self.resolution_m,
+            LETHAL | NO_INFORMATION => 0.0,
+            INSCRIBED => self.resolution_m,
+            c => {
+                let factor = f64::from(c) / f64::from(MAX_INFLATED);
+                self.inscribed_radius_m - factor.ln() / self.cost_scaling_factor.max(1e-9)
+            }
         }
     }
 

@@ -211,18 +211,66 @@ impl CostField {
         pose_along(&path.points, distance_m).or(Some(self.goal))
     }
 
+    /// The look-ahead target `first_m` ahead along the path, then up to `count − 1` more every
+    /// `spacing_m` beyond it, each in the chair's line of sight (the straight segment from the
+    /// chair crosses no impassable cell), ending at the goal pose when the path does. Only the
+    /// first `first_m + (count − 1)·spacing_m` or so of the path is walked. Empty when the goal
+    /// is unreachable from `pose`.
+    pub fn targets_ahead(
+        &self,
+        pose: &Pose,
+        first_m: f64,
+        spacing_m: f64,
+        count: usize,
+    ) -> Vec<Pose> {
+        let resolution_m = self.costmap.geometry.resolution_m;
+        let spacing_m = spacing_m.max(resolution_m);
+        let reach_m = first_m.max(0.0) + spacing_m * count.saturating_sub(1) as f64;
+        let walk_m = 1.2 * reach_m + 3.0 * resolution_m;
+        let Some(path) = self.path_up_to(pose, walk_m, self.config.smooth_paths) else {
+            return Vec::new();
+        };
+        let length_m = path.length_m();
+        let geometry = &self.costmap.geometry;
+        let grid = search_grid(&self.costmap);
+        let weight = cell_weight(&self.costmap, &self.weights);
+        let from = geometry.grid_coords(pose.position());
+        let mut targets = Vec::with_capacity(count);
+        for k in 0..count {
+            let s_m = first_m + spacing_m * k as f64;
+            let (target, is_last) = if path.reaches_goal && s_m >= length_m {
+                (self.goal, true)
+            } else {
+                match pose_along(&path.points, s_m) {
+                    Some(p) => (p, false),
+                    None => (self.goal, true),
+                }
+            };
+            let to = geometry.grid_coords(target.position());
+            if k > 0 && path::segment_cost(grid, from, to, &weight).is_none() {
+                break;
+            }
+            targets.push(target);
+            if is_last {
+                break;
+            }
+        }
+        targets
+    }
+
     fn path_up_to(&self, pose: &Pose, max_length_m: f64, smoothed: bool) -> Option<GridPath> {
         let costmap = &*self.costmap;
         let geometry = &costmap.geometry;
         let grid = search_grid(costmap);
         let (ix, iy) = geometry.cell_of(pose.position())?;
         let weight = cell_weight(costmap, &self.weights);
-        let cells = path::descend(
+        let cells = path::descend_toward(
             grid,
             &self.values_m,
             geometry.index(ix, iy),
             &weight,
             max_length_m,
+            Some(geometry.grid_coords(self.goal.position())),
         )?;
         let reaches_goal = cells
             .last()
@@ -269,6 +317,10 @@ impl GoalField for CostField {
 
     fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose> {
         CostField::lookahead_target(self, pose, distance_m)
+    }
+
+    fn targets_ahead(&self, pose: &Pose, first_m: f64, spacing_m: f64, count: usize) -> Vec<Pose> {
+        CostField::targets_ahead(self, pose, first_m, spacing_m, count)
     }
 }
 

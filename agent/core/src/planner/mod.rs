@@ -8,12 +8,14 @@
 //!   point (`d_trans`), reachability, paths, targets and the look-ahead target;
 //! - [`path`]: the grid descent and its cost-aware smoothing; [`targets`]: poses along a path;
 //! - [`field_set`]: the fields of a set of goals on one costmap version;
+//! - [`schedule`]: when to recompute them (goal changes at once, costmap changes at most every
+//!   `replan_period_s`), as requests the caller runs off the tick;
 //! - [`octile`] and [`movingai`]: the plain octile grid and the MovingAI benchmark format,
 //!   which check the search against published optimal lengths;
 //! - [`config`]: the `[planner]` settings.
 //!
-//! This module knows nothing about threads, clocks or when to recompute: the caller decides
-//! when goals or the costmap have changed and runs [`FieldSet::recompute`] where it likes.
+//! This module knows nothing about threads or clocks: time arrives as numbers, and the caller
+//! runs the requests of [`schedule`] where it likes.
 
 pub mod config;
 pub mod field;
@@ -21,6 +23,7 @@ pub mod field_set;
 pub mod movingai;
 pub mod octile;
 pub mod path;
+pub mod schedule;
 pub mod search;
 pub mod targets;
 

@@ -29,10 +29,40 @@ pub fn descend<W>(
 where
     W: Fn(usize) -> Option<f64>,
 {
+    descend_toward(grid, values, start, weight, max_length_m, None)
+}
+
+/// [`descend`], with ties between moves of equal cost (to within a relative 1e-9) going to the
+/// move whose next cell lies closest to the straight line from `start` to `goal` (grid
+/// coordinates), when given. On an 8-connected field ties are everywhere in open space — every
+/// staircase of straight and diagonal moves between two cells costs the same — and taking the
+/// straight moves first would run a path to a goal at 66° straight for half its length before
+/// turning diagonal: its first metres, and the look-ahead targets read from them, would point
+/// 24° off. Breaking ties toward the line keeps the staircase on it, as Bresenham's line does,
+/// and smoothing then straightens it.
+pub fn descend_toward<W>(
+    grid: SearchGrid,
+    values: &[f64],
+    start: usize,
+    weight: W,
+    max_length_m: f64,
+    goal: Option<(f64, f64)>,
+) -> Option<Vec<usize>>
+where
+    W: Fn(usize) -> Option<f64>,
+{
     let value = |i: usize| values.get(i).copied().unwrap_or(f64::INFINITY);
     if !value(start).is_finite() {
         return None;
     }
+    let (sx, sy) = cell_center(grid, start);
+    let off_line = |i: usize| -> f64 {
+        goal.map_or(0.0, |(gx, gy)| {
+            let (x, y) = cell_center(grid, i);
+            let (dx, dy) = (gx - sx, gy - sy);
+            ((dx * (y - sy) - dy * (x - sx)) / dx.hypot(dy).max(1e-12)).abs()
+        })
+    };
     let mut cells = vec![start];
     let mut current = start;
     let mut length_m = 0.0;
@@ -42,7 +72,21 @@ where
         for (next, step_m) in grid.moves(current, |i| weight(i).is_some()) {
             let Some(w) = weight(next) else { continue };
             let through = value(next) + step_m * w;
-            if value(next) < here && best.is_none_or(|(_, b, _)| through < b) {
+            if value(next) >= here {
+                continue;
+            }
+            let better = match best {
+                None => true,
+                Some((b, b_through, _)) => {
+                    let tie = (through - b_through).abs() <= 1e-9 * b_through.abs().max(1.0);
+                    if tie {
+                        goal.is_some() && off_line(next) < off_line(b)
+                    } else {
+                        through < b_through
+                    }
+                }
+            };
+            if better {
                 best = Some((next, through, step_m));
             }
         }

@@ -1,6 +1,11 @@
 //! The belief over goals, updated in log space (SPEC §6, eq. 6.9) with the additions SPEC §6
 //! asks for beyond the thesis: evidence scaled by elapsed time, a dead band, forgetting toward
-//! the prior, clipping, and goals that join or return starting from the prior.
+//! the uniform prior, clipping, and goals that join or return starting at their uniform share.
+//!
+//! The prior is uniform over the reachable goals and is never rewritten (SPEC §8, revision 2):
+//! a take-over *sets* the belief of the autonomous goal ([`Belief::set_probability`]), and
+//! forgetting then pulls it back toward uniform like any other evidence, so an old autonomous
+//! goal never creeps back while the user rests elsewhere.
 //!
 //! Invariants after every operation: no value is NaN; the probabilities of the reachable
 //! goals sum to 1 (when there is one); unreachable (indeterminate) goals have no mass; with
@@ -13,8 +18,6 @@ use super::config::PredictionConfig;
 pub struct Belief {
     /// log-probabilities; `NEG_INFINITY` for unreachable goals
     log_b: Vec<f64>,
-    /// log of each goal's prior weight (not normalised)
-    log_prior: Vec<f64>,
     reachable: Vec<bool>,
 }
 
@@ -23,7 +26,6 @@ impl Belief {
     pub fn uniform(n: usize) -> Self {
         let mut b = Self {
             log_b: vec![0.0; n],
-            log_prior: vec![0.0; n],
             reachable: vec![true; n],
         };
         b.normalize(None);
@@ -58,11 +60,13 @@ impl Belief {
             .max_by(|&a, &b| self.log_b[a].total_cmp(&self.log_b[b]))
     }
 
-    /// Adds a goal at the end, starting from the prior (its share of a uniform prior).
+    /// Adds a goal at the end, starting at its uniform share (`1/n` of the reachable goals,
+    /// the others keeping their proportions).
     pub fn push_goal(&mut self, config: &PredictionConfig) {
-        self.log_prior.push(0.0);
-        self.log_b.push(self.prior_log_probability(self.len()));
+        self.log_b.push(f64::NEG_INFINITY);
         self.reachable.push(true);
+        let i = self.len() - 1;
+        self.log_b[i] = self.uniform_share_log_weight(i);
         self.normalize(Some(config));
     }
 
@@ -70,50 +74,54 @@ impl Belief {
     pub fn remove_goal(&mut self, i: usize, config: &PredictionConfig) {
         if i < self.len() {
             self.log_b.remove(i);
-            self.log_prior.remove(i);
             self.reachable.remove(i);
             self.normalize(Some(config));
         }
     }
 
-    /// Restarts goal `i` from its prior (a goal that was moved).
+    /// Restarts goal `i` at its uniform share (a goal that was moved).
     pub fn reset_goal(&mut self, i: usize, config: &PredictionConfig) {
-        if i < self.len() {
-            self.log_b[i] = self.prior_log_probability(i);
+        if i < self.len() && self.reachable[i] {
+            self.log_b[i] = self.uniform_share_log_weight(i);
             self.normalize(Some(config));
         }
     }
 
-    /// Sets the prior so goal `i` starts with probability `p` and the others share the rest
-    /// equally, and restarts the belief from that prior (take-over from autonomous mode).
-    pub fn favor(&mut self, i: usize, p: f64, config: &PredictionConfig) {
-        let n = self.len();
-        if i >= n || !(0.0..=1.0).contains(&p) {
+    /// Sets goal `i`'s probability to `p` (within the clip bounds), the others keeping their
+    /// proportions (take-over from autonomous mode). The prior is untouched.
+    pub fn set_probability(&mut self, i: usize, p: f64, config: &PredictionConfig) {
+        let live = self.reachable.iter().filter(|&&r| r).count();
+        if i >= self.len() || !self.reachable[i] || !(0.0..=1.0).contains(&p) || live < 2 {
             return;
         }
-        let others = if n > 1 {
-            (1.0 - p) / (n - 1) as f64
-        } else {
-            0.0
-        };
-        for j in 0..n {
-            self.log_prior[j] = if j == i { p.ln() } else { others.ln() };
-            self.log_b[j] = self.log_prior[j];
+        let others = log_sum_exp(
+            (0..self.len())
+                .filter(|&j| j != i && self.reachable[j])
+                .map(|j| self.log_b[j]),
+        );
+        let rest = (1.0 - p).max(f64::MIN_POSITIVE).ln();
+        for j in 0..self.len() {
+            if j != i && self.reachable[j] {
+                self.log_b[j] += rest - others;
+            }
         }
+        self.log_b[i] = p.max(f64::MIN_POSITIVE).ln();
         self.normalize(Some(config));
     }
 
     /// Marks which goals are reachable from the chair. A goal that becomes reachable again
-    /// starts from the prior; one that becomes unreachable loses its mass.
+    /// starts at its uniform share; one that becomes unreachable loses its mass.
     pub fn set_reachable(&mut self, reachable: &[bool], config: &PredictionConfig) {
         let mut changed = false;
         for (i, &r) in reachable.iter().enumerate().take(self.len()) {
             if r != self.reachable[i] {
                 changed = true;
                 self.reachable[i] = r;
-                if r {
-                    self.log_b[i] = self.prior_log_probability(i);
-                }
+                self.log_b[i] = if r {
+                    self.uniform_share_log_weight(i)
+                } else {
+                    f64::NEG_INFINITY
+                };
             }
         }
         if changed {
@@ -125,9 +133,8 @@ impl Belief {
     ///
     /// `evidence[i]` is `V_g(x) − Q_g(x, u)` for goal `i` over the prediction step `step_s`, or
     /// `None` to leave it out (indeterminate). `informative` is false when the joystick is in
-    /// its dead band: the belief then only forgets.
-    // `i` indexes four parallel per-goal arrays (prior, log-belief, reachability, evidence)
-    #[allow(clippy::needless_range_loop)]
+    /// its dead band: the belief then only forgets. Forgetting shrinks every log-ratio between
+    /// goals by `2^(−elapsed/half-life)`: the uniform prior is where it leads.
     pub fn update(
         &mut self,
         evidence: &[Option<f64>],
@@ -139,19 +146,13 @@ impl Belief {
             return;
         }
         let keep = (-(elapsed_s / config.forgetting_half_life_s) * std::f64::consts::LN_2).exp();
-        let prior = self.prior_log_probabilities();
         let scale = elapsed_s / config.step_s;
-        let goals = self
-            .log_b
-            .iter_mut()
-            .zip(&self.reachable)
-            .zip(&prior)
-            .enumerate();
-        for (i, ((log_b, &reachable), &prior)) in goals {
+        for (i, (log_b, &reachable)) in self.log_b.iter_mut().zip(&self.reachable).enumerate() {
             if !reachable {
                 continue;
             }
-            let mut l = prior + (*log_b - prior) * keep;
+            // the normalised uniform prior is a constant: decaying toward it is a scale
+            let mut l = *log_b * keep;
             if informative
                 && let Some(Some(e)) = evidence.get(i)
                 && e.is_finite()
@@ -163,23 +164,17 @@ impl Belief {
         self.normalize(Some(config));
     }
 
-    /// Log of goal `i`'s normalised prior probability among the reachable goals.
-    fn prior_log_probability(&self, i: usize) -> f64 {
-        self.prior_log_probabilities()
-            .get(i)
-            .copied()
-            .unwrap_or(0.0)
-    }
-
-    fn prior_log_probabilities(&self) -> Vec<f64> {
-        let total = log_sum_exp(
-            self.log_prior
-                .iter()
-                .zip(&self.reachable)
-                .filter(|&(_, &r)| r)
-                .map(|(l, _)| *l),
-        );
-        self.log_prior.iter().map(|l| l - total).collect()
+    /// The log-weight that gives goal `i` the mean weight of the other reachable goals, so that
+    /// after normalising it holds `1/n` and the others keep their proportions.
+    fn uniform_share_log_weight(&self, i: usize) -> f64 {
+        let others: Vec<f64> = (0..self.len())
+            .filter(|&j| j != i && self.reachable[j] && self.log_b[j].is_finite())
+            .map(|j| self.log_b[j])
+            .collect();
+        if others.is_empty() {
+            return 0.0;
+        }
+        log_sum_exp(others.iter().copied()) - (others.len() as f64).ln()
     }
 
     /// Normalises over the reachable goals with log-sum-exp, then clips (when a config is given
@@ -200,10 +195,10 @@ impl Belief {
         }
         let total = log_sum_exp(reachable.iter().map(|&i| self.log_b[i]));
         if !total.is_finite() {
-            // every reachable goal underflowed or overflowed: restart from the prior
-            let prior = self.prior_log_probabilities();
+            // every reachable goal underflowed or overflowed: restart from the uniform prior
+            let uniform = -(reachable.len() as f64).ln();
             for &i in &reachable {
-                self.log_b[i] = prior[i];
+                self.log_b[i] = uniform;
             }
         } else {
             for &i in &reachable {
@@ -288,16 +283,68 @@ mod tests {
     }
 
     #[test]
-    fn dead_band_input_only_forgets() {
+    fn dead_band_input_only_forgets_toward_uniform() {
         let c = PredictionConfig::default();
         let mut b = Belief::uniform(2);
-        b.favor(0, 0.9, &c);
-        b.favor(0, 0.5, &c); // reset prior to uniform
-        b.update(&[Some(0.0), Some(-10.0)], 0.1, true, &c);
+        b.set_probability(0, 0.9, &c);
         let before = b.probability(0).expect("p");
         b.update(&[Some(0.0), Some(-10.0)], 5.0, false, &c);
         let after = b.probability(0).expect("p");
-        assert!(after < before && after > 0.5, "{before} → {after}");
+        // one half-life: the log-odds ln 9 halve to ln 3, p = 0.75
+        assert!((before - 0.9).abs() < 1e-12, "{before}");
+        assert!((after - 0.75).abs() < 1e-9, "{before} → {after}");
+    }
+
+    #[test]
+    fn set_probability_keeps_the_others_proportions() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(3);
+        for _ in 0..20 {
+            b.update(&[Some(0.0), Some(-0.1), Some(-0.2)], 0.02, true, &c);
+        }
+        let ratio = b.probability(1).expect("p") / b.probability(2).expect("p");
+        b.set_probability(0, 0.8, &c);
+        assert!((b.probability(0).expect("p") - 0.8).abs() < 1e-12);
+        let after = b.probability(1).expect("p") / b.probability(2).expect("p");
+        assert!((ratio - after).abs() < 1e-9, "{ratio} vs {after}");
+        assert!((sum(&b) - 1.0).abs() < 1e-12);
+    }
+
+    /// Issue 10: a take-over gives the autonomous goal a high belief, not a lasting prior. The
+    /// user then drives to another goal and rests there: the old goal never climbs back above
+    /// the new one, and the belief relaxes toward uniform.
+    #[test]
+    fn a_take_over_does_not_haunt_the_belief_while_the_user_rests() {
+        let c = PredictionConfig::default();
+        let mut b = Belief::uniform(3);
+        b.set_probability(0, 0.8, &c);
+        // 4 s of driving at goal 1
+        for _ in 0..200 {
+            b.update(&[Some(-0.13), Some(0.0), Some(-0.13)], 0.02, true, &c);
+        }
+        let driven = b.probabilities();
+        assert!(driven[1] > driven[0], "{driven:?}");
+        // 60 s at rest
+        for step in 0..3000 {
+            b.update(&[None, None, None], 0.02, false, &c);
+            let p = b.probabilities();
+            assert!(
+                p[0] <= p[1],
+                "old goal above the new one after {} s: {p:?}",
+                0.02 * step as f64
+            );
+        }
+        let rested = b.probabilities();
+        assert!(
+            rested
+                .iter()
+                .flatten()
+                .all(|q| (q - 1.0 / 3.0).abs() < 0.02),
+            "{rested:?}"
+        );
+        // a goal added now starts at its uniform share
+        b.push_goal(&c);
+        assert!((b.probability(3).expect("p") - 0.25).abs() < 1e-9);
     }
 
     #[test]
@@ -326,15 +373,6 @@ mod tests {
         b.set_reachable(&[true, true, true], &c);
         assert!((b.probability(1).expect("back") - 1.0 / 3.0).abs() < 0.35);
         assert!((sum(&b) - 1.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn favour_gives_the_high_prior() {
-        let c = PredictionConfig::default();
-        let mut b = Belief::uniform(4);
-        b.favor(2, 0.8, &c);
-        assert!((b.probability(2).expect("p") - 0.8).abs() < 1e-12);
-        assert_eq!(b.most_probable(), Some(2));
     }
 
     proptest! {

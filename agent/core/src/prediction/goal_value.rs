@@ -4,6 +4,15 @@
 //! the goal's cost-to-go field and `d_rot` the heading error toward the goal's look-ahead
 //! target (or, within `δ_trans` of the goal, toward the goal's own orientation).
 //!
+//! **Through a target** (thesis §6.4.6: `V_κ` is the cost-to-go for a specific target): a value
+//! made for a target `κ` ([`GoalValue::with_target`]) measures `d_trans(x) = |x − κ| + D(κ)`,
+//! the straight line to the target (which the chair can see) plus the field's value there. A
+//! field of an 8-connected grid measures octile distances, whose gradient is off by up to 22°
+//! away from the grid's axes and diagonals: read directly at the chair it makes a step sideways
+//! to a diagonal goal look like a step away from it (`b ≥ 0.9` in 1.2 s in SPEC §6 case 1,
+//! where the plain model of the SPEC takes about 1.7 s). Through a target, the local part is
+//! Euclidean and the rest still goes round walls.
+//!
 //! The rotation reference is chosen once per tick from the chair's current pose and then held
 //! for every pose evaluated on that tick (the predicted pose, the candidate actions), so the
 //! evidence never jumps because a prediction step crossed `δ_trans`.
@@ -31,6 +40,16 @@ pub trait GoalField {
     fn distance_m(&self, point: Point2<f64>) -> f64;
     /// the pose about `distance_m` ahead of `pose` along its path to the goal
     fn lookahead_target(&self, pose: &Pose, distance_m: f64) -> Option<Pose>;
+
+    /// The goal's targets as seen from `pose` (SPEC §5, §6 multi-target): the look-ahead
+    /// target `first_m` ahead along the path, then up to `count − 1` more every `spacing_m`
+    /// beyond it that the chair can see in a straight line (so a user cutting a corner toward
+    /// a farther target is not mistaken for one turning away), ending at the goal. Empty when
+    /// the goal is unreachable. The default has only the look-ahead target.
+    fn targets_ahead(&self, pose: &Pose, first_m: f64, spacing_m: f64, count: usize) -> Vec<Pose> {
+        let _ = (spacing_m, count);
+        self.lookahead_target(pose, first_m).into_iter().collect()
+    }
 }
 
 /// The heading a goal asks of the chair on this tick.
@@ -48,6 +67,8 @@ pub struct GoalValue<'f, F: GoalField + ?Sized> {
     field: &'f F,
     config: &'f PredictionConfig,
     reference: RotationReference,
+    /// the target the translation term goes through, and the field's value there
+    via: Option<(Point2<f64>, f64)>,
     /// the user is backing up: the rotation term measures the chair's back
     is_backing: bool,
 }
@@ -70,23 +91,36 @@ impl<'f, F: GoalField + ?Sized> GoalValue<'f, F> {
         pose: &Pose,
         lookahead_m: f64,
     ) -> Option<Self> {
-        let d_trans = field.distance_m(pose.position());
-        if !d_trans.is_finite() {
+        let target = field.lookahead_target(pose, lookahead_m);
+        Self::with_target(field, config, pose, target.unwrap_or(field.goal()))
+    }
+
+    /// As [`GoalValue::new`] with the rotation reference aimed at `target` (one of the goal's
+    /// targets along its path, SPEC §6 multi-target): `None` when the goal cannot be reached
+    /// from `pose`. Within `δ_trans` of the goal the goal's own orientation is the reference,
+    /// whatever the target.
+    pub fn with_target(
+        field: &'f F,
+        config: &'f PredictionConfig,
+        pose: &Pose,
+        target: Pose,
+    ) -> Option<Self> {
+        if !field.distance_m(pose.position()).is_finite() {
             return None;
         }
-        let goal = field.goal();
-        let reference = if d_trans <= config.translation.delta {
-            RotationReference::Heading(goal.theta)
-        } else {
-            let target = field.lookahead_target(pose, lookahead_m).unwrap_or(goal);
-            RotationReference::Toward(target.position())
-        };
-        Some(Self {
+        let through = field.distance_m(target.position());
+        let via = through.is_finite().then_some((target.position(), through));
+        let mut value = Self {
             field,
             config,
-            reference,
+            reference: RotationReference::Heading(field.goal().theta),
+            via,
             is_backing: false,
-        })
+        };
+        if value.d_trans(pose) > config.translation.delta {
+            value.reference = RotationReference::Toward(target.position());
+        }
+        Some(value)
     }
 
     /// The same evaluation for a user who is backing up (`true`): `d_rot` measures the
@@ -99,9 +133,17 @@ impl<'f, F: GoalField + ?Sized> GoalValue<'f, F> {
         self.reference
     }
 
-    /// Geodesic distance from `pose` to the goal.
+    /// The goal pose.
+    pub fn goal(&self) -> Pose {
+        self.field.goal()
+    }
+
+    /// Geodesic distance from `pose` to the goal (through the target, when there is one).
     pub fn d_trans(&self, pose: &Pose) -> f64 {
-        self.field.distance_m(pose.position())
+        match self.via {
+            Some((target, rest)) => (target - pose.position()).norm() + rest,
+            None => self.field.distance_m(pose.position()),
+        }
     }
 
     /// Absolute heading error of `pose` against this tick's rotation reference.

@@ -78,6 +78,36 @@ pub struct EmergencyDecision {
     pub pose_after_1s: Option<Pose>,
 }
 
+/// What the layer does to one command: the command it sends and why it changed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub command: Twist,
+    pub intervention: Intervention,
+    pub reason: Option<InterventionReason>,
+}
+
+impl Outcome {
+    /// The command passes unchanged.
+    pub fn passed(command: Twist) -> Self {
+        Self {
+            command,
+            intervention: Intervention::None,
+            reason: None,
+        }
+    }
+
+    /// Whether the command passes unchanged.
+    pub fn is_clear(&self) -> bool {
+        self.intervention == Intervention::None
+    }
+}
+
+/// The arc of one command as simulated.
+struct SimulatedArc {
+    sampling: ArcSampling,
+    check: ArcCheck,
+}
+
 /// Publish about one simulated pose per this many metres (or radians), not all of them.
 const DISPLAY_SPACING: f64 = 0.15;
 /// A command component smaller than this is treated as zero.
@@ -124,7 +154,7 @@ impl EmergencyLayer {
         &self.padded
     }
 
-    /// Decides the command for one tick.
+    /// Decides the command for one tick, with what it simulated (for display).
     ///
     /// `velocity` is the chair's current velocity `(v0, ω0)`, `incoming` the command `(v_c, ω_c)`
     /// and `tick_s` the control period `τ`.
@@ -137,80 +167,127 @@ impl EmergencyLayer {
         tick_s: f64,
     ) -> EmergencyDecision {
         let pose_after_1s = Some(transition(*pose, incoming, 1.0));
-        if !self.config.enabled || incoming.is_zero() {
+        let Some(arc) = self.simulate(world, pose, velocity, incoming) else {
             return EmergencyDecision {
                 command: incoming,
                 pose_after_1s,
                 ..EmergencyDecision::default()
             };
+        };
+        let outcome = self.outcome_of(&arc, velocity, incoming, tick_s);
+        let sample = |i: usize| transition(*pose, incoming, arc.sampling.dt_s * i as f64);
+        let display_every = {
+            let (vc, wc) = (incoming.v_mps.abs(), incoming.w_radps.abs());
+            let per_sample = (vc.max(wc) * arc.sampling.dt_s).max(EPSILON);
+            ((DISPLAY_SPACING / per_sample).floor() as usize).max(1)
+        };
+        let last_shown = match arc.check {
+            ArcCheck::Clear { .. } => arc.sampling.steps,
+            ArcCheck::Hit { first_hit, .. } => first_hit,
+            ArcCheck::Stuck => 0,
+        };
+        let (safe_pose, collision_pose) = match arc.check {
+            ArcCheck::Clear { .. } => (None, None),
+            ArcCheck::Stuck => (None, Some(*pose)),
+            ArcCheck::Hit { first_hit, .. } => {
+                (Some(sample(first_hit - 1)), Some(sample(first_hit)))
+            }
+        };
+        EmergencyDecision {
+            command: outcome.command,
+            intervention: outcome.intervention,
+            reason: outcome.reason,
+            simulated: (0..last_shown)
+                .step_by(display_every)
+                .chain(std::iter::once(last_shown))
+                .map(sample)
+                .collect(),
+            safe_pose,
+            collision_pose,
+            pose_after_1s,
+        }
+    }
+
+    /// What [`EmergencyLayer::check`] would send for `incoming`, without what it simulated:
+    /// cheap enough to ask for several candidate commands on one tick (assistance and
+    /// autonomous driving ask it so that the command they choose is one this layer passes).
+    pub fn assess(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+    ) -> Outcome {
+        match self.simulate(world, pose, velocity, incoming) {
+            Some(arc) => self.outcome_of(&arc, velocity, incoming, tick_s),
+            None => Outcome::passed(incoming),
+        }
+    }
+
+    /// The forward simulation of SPEC §9 steps 1–2; `None` when there is nothing to check (the
+    /// layer is off, or the command is zero).
+    fn simulate(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+    ) -> Option<SimulatedArc> {
+        if !self.config.enabled || incoming.is_zero() {
+            return None;
         }
         let c = &self.config;
         let (v0, w0) = (velocity.v_mps.abs(), velocity.w_radps.abs());
         let (vc, wc) = (incoming.v_mps.abs(), incoming.w_radps.abs());
-        // eq. 7.1a–d
+        // eq. 7.1a, 7.1c
         let t_v = v0.max(vc) / c.brake_decel_mps2;
         let t_w = w0.max(wc) / c.brake_decel_radps2;
-        let d_stop = v0 * v0 / (2.0 * c.brake_decel_mps2);
-        let theta_stop = w0 * w0 / (2.0 * c.brake_decel_radps2);
         let horizon_s = (2.0 * t_v.max(t_w)).max(c.min_horizon_s);
-
         let sampling = ArcSampling::new(incoming, horizon_s, c.pose_spacing_m, c.pose_spacing_rad);
         let sample = |i: usize| transition(*pose, incoming, sampling.dt_s * i as f64);
         let check = self.check_arc(world, pose, sampling, &sample);
+        Some(SimulatedArc { sampling, check })
+    }
 
-        let display_every = {
-            let per_sample = (vc.max(wc) * sampling.dt_s).max(EPSILON);
-            ((DISPLAY_SPACING / per_sample).floor() as usize).max(1)
-        };
-        let last_shown = match check {
-            ArcCheck::Clear { .. } => sampling.steps,
-            ArcCheck::Hit { first_hit, .. } => first_hit,
-            ArcCheck::Stuck => 0,
-        };
-        let simulated: Vec<Pose> = (0..last_shown)
-            .step_by(display_every)
-            .chain(std::iter::once(last_shown))
-            .map(&sample)
-            .collect();
-        let mut decision = EmergencyDecision {
+    /// SPEC §9 step 3: pass, cap on the same arc, or full brake.
+    fn outcome_of(
+        &self,
+        arc: &SimulatedArc,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+    ) -> Outcome {
+        let c = &self.config;
+        let (v0, w0) = (velocity.v_mps.abs(), velocity.w_radps.abs());
+        let (vc, wc) = (incoming.v_mps.abs(), incoming.w_radps.abs());
+        // eq. 7.1b, 7.1d
+        let d_stop = v0 * v0 / (2.0 * c.brake_decel_mps2);
+        let theta_stop = w0 * w0 / (2.0 * c.brake_decel_radps2);
+        let stop = |reason| Outcome {
             command: Twist::ZERO,
             intervention: Intervention::Stop,
-            reason: Some(InterventionReason::CannotStopInTime),
-            simulated,
-            safe_pose: None,
-            collision_pose: None,
-            pose_after_1s,
+            reason: Some(reason),
         };
-
-        let (first_hit, escaping) = match check {
+        let (first_hit, escaping) = match arc.check {
             ArcCheck::Clear { escaping } => {
-                decision.command = incoming;
-                (decision.intervention, decision.reason) = (Intervention::None, None);
-                return self.limit_escape(decision, escaping);
+                return self.limit_escape(Outcome::passed(incoming), escaping);
             }
-            ArcCheck::Stuck => {
-                decision.reason = Some(InterventionReason::InContact);
-                decision.collision_pose = Some(*pose);
-                return decision;
-            }
+            ArcCheck::Stuck => return stop(InterventionReason::InContact),
             ArcCheck::Hit {
                 first_hit,
                 escaping,
             } => (first_hit, escaping),
         };
-        let safe_index = first_hit - 1;
-        decision.safe_pose = Some(sample(safe_index));
-        decision.collision_pose = Some(sample(first_hit));
-
-        // Arc length and turned angle to the safe pose.
-        let elapsed_s = sampling.dt_s * safe_index as f64;
+        // Arc length and turned angle to the safe pose (the sample before the first hit).
+        let elapsed_s = arc.sampling.dt_s * (first_hit - 1) as f64;
         let d_s = vc * elapsed_s;
         let theta_s = wc * elapsed_s;
         let translating = vc > EPSILON;
         let rotating = wc > EPSILON;
         if (translating && d_s <= d_stop) || (rotating && theta_s <= theta_stop) {
             // §7.1.2: the chair cannot stop before the safe pose even at full braking.
-            return decision;
+            return stop(InterventionReason::CannotStopInTime);
         }
 
         // Cap each component so the chair can always stop at the safe pose: the thesis'
@@ -229,13 +306,16 @@ impl EmergencyLayer {
             factor = factor.min(cap(w0, theta_s, c.gentle_decel_radps2) / wc);
         }
         let factor = factor.clamp(0.0, 1.0);
-        decision.command = incoming.scaled(factor);
-        (decision.intervention, decision.reason) = if factor < 1.0 {
-            (Intervention::Slow, Some(InterventionReason::ObstacleAhead))
+        let outcome = if factor < 1.0 {
+            Outcome {
+                command: incoming.scaled(factor),
+                intervention: Intervention::Slow,
+                reason: Some(InterventionReason::ObstacleAhead),
+            }
         } else {
-            (Intervention::None, None)
+            Outcome::passed(incoming)
         };
-        self.limit_escape(decision, escaping)
+        self.limit_escape(outcome, escaping)
     }
 
     /// Walks the arc for the first colliding sample. A padded footprint that already collides
@@ -296,17 +376,17 @@ impl EmergencyLayer {
     }
 
     /// A command that moves the footprint clear of a contact goes at escape speed at most.
-    fn limit_escape(&self, mut decision: EmergencyDecision, escaping: bool) -> EmergencyDecision {
+    fn limit_escape(&self, mut outcome: Outcome, escaping: bool) -> Outcome {
         if !escaping {
-            return decision;
+            return outcome;
         }
-        let speed = decision.command.v_mps.abs();
+        let speed = outcome.command.v_mps.abs();
         if speed > self.escape_speed_mps {
-            decision.command = decision.command.scaled(self.escape_speed_mps / speed);
-            decision.intervention = Intervention::Slow;
-            decision.reason = Some(InterventionReason::InContact);
+            outcome.command = outcome.command.scaled(self.escape_speed_mps / speed);
+            outcome.intervention = Intervention::Slow;
+            outcome.reason = Some(InterventionReason::InContact);
         }
-        decision
+        outcome
     }
 }
 

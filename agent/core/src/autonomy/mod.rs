@@ -1,0 +1,605 @@
+//! Autonomous driving (SPEC §8, revision 2): the chair drives itself to one goal along the
+//! goal's cost-to-go field, so that in a static world the emergency layer never has to brake
+//! hard, and says it has arrived only within `arrival_position_m` and `arrival_heading_rad`.
+//!
+//! A **leg** is planned once per goal, from the path down the field ([`Leg::plan`]): whether to
+//! drive it forward or in reverse (the shorter estimated time, counting the turns at both
+//! ends: a goal behind the chair facing the same way is backed onto, WST tasks 2 and 4), and
+//! whether the goal needs **docking** — its padded footprint lies closer to an obstacle than
+//! the inflation radius (a table, a bed, a desk), where the costmap alone would keep the chair
+//! short of it. Then every tick, in phases:
+//!
+//! 1. **follow** the path with regulated pure pursuit ([`follow::pursue`]);
+//! 2. **approach**: within `final_approach_m`, straight at the goal's position
+//!    ([`follow::go_to_point`]); a docking goal instead is approached along its own heading
+//!    over the last `docking_distance_m` at `docking_speed_mps`, checked against the exact
+//!    padded footprint and the laser points by the emergency layer, the padding being the only
+//!    margin: the chair stops where the padding touches;
+//! 3. **align** with the goal's heading in place ([`follow::align`]);
+//! 4. **arrived**: at rest, within the tolerances (or docked at contact within
+//!    `docking_contact_m`); pushed away, it starts again.
+//!
+//! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
+//! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
+//! by the first of a few fallbacks it lets move the chair (the previous arc, the same arc
+//! slower, turning only, creeping back), else the chair waits. The layer still checks what
+//! leaves; a hard stop in autonomous driving is a surprise (a person), not the plan.
+
+pub mod config;
+pub mod follow;
+
+pub use config::AutonomyConfig;
+
+use nalgebra::{Point2, Vector2};
+
+use crate::config::Limits;
+use crate::costmap::footprint_cost::footprint_edge_cost_with_outside;
+use crate::costmap::inflation::InflationKernel;
+use crate::costmap::{Costmap, FREE, LETHAL};
+use crate::geometry::{Pose, Twist, angle_diff};
+use crate::planner::field::CostField;
+use crate::planner::targets::pose_along;
+use crate::safety::collision::CollisionWorld;
+use crate::safety::emergency::{EmergencyLayer, Intervention};
+use follow::Regulation;
+
+/// Which end of the chair leads on a leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    Forward,
+    Reverse,
+}
+
+/// Where a leg is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// regulated pure pursuit down the field
+    Follow,
+    /// straight at the goal's position (the last half metre)
+    Approach,
+    /// docking: to the staging point on the goal's approach line, then turned along it
+    Stage,
+    /// docking: along the approach line to the goal, until the padding touches
+    Dock,
+    /// turning in place to the goal's heading
+    Align,
+    Arrived,
+}
+
+/// The effective turn rate used to estimate the time of the turns at a leg's ends, rad/s
+/// (the in-place rotation with its acceleration and gentle stop).
+const ESTIMATED_TURN_RADPS: f64 = 0.4;
+/// The share of the top speed used to estimate the time along a path.
+const ESTIMATED_SPEED_SHARE: f64 = 0.8;
+/// A fallback that backs off is held this long, s (no dithering back and forth).
+const FALLBACK_HOLD_S: f64 = 0.5;
+/// The speed of the creeping fallbacks, m/s.
+const CREEP_MPS: f64 = 0.1;
+/// A docking approach starts within this distance of the approach line, m …
+const DOCK_LATERAL_M: f64 = 0.3;
+/// … with the chair heading within this of the goal's heading, rad.
+const DOCK_HEADING_RAD: f64 = 0.5;
+/// On the approach line the chair aims this far ahead of its projection, m.
+const DOCK_CARROT_M: f64 = 0.3;
+/// A docking leg turns to its staging point within this distance of the goal, beyond the
+/// docking distance, m.
+const STAGE_RADIUS_M: f64 = 1.0;
+/// The staging point is reached within this distance, m, and the line within this heading
+/// error, rad.
+const STAGED_M: f64 = 0.08;
+const STAGED_RAD: f64 = 0.05;
+
+/// One goal's leg, planned when autonomous driving toward it starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    pub goal: Pose,
+    pub direction: Direction,
+    pub docking: bool,
+    /// docking: where the straight approach along the goal's heading starts
+    pub staging: Option<Point2<f64>>,
+    pub phase: Phase,
+    /// turning in place toward the look-ahead point (pure pursuit's hysteresis)
+    rotating: bool,
+}
+
+/// What one tick of autonomous driving sees.
+#[derive(Debug)]
+pub struct Drive<'a, W: CollisionWorld> {
+    pub now_s: f64,
+    /// the control period `τ`
+    pub tick_s: f64,
+    pub pose: Pose,
+    /// the chair's measured velocity
+    pub velocity: Twist,
+    pub goal: Pose,
+    /// the goal's cost-to-go field (for this goal pose)
+    pub field: &'a CostField,
+    /// the master costmap and its inflation (nearby obstacles, docking)
+    pub costmap: &'a Costmap,
+    pub inflation: &'a InflationKernel,
+    pub limits: &'a Limits,
+    pub world: &'a W,
+    pub emergency: &'a EmergencyLayer,
+}
+
+/// What autonomous driving decided on one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Driven {
+    pub command: Twist,
+    /// at the goal (within the tolerances, at rest)
+    pub arrived: bool,
+    pub leg: Leg,
+}
+
+/// Autonomous driving: its settings and the leg under way.
+#[derive(Debug, Clone)]
+pub struct Autonomy {
+    config: AutonomyConfig,
+    leg: Option<Leg>,
+    last_command: Twist,
+    /// a fallback being held, and until when
+    holding: Option<(Twist, f64)>,
+}
+
+impl Autonomy {
+    pub fn new(config: AutonomyConfig) -> Self {
+        Self {
+            config,
+            leg: None,
+            last_command: Twist::ZERO,
+            holding: None,
+        }
+    }
+
+    pub fn config(&self) -> &AutonomyConfig {
+        &self.config
+    }
+
+    /// The leg under way, if any.
+    pub fn leg(&self) -> Option<&Leg> {
+        self.leg.as_ref()
+    }
+
+    /// Autonomous driving ends (another mode): the next one plans a new leg.
+    pub fn reset(&mut self) {
+        self.leg = None;
+        self.holding = None;
+        self.last_command = Twist::ZERO;
+    }
+
+    /// The command of one tick toward `d.goal` (module docs).
+    pub fn drive<W: CollisionWorld>(&mut self, d: &Drive<'_, W>) -> Driven {
+        let c = self.config;
+        let mut leg = match self.leg {
+            Some(leg) if leg.goal == d.goal => leg,
+            _ => Leg::plan(d, &c),
+        };
+        let to_goal = d.goal.position() - d.pose.position();
+        let distance_m = to_goal.norm();
+        let heading_error = angle_diff(d.goal.theta, d.pose.theta);
+        leg.phase = next_phase(&leg, d, &c, distance_m, heading_error);
+
+        let primary = match leg.phase {
+            Phase::Arrived => Twist::ZERO,
+            Phase::Align => follow::align(
+                heading_error,
+                d.emergency.config().gentle_decel_radps2,
+                &c,
+                d.limits,
+            ),
+            Phase::Approach => {
+                let point = driving_pose(&d.pose, leg.direction).point_in_chair(d.goal.position());
+                let top = c
+                    .min_approach_speed_mps
+                    .max(0.3 * self.top_speed(d, leg.direction));
+                let cmd = follow::go_to_point(point, top, &c, d.limits);
+                in_direction(cmd, leg.direction)
+            }
+            Phase::Dock => self.dock_command(d, &leg),
+            Phase::Stage => self.stage_command(d, &leg),
+            Phase::Follow => {
+                let (cmd, rotating) = self.follow_command(d, &leg);
+                leg.rotating = rotating;
+                cmd
+            }
+        };
+        // docking ends where the padding touches: no fallback that would back it off
+        let may_fall_back = !(leg.docking && matches!(leg.phase, Phase::Dock | Phase::Align));
+        if leg.phase == Phase::Stage && stage_is_done(d, &leg) {
+            leg.phase = Phase::Dock;
+        }
+        let (command, blocked) = if primary.is_zero() {
+            (Twist::ZERO, false)
+        } else {
+            self.feasible(d, primary, &leg, may_fall_back)
+        };
+        // docked: the padding touches where the goal is (or within the contact tolerance)
+        if leg.docking && blocked && matches!(leg.phase, Phase::Dock | Phase::Follow) {
+            let along = along_approach(d, &leg).0;
+            if along <= c.docking_contact_m && distance_m <= 2.0 * c.docking_contact_m {
+                leg.phase = if heading_error.abs() <= c.arrival_heading_rad {
+                    Phase::Arrived
+                } else {
+                    Phase::Align
+                };
+            }
+        }
+        if leg.phase == Phase::Align && blocked && leg.docking {
+            // the heading cannot be corrected in place (furniture around a docked chair)
+            leg.phase = Phase::Arrived;
+        }
+        let command = if leg.phase == Phase::Arrived {
+            Twist::ZERO
+        } else {
+            command
+        };
+        self.last_command = command;
+        self.leg = Some(leg);
+        Driven {
+            command,
+            arrived: leg.phase == Phase::Arrived,
+            leg,
+        }
+    }
+
+    fn top_speed<W: CollisionWorld>(&self, d: &Drive<'_, W>, direction: Direction) -> f64 {
+        let limit = match direction {
+            Direction::Forward => d.limits.max_forward_speed_mps,
+            Direction::Reverse => d.limits.max_reverse_speed_mps,
+        };
+        self.config.max_speed_mps.min(limit)
+    }
+
+    /// Regulated pure pursuit down the goal's field.
+    fn follow_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> (Twist, bool) {
+        let c = &self.config;
+        let frame = driving_pose(&d.pose, leg.direction);
+        let speed = d.velocity.v_mps.abs();
+        let lookahead_m = (speed * c.lookahead_time_s).clamp(c.min_lookahead_m, c.max_lookahead_m);
+        let target = d
+            .field
+            .lookahead_target(&frame, lookahead_m)
+            .map_or(d.goal.position(), |t| t.position());
+        let remaining_m = d.field.value_at(d.pose.position());
+        let remaining_m = if remaining_m.is_finite() {
+            remaining_m.min(d.goal.distance_to(&d.pose) * 1.5 + 0.5)
+        } else {
+            d.goal.distance_to(&d.pose)
+        };
+        let edge_cost =
+            footprint_edge_cost_with_outside(d.costmap, d.emergency.footprint(), &d.pose, LETHAL);
+        let regulation = Regulation {
+            top_speed_mps: self.top_speed(d, leg.direction),
+            remaining_m,
+            clearance_m: d.inflation.distance_of_cost(edge_cost),
+            gentle_decel_mps2: d.emergency.config().gentle_decel_mps2,
+        };
+        let (cmd, rotating) = follow::pursue(
+            frame.point_in_chair(target),
+            leg.rotating,
+            &regulation,
+            c,
+            d.limits,
+        );
+        (in_direction(cmd, leg.direction), rotating)
+    }
+
+    /// Pure pursuit along the docking line toward the goal, slow.
+    fn dock_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Twist {
+        let c = &self.config;
+        let (along, travel) = along_approach(d, leg);
+        let carrot = d.goal.position() - travel * (along - DOCK_CARROT_M).max(0.0);
+        let frame = driving_pose(&d.pose, leg.direction);
+        let point = frame.point_in_chair(carrot);
+        let distance_sq = point.x * point.x + point.y * point.y;
+        if distance_sq <= 1e-12 || point.x <= 0.0 {
+            return Twist::ZERO;
+        }
+        let curvature = 2.0 * point.y / distance_sq;
+        let approach = c.docking_speed_mps * (along / c.docking_distance_m.max(1e-9)).min(1.0);
+        let v = approach
+            .max(c.min_approach_speed_mps)
+            .min(c.docking_speed_mps);
+        let w = (curvature * v).clamp(-d.limits.max_turn_rate_radps, d.limits.max_turn_rate_radps);
+        in_direction(Twist::new(v, w), leg.direction)
+    }
+
+    /// To the staging point (straight, slowly), then turned along the approach line.
+    fn stage_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Twist {
+        let c = &self.config;
+        let Some(staging) = leg.staging else {
+            return Twist::ZERO;
+        };
+        if (staging - d.pose.position()).norm() > STAGED_M {
+            let frame = driving_pose(&d.pose, leg.direction);
+            let top = c
+                .min_approach_speed_mps
+                .max(0.3 * self.top_speed(d, leg.direction));
+            let cmd = follow::go_to_point(frame.point_in_chair(staging), top, c, d.limits);
+            return in_direction(cmd, leg.direction);
+        }
+        let facing = driving_pose(&d.pose, leg.direction).theta;
+        let error = angle_diff(travel_heading(d, leg), facing);
+        follow::align(error, d.emergency.config().gentle_decel_radps2, c, d.limits)
+    }
+
+    /// `primary` as the emergency layer would pass it (already slowed where it would slow
+    /// it), or (when `may_fall_back`) the first fallback it lets move the chair; `true` when
+    /// none does (the chair waits).
+    fn feasible<W: CollisionWorld>(
+        &mut self,
+        d: &Drive<'_, W>,
+        primary: Twist,
+        leg: &Leg,
+        may_fall_back: bool,
+    ) -> (Twist, bool) {
+        let assess = |a: Twist| {
+            d.emergency
+                .assess(d.world, &d.pose, d.velocity, a, d.tick_s)
+        };
+        let moves = |a: Twist| {
+            a.v_mps.abs() >= crate::assistance::escape::MOVING_SPEED_MPS
+                || a.w_radps.abs() >= crate::assistance::escape::MOVING_TURN_RADPS
+        };
+        if let Some((held, until_s)) = self.holding {
+            let outcome = assess(held);
+            if d.now_s < until_s && outcome.is_clear() {
+                return (outcome.command, false);
+            }
+            self.holding = None;
+        }
+        // A command the layer would slow is sent slowed; checked once more, since the slower
+        // arc is sampled anew and may come out a sample shorter.
+        let passed = |a: Twist| -> Option<Twist> {
+            let first = assess(a);
+            if first.intervention == Intervention::Stop || !moves(first.command) {
+                return None;
+            }
+            if first.is_clear() {
+                return Some(first.command);
+            }
+            let again = assess(first.command);
+            (again.intervention != Intervention::Stop && moves(again.command))
+                .then_some(again.command)
+        };
+        if let Some(command) = passed(primary) {
+            return (command, false);
+        }
+        if !may_fall_back {
+            return (Twist::ZERO, true);
+        }
+        let back = match leg.direction {
+            Direction::Forward => -CREEP_MPS,
+            Direction::Reverse => CREEP_MPS,
+        };
+        let fallbacks = [
+            self.last_command,
+            primary.scaled(0.5),
+            Twist::new(0.0, primary.w_radps),
+            Twist::new(-back, primary.w_radps.clamp(-0.3, 0.3)),
+            Twist::new(back, 0.0),
+        ];
+        for (k, option) in fallbacks.into_iter().enumerate() {
+            if option.is_zero() || !moves(option) {
+                continue;
+            }
+            if let Some(command) = passed(option) {
+                if k == fallbacks.len() - 1 {
+                    self.holding = Some((option, d.now_s + FALLBACK_HOLD_S));
+                }
+                return (command, false);
+            }
+        }
+        (Twist::ZERO, true)
+    }
+}
+
+impl Leg {
+    /// Plans the leg toward `d.goal` from where the chair is (module docs).
+    pub fn plan<W: CollisionWorld>(d: &Drive<'_, W>, config: &AutonomyConfig) -> Self {
+        let edge_cost =
+            footprint_edge_cost_with_outside(d.costmap, d.emergency.footprint(), &d.goal, LETHAL);
+        let direction = if config.allow_reverse {
+            choose_direction(d, config)
+        } else {
+            Direction::Forward
+        };
+        let docking = edge_cost != FREE;
+        let mut leg = Self {
+            goal: d.goal,
+            direction,
+            docking,
+            staging: None,
+            phase: Phase::Follow,
+            rotating: false,
+        };
+        if docking {
+            leg.staging = staging_point(d, &leg, config);
+        }
+        leg
+    }
+}
+
+/// The staging point of a docking leg: `docking_distance_m` back along the approach line, or
+/// less where that is not free space for the chair (the padded footprint there, heading along
+/// the line, clear of lethal cells and the laser points); `None` when no point of the line is.
+fn staging_point<W: CollisionWorld>(
+    d: &Drive<'_, W>,
+    leg: &Leg,
+    config: &AutonomyConfig,
+) -> Option<Point2<f64>> {
+    let (_, travel) = along_approach(d, leg);
+    let heading = driving_pose(&Pose::new(0.0, 0.0, d.goal.theta), leg.direction).theta;
+    [1.0, 0.8, 0.6, 0.4].into_iter().find_map(|share| {
+        let p = d.goal.position() - travel * (config.docking_distance_m * share);
+        let pose = match leg.direction {
+            Direction::Forward => Pose::new(p.x, p.y, heading),
+            Direction::Reverse => Pose::new(p.x, p.y, d.goal.theta),
+        };
+        (!d.world.is_in_collision(d.emergency.footprint(), &pose)).then_some(p)
+    })
+}
+
+/// The heading of travel along the approach line (the leading end's heading).
+fn travel_heading<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg) -> f64 {
+    match leg.direction {
+        Direction::Forward => d.goal.theta,
+        Direction::Reverse => d.goal.theta + std::f64::consts::PI,
+    }
+}
+
+/// Whether a staging leg stands on the approach line, turned along it.
+fn stage_is_done<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg) -> bool {
+    let Some(staging) = leg.staging else {
+        return true;
+    };
+    let facing = driving_pose(&d.pose, leg.direction).theta;
+    (staging - d.pose.position()).norm() <= STAGED_M
+        && angle_diff(travel_heading(d, leg), facing).abs() <= STAGED_RAD
+}
+
+/// Forward or reverse, whichever the estimate says is quicker: the turn at the start to the
+/// path's first direction, the path at the direction's top speed, the turn at the end from
+/// the path's last direction to the goal's heading. Legs longer than `max_reverse_m` go
+/// forward.
+fn choose_direction<W: CollisionWorld>(d: &Drive<'_, W>, config: &AutonomyConfig) -> Direction {
+    let Some(path) = d.field.path_from(&d.pose) else {
+        return Direction::Forward;
+    };
+    let length_m = path.length_m();
+    if length_m > config.max_reverse_m || length_m < 1e-6 {
+        return Direction::Forward;
+    }
+    let start = pose_along(&path.points, length_m.min(0.5));
+    let end = pose_along(&path.points, length_m);
+    let (Some(start), Some(end)) = (start, end) else {
+        return Direction::Forward;
+    };
+    let start_heading = {
+        let to = start.position() - d.pose.position();
+        if to.norm() > 1e-6 {
+            to.y.atan2(to.x)
+        } else {
+            start.theta
+        }
+    };
+    let time = |facing: f64, speed: f64, flip: f64| {
+        angle_diff(start_heading, facing).abs() / ESTIMATED_TURN_RADPS
+            + length_m / (speed * ESTIMATED_SPEED_SHARE).max(1e-3)
+            + angle_diff(d.goal.theta, end.theta + flip).abs() / ESTIMATED_TURN_RADPS
+    };
+    let pi = std::f64::consts::PI;
+    let forward = time(
+        d.pose.theta,
+        config.max_speed_mps.min(d.limits.max_forward_speed_mps),
+        0.0,
+    );
+    let reverse = time(
+        d.pose.theta + pi,
+        config.max_speed_mps.min(d.limits.max_reverse_speed_mps),
+        pi,
+    );
+    if reverse < forward {
+        Direction::Reverse
+    } else {
+        Direction::Forward
+    }
+}
+
+/// The phase of this tick, from the last one and where the chair is.
+fn next_phase<W: CollisionWorld>(
+    leg: &Leg,
+    d: &Drive<'_, W>,
+    c: &AutonomyConfig,
+    distance_m: f64,
+    heading_error: f64,
+) -> Phase {
+    let settled = 0.6 * c.arrival_position_m;
+    match leg.phase {
+        Phase::Arrived => {
+            if distance_m > 2.0 * c.arrival_position_m.max(c.docking_contact_m)
+                || heading_error.abs() > 2.0 * c.arrival_heading_rad
+            {
+                Phase::Approach
+            } else {
+                Phase::Arrived
+            }
+        }
+        Phase::Align => {
+            if distance_m > 2.0 * c.arrival_position_m && !leg.docking {
+                Phase::Approach
+            } else if heading_error.abs() <= 0.5 * c.arrival_heading_rad
+                && d.velocity.w_radps.abs() < 0.05
+            {
+                Phase::Arrived
+            } else {
+                Phase::Align
+            }
+        }
+        Phase::Follow | Phase::Approach | Phase::Stage | Phase::Dock => {
+            let staying_on_line = leg.phase == Phase::Dock
+                && along_approach(d, leg).0 > 0.0
+                && lateral_offset(d, leg) < 2.0 * DOCK_LATERAL_M;
+            let staying_close =
+                leg.phase == Phase::Approach && distance_m < 1.5 * c.final_approach_m;
+            let near_staging =
+                leg.staging.is_some() && distance_m < c.docking_distance_m + STAGE_RADIUS_M;
+            if distance_m <= settled {
+                Phase::Align
+            } else if leg.docking && (on_docking_line(d, leg, c) || staying_on_line) {
+                Phase::Dock
+            } else if leg.phase == Phase::Stage || near_staging {
+                Phase::Stage
+            } else if !leg.docking && (distance_m < c.final_approach_m || staying_close) {
+                Phase::Approach
+            } else {
+                Phase::Follow
+            }
+        }
+    }
+}
+
+/// The pose whose forward is the leading end of the chair.
+fn driving_pose(pose: &Pose, direction: Direction) -> Pose {
+    match direction {
+        Direction::Forward => *pose,
+        Direction::Reverse => Pose::new(pose.x, pose.y, pose.theta + std::f64::consts::PI),
+    }
+}
+
+/// A command of the driving frame in the chair's frame.
+fn in_direction(cmd: Twist, direction: Direction) -> Twist {
+    match direction {
+        Direction::Forward => cmd,
+        Direction::Reverse => Twist::new(-cmd.v_mps, cmd.w_radps),
+    }
+}
+
+/// How far the chair still has to go along the docking line (positive before the goal), and
+/// the line's unit direction of travel.
+fn along_approach<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg) -> (f64, Vector2<f64>) {
+    let heading = Vector2::new(d.goal.theta.cos(), d.goal.theta.sin());
+    let travel = match leg.direction {
+        Direction::Forward => heading,
+        Direction::Reverse => -heading,
+    };
+    let to_goal: Vector2<f64> = d.goal.position() - d.pose.position();
+    (to_goal.dot(&travel), travel)
+}
+
+fn lateral_offset<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg) -> f64 {
+    let (_, travel) = along_approach(d, leg);
+    let to_goal: Vector2<f64> = d.goal.position() - d.pose.position();
+    (to_goal.x * travel.y - to_goal.y * travel.x).abs()
+}
+
+/// Whether the chair is on the docking line: before the goal within `docking_distance_m`, near
+/// the line, heading along it.
+fn on_docking_line<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg, c: &AutonomyConfig) -> bool {
+    let (along, _) = along_approach(d, leg);
+    let facing = driving_pose(&d.pose, leg.direction).theta;
+    along > 0.0
+        && along <= c.docking_distance_m
+        && lateral_offset(d, leg) <= DOCK_LATERAL_M
+        && angle_diff(travel_heading(d, leg), facing).abs() <= DOCK_HEADING_RAD
+}
