@@ -66,9 +66,16 @@ pub struct Weights {
     pub step_s: f64,
 }
 
+/// Goals holding less than this share of the belief are left out of the goal term: between
+/// candidates their values differ by hundredths, so their pull is below a ten-thousandth, far
+/// under the resolution of the candidate grid (and it saves most of the evaluations once the
+/// belief has concentrated).
+pub const MIN_GOAL_SHARE: f64 = 0.01;
+
 /// The cost of candidate `a`: `λ_v (v_u − v)² + λ_ω (ω_u − ω)² + μ·footprint_cost(T(x, a, t_c))/252
-/// + α·Σ_g b̂(g)·min_κ V_κ(T(x, a, Δt))`, with `b̂` the beliefs normalised over `goals`.
-/// `footprint_cost` returns the Nav2 cost (0–255) of the footprint at a pose.
+/// + α·Σ_g b̂(g)·min_κ V_κ(T(x, a, Δt))`, with `b̂` the beliefs normalised over `goals` (goals
+/// under [`MIN_GOAL_SHARE`] left out). `footprint_cost` returns the Nav2 cost (0–255) of the
+/// footprint at a pose.
 pub fn cost_of<F: GoalField + ?Sized>(
     pose: &Pose,
     user: Twist,
@@ -87,7 +94,8 @@ pub fn cost_of<F: GoalField + ?Sized>(
     let total_belief: f64 = goals.iter().map(|g| g.belief.max(0.0)).sum();
     if weights.authority > 0.0 && total_belief > 0.0 && total_belief.is_finite() {
         let next = transition(*pose, a, weights.step_s);
-        for g in goals.iter().filter(|g| g.belief > 0.0) {
+        let least = MIN_GOAL_SHARE * total_belief;
+        for g in goals.iter().filter(|g| g.belief > 0.0 && g.belief >= least) {
             let v = g
                 .candidates
                 .iter()
@@ -242,13 +250,13 @@ impl Assistance {
         };
 
         let chosen = self.argmin(s, &cost, &assess);
-        // the way on is clear when the argmin moves the chair unhindered and the user's own
-        // command is one the layer would not stop (so speeding up again is not straight back
-        // into the obstacle)
+        let manoeuvre = self.escape.manoeuvre();
+        // The way on is clear when the argmin moves the chair unhindered — and, to end an
+        // escape, when the user's own command is one the layer would not stop (so speeding up
+        // again is not straight back into the obstacle).
         let way_on_is_clear = chosen.1.is_clear()
             && is_moving(chosen.1.command)
-            && assess(s.user).intervention != Intervention::Stop;
-        let manoeuvre = self.escape.manoeuvre();
+            && (manoeuvre.is_none() || assess(s.user).intervention != Intervention::Stop);
         let manoeuvre_is_free = manoeuvre.is_none_or(|m| is_moving(assess(m).command));
         let step = if pushes_toward_a_goal(s) {
             self.escape.step(
