@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::geometry::Pose;
+use crate::refusal::{number, quote};
 
 /// A destination.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -19,17 +20,17 @@ pub struct Goal {
 /// Why a goal request was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum GoalError {
-    #[error("goal id must be 1–64 characters of letters, digits, '-', '_' or '.', got {0:?}")]
+    #[error("goal id must be 1–64 characters of letters, digits, '-', '_' or '.', got {}", quote(.0))]
     BadId(String),
-    #[error("a goal with id {0:?} already exists")]
+    #[error("a goal with id {} already exists", quote(.0))]
     DuplicateId(String),
-    #[error("no goal with id {0:?}")]
+    #[error("no goal with id {}", quote(.0))]
     UnknownId(String),
-    #[error("goal pose must be three finite numbers, got {0:?}")]
+    #[error("goal pose must be three finite numbers, got [{}, {}, {}]", number(.0[0]), number(.0[1]), number(.0[2]))]
     NotFinite([f64; 3]),
-    #[error("goal {id:?} at ({x:.2}, {y:.2}) is outside the map")]
+    #[error("goal {} at ({}, {}) is outside the map", quote(.id), number(*.x), number(*.y))]
     OutsideMap { id: String, x: f64, y: f64 },
-    #[error("goal {id:?} at ({x:.2}, {y:.2}) is inside an obstacle (cost {cost})")]
+    #[error("goal {} at ({}, {}) is inside an obstacle (cost {cost})", quote(.id), number(*.x), number(*.y))]
     InObstacle {
         id: String,
         x: f64,

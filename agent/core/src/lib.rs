@@ -19,6 +19,7 @@ pub mod map;
 pub mod metrics;
 pub mod planner;
 pub mod prediction;
+pub mod refusal;
 pub mod safety;
 pub mod sensing;
 pub mod supervisor;

@@ -179,9 +179,14 @@ pub(crate) fn pixel_samples(samples: &[u16], layout: PixelLayout) -> PixelSample
     }
 }
 
+/// The most pixels a map image may have (5000 × 5000: a 250 m square at 5 cm), checked
+/// against the header before anything is allocated.
+pub const MAX_CELLS: usize = 25_000_000;
+
 fn sample_count(width: usize, height: usize, channels: usize) -> Result<usize, ImageProblem> {
     width
         .checked_mul(height)
+        .filter(|&cells| cells <= MAX_CELLS)
         .and_then(|n| n.checked_mul(channels))
         .ok_or(ImageProblem::TooLarge { width, height })
 }
@@ -237,7 +242,7 @@ pub enum ImageProblem {
         height: usize,
     },
     /// Width × height does not fit in memory.
-    #[error("image of {width}×{height} pixels is too large")]
+    #[error("image of {width}×{height} pixels is too large (width × height at most {MAX_CELLS})")]
     TooLarge {
         /// pixels per row
         width: usize,
@@ -255,7 +260,7 @@ pub enum ImageProblem {
         unit: &'static str,
     },
     /// An ASCII sample is not a decimal number.
-    #[error("P2 sample {sample_index}: `{token}` is not a decimal number")]
+    #[error("P2 sample {sample_index}: {token} is not a decimal number")]
     BadSample {
         /// the offending token
         token: String,
@@ -309,6 +314,11 @@ pub fn decode_image(bytes: &[u8]) -> Result<MapImage, ImageProblem> {
             magic: Escaped(bytes.get(..8).unwrap_or(bytes)).to_string(),
         }),
     }
+}
+
+/// At most the first 16 bytes of a token, as an error quotes it.
+fn excerpt(token: &[u8]) -> &[u8] {
+    token.get(..16).unwrap_or(token)
 }
 
 /// Bytes shown as an escaped string literal, for error messages.
@@ -382,7 +392,7 @@ impl<'a> Tokens<'a> {
         })?;
         parse_decimal(token).ok_or_else(|| ImageProblem::BadHeader {
             field,
-            problem: format!("{} is not a decimal number", Escaped(token)),
+            problem: format!("{} is not a decimal number", Escaped(excerpt(token))),
         })
     }
 }
@@ -449,7 +459,7 @@ fn ascii_samples(
             unit: "samples",
         })?;
         let value = parse_decimal(token).ok_or_else(|| ImageProblem::BadSample {
-            token: String::from_utf8_lossy(token).into_owned(),
+            token: Escaped(excerpt(token)).to_string(),
             sample_index,
         })?;
         match u16::try_from(value) {
@@ -503,6 +513,8 @@ fn decode_png(bytes: &[u8]) -> Result<MapImage, ImageProblem> {
         let info = reader.info();
         (info.width as usize, info.height as usize)
     };
+    // the header's size is checked before the buffer is allocated
+    sample_count(width, height, 1)?;
     let size = reader
         .output_buffer_size()
         .ok_or(ImageProblem::TooLarge { width, height })?;
@@ -556,6 +568,52 @@ mod tests {
     fn grey(image: &MapImage) -> Vec<u16> {
         assert_eq!(image.layout(), PixelLayout::Grey);
         image.samples().to_vec()
+    }
+
+    #[test]
+    fn a_header_claiming_too_many_cells_is_refused_before_allocating() {
+        // 100,000 × 100,000 cells: refused from the header alone, in every format
+        for bytes in [
+            b"P5 100000 100000 255\n".to_vec(),
+            b"P2 100000 100000 255\n0 0 0".to_vec(),
+            b"P5 99999999999999999999999 1 255\n".to_vec(),
+        ] {
+            match decode_image(&bytes) {
+                Err(ImageProblem::TooLarge { .. }) => {}
+                other => panic!("{other:?}"),
+            }
+        }
+        let mut png = Vec::new();
+        {
+            let mut e = png::Encoder::new(&mut png, 1, 1);
+            e.set_color(png::ColorType::Grayscale);
+            let mut w = e.write_header().expect("header");
+            w.write_image_data(&[0]).expect("data");
+        }
+        // the IHDR's width and height (bytes 16..24) rewritten, its CRC fixed
+        png[16..20].copy_from_slice(&100_000u32.to_be_bytes());
+        png[20..24].copy_from_slice(&100_000u32.to_be_bytes());
+        let crc = crc32(&png[12..29]);
+        png[29..33].copy_from_slice(&crc.to_be_bytes());
+        let e = decode_image(&png).expect_err("refused");
+        assert!(matches!(e, ImageProblem::TooLarge { width: 100_000, height: 100_000 }), "{e:?}");
+        assert!(e.to_string().contains("100000×100000"), "{e}");
+        // a long bad token is quoted short
+        let e = decode_image(format!("P5 {} 2 255\n", "x".repeat(10_000)).as_bytes())
+            .expect_err("refused");
+        assert!(e.to_string().len() < 100, "{e}");
+    }
+
+    /// CRC-32 of PNG chunks (ISO 3309).
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut crc = 0xffff_ffffu32;
+        for &b in bytes {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 == 1 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+            }
+        }
+        !crc
     }
 
     #[test]
