@@ -15,4 +15,5 @@ pub mod record;
 pub mod runtime;
 pub mod scenario;
 pub mod sim;
+pub mod tls;
 pub mod wst;

@@ -37,6 +37,7 @@ use wheelchair_agent::record::{Fanout, JsonlWriter, RerunRecorder, RerunSinks};
 use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
+use wheelchair_agent::tls;
 use wheelchair_agent::wst::{self, Variant};
 use wheelchair_schemas::keys::ChairId;
 
@@ -114,6 +115,24 @@ enum Command {
         #[command(flatten)]
         zenoh: ZenohArgs,
     },
+    /// Make a pilot certificate authority (once) and a certificate per host for the TLS links
+    /// (deploy/README.md).
+    Certs {
+        /// the folder of the CA (ca.pem, ca-key.pem: made if absent, else used) and the
+        /// certificates (NAME.pem, NAME-key.pem)
+        #[arg(long)]
+        dir: PathBuf,
+        /// NAME (its Zenoh user name: router, chair-1, dashboard, …) or NAME=DNS,IP,… (the
+        /// names and addresses others reach it by, e.g. router=zenoh-router.clinic.lan)
+        #[arg(required = true)]
+        hosts: Vec<String>,
+        /// how long the host certificates are valid, days (a new CA: five times as long)
+        #[arg(long, default_value_t = 365)]
+        days: u32,
+        /// the CA's common name (a new CA only)
+        #[arg(long, default_value = "Wheelchair clinic pilot CA")]
+        ca_name: String,
+    },
 }
 
 /// Where a Rerun recording of the run goes (SPEC §13).
@@ -155,20 +174,44 @@ struct AgentArgs {
     /// stop after this many seconds [default: run until Ctrl-C]
     #[arg(long)]
     duration_s: Option<f64>,
+    /// keep the goal set in this file across restarts (written atomically on every change,
+    /// restored at start in place of the configured goals)
+    #[arg(long, value_name = "FILE")]
+    goals_file: Option<PathBuf>,
     #[command(flatten)]
     rerun: RerunArgs,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
 
+/// `println!` that returns the error instead of panicking, so that a closed pipe
+/// (`wheelchair sim … | head`) ends the program quietly.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        // the reader went away (`| head`): nothing is wrong, and nobody is left to tell
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// Whether `e` is, or was caused by, writing to a closed pipe.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -181,6 +224,12 @@ fn run(cli: Cli) -> Result<()> {
         } => sim(scenario, record, rerun.sinks(), config),
         Command::Agent(args) => agent(args),
         Command::Router { zenoh } => router(zenoh),
+        Command::Certs {
+            dir,
+            hosts,
+            days,
+            ca_name,
+        } => certs(&dir, &hosts, days, &ca_name),
         Command::Metrics { file, baseline } => metrics(&file, baseline.as_deref()),
         Command::Wst {
             modes,
@@ -229,7 +278,7 @@ fn metrics(file: &std::path::Path, baseline: Option<&std::path::Path>) -> Result
         None => None,
     };
     let m = run_metrics(&recording.metrics(alpha));
-    println!("{}", serde_json::to_string_pretty(&m)?);
+    outln!("{}", serde_json::to_string_pretty(&m)?)?;
     Ok(())
 }
 
@@ -241,20 +290,20 @@ fn wst_battery(
     let tasks = wst::battery::load_tasks(scenarios)?;
     let battery = wst::battery::run(&tasks, options)?;
     let report = wst::report::write(&battery, out)?;
-    println!(
+    outln!(
         "{} runs in {:.1} s on {} threads",
         battery.results.len(),
         battery.wall_s,
         battery.threads
-    );
-    println!(
+    )?;
+    outln!(
         "| mode | entropy % | time ratio % | collisions | inputs/min | neglect % | WST score | successes |"
-    );
-    println!("|---|---|---|---|---|---|---|---|");
+    )?;
+    outln!("|---|---|---|---|---|---|---|---|")?;
     for v in wst::report::variants(&battery) {
         let a = wst::report::averages(battery.of(v));
         let f = |x: Option<f64>| x.map_or("n/a".to_string(), |x| format!("{x:.2}"));
-        println!(
+        outln!(
             "| {} | {} | {} | {} | {:.2} | {} | {:.2} | {}/{} |",
             v.as_str(),
             f(a.entropy_pct),
@@ -265,9 +314,9 @@ fn wst_battery(
             a.score_mean,
             a.successes,
             a.runs
-        );
+        )?;
     }
-    println!("report     {}", report.display());
+    outln!("report     {}", report.display())?;
     Ok(())
 }
 
@@ -313,6 +362,7 @@ fn agent(args: AgentArgs) -> Result<()> {
         duration,
         zenoh: args.zenoh.config()?,
         rerun: args.rerun.sinks(),
+        goals_file: args.goals_file,
     };
     let runtime = tokio_runtime()?;
     let status = runtime.block_on(async move {
@@ -323,7 +373,7 @@ fn agent(args: AgentArgs) -> Result<()> {
         );
         handle.run_until_ctrl_c().await
     })?;
-    println!(
+    outln!(
         "ticks {} ({:.1} s), overruns {}, missed ticks {}, dropped publishes {}, collisions {}",
         status.tick,
         status.t,
@@ -331,7 +381,7 @@ fn agent(args: AgentArgs) -> Result<()> {
         status.missed_ticks,
         status.dropped_publishes,
         status.collisions
-    );
+    )?;
     Ok(())
 }
 
@@ -340,8 +390,19 @@ fn router(mut zenoh: ZenohArgs) -> Result<()> {
         zenoh.mode = Some(NodeMode::Router);
     }
     let config = zenoh.config()?;
+    let certificates = tls::expiries(&tls::zenoh_certificate_files(&config))?;
     let runtime = tokio_runtime()?;
     runtime.block_on(async move {
+        // at start, then daily
+        tokio::spawn(async move {
+            let mut daily = tokio::time::interval(Duration::from_secs(86_400));
+            loop {
+                daily.tick().await;
+                for w in tls::warnings(&certificates, tls::now_unix()) {
+                    eprintln!("warning: {w}");
+                }
+            }
+        });
         let session = wheelchair_agent::bus::args::open(config).await?;
         eprintln!("zenoh router {} running; Ctrl-C to stop", session.zid());
         tokio::signal::ctrl_c()
@@ -352,6 +413,24 @@ fn router(mut zenoh: ZenohArgs) -> Result<()> {
             .await
             .map_err(|e| anyhow!("cannot close the session: {e}"))
     })
+}
+
+fn certs(dir: &std::path::Path, hosts: &[String], days: u32, ca_name: &str) -> Result<()> {
+    if days == 0 {
+        return Err(anyhow!("--days: must be at least 1"));
+    }
+    let made = tls::make_certificates(dir, ca_name, hosts, days)?;
+    if made.ca_created {
+        outln!(
+            "new CA in {}: keep {} off the hosts",
+            dir.display(),
+            tls::CA_KEY
+        )?;
+    }
+    for f in &made.files {
+        outln!("wrote {}", f.display())?;
+    }
+    Ok(())
 }
 
 fn sim(
@@ -404,9 +483,9 @@ fn sim(
 
     let s = &summary.summary;
     let i = &s.interventions;
-    println!("scenario   {} ({})", s.scenario, scenario_file.display());
-    println!("config     {}", source.describe());
-    println!(
+    outln!("scenario   {} ({})", s.scenario, scenario_file.display())?;
+    outln!("config     {}", source.describe())?;
+    outln!(
         "outcome    {} after {:.2} s simulated ({} ticks, {:.0}× real time)",
         s.outcome,
         s.time_s,
@@ -416,20 +495,20 @@ fn sim(
         } else {
             f64::INFINITY
         }
-    );
-    println!(
+    )?;
+    outln!(
         "collisions {} ({} ticks in contact)",
         s.collisions, s.collision_ticks
-    );
-    println!(
+    )?;
+    outln!(
         "interventions slow {} ({} ticks), stop {} ({} ticks)",
         i.slow, i.slow_ticks, i.stop, i.stop_ticks
-    );
-    println!(
+    )?;
+    outln!(
         "clearance  min {:.3} m, final {:.3} m; distance driven {:.2} m",
         s.min_clearance_m, s.final_clearance_m, s.distance_m
-    );
-    println!("recording  {}{rerun_target}", record.display());
+    )?;
+    outln!("recording  {}{rerun_target}", record.display())?;
     Ok(())
 }
 

@@ -180,3 +180,64 @@ fn a_bad_config_file_is_named() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    // `wheelchair sim … | head -0`: the reader is gone before the summary is printed
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out_path = dir.path().join("demo.jsonl");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelchair"))
+        .args(["sim", "--scenario", "config/scenarios/demo.toml", "--record"])
+        .arg(&out_path)
+        .current_dir(repo_root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("it ends");
+    let stderr = text(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
+}
+
+#[test]
+fn certs_makes_a_ca_and_host_certificates() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tls = dir.path().join("tls");
+    let out = wheelchair(&[
+        "certs",
+        "--dir",
+        tls.to_str().expect("utf-8 path"),
+        "router=localhost,127.0.0.1",
+        "chair-1",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for f in ["ca.pem", "ca-key.pem", "router.pem", "router-key.pem", "chair-1.pem", "chair-1-key.pem"] {
+        assert!(tls.join(f).is_file(), "{f} missing");
+    }
+    assert!(text(&out.stdout).contains("new CA"));
+    let again = wheelchair(&["certs", "--dir", tls.to_str().expect("utf-8 path"), "dashboard"]);
+    assert!(again.status.success(), "{}", text(&again.stderr));
+    assert!(!text(&again.stdout).contains("new CA"), "the CA was replaced");
+    let bad = wheelchair(&["certs", "--dir", tls.to_str().expect("utf-8 path"), "a/b"]);
+    assert!(!bad.status.success());
+    assert!(text(&bad.stderr).contains("host \"a/b\""), "{}", text(&bad.stderr));
+}
+
+#[test]
+fn plain_tcp_off_loopback_is_refused() {
+    let out = wheelchair(&[
+        "agent",
+        "--sim",
+        "config/scenarios/demo.toml",
+        "-l",
+        "tcp/0.0.0.0:7447",
+        "--duration-s",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("plain TCP") && stderr.contains("tls/0.0.0.0:7447"), "{stderr}");
+}
