@@ -73,7 +73,12 @@ impl ConfigSource {
             file: file.to_path_buf(),
             source,
         })?;
-        let mut table = parse_table(&text, file)?;
+        Self::from_text(&text, file)
+    }
+
+    /// A configuration given as text; `file` names it in errors.
+    pub fn from_text(text: &str, file: &Path) -> Result<Self, ConfigFileError> {
+        let mut table = parse_table(text, file)?;
         let mut agent_table = toml::Table::new();
         for section in AGENT_SECTIONS {
             if let Some(value) = table.remove(*section) {

@@ -244,6 +244,26 @@ pub struct HealthMsg {
     pub invalid_inputs: u64,
     pub watchdogs: WatchdogsMsg,
     pub uptime_s: f64,
+    /// the TLS certificates of the agent's Zenoh configuration (CA, its own), so that an
+    /// expiry is seen before it bites; empty without TLS
+    #[serde(default)]
+    pub certificates: Vec<CertificateMsg>,
+}
+
+/// One certificate's expiry in [`HealthMsg`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CertificateMsg {
+    /// the file it was read from
+    pub file: String,
+    /// its subject's common name
+    pub subject: String,
+    /// end of validity, Unix time, s
+    pub not_after_unix: i64,
+    /// days until then (negative once expired), one decimal
+    pub days_left: f64,
+    /// `ok` | `expiring` (under 30 days) | `expired`
+    pub status: String,
 }
 
 /// What `ctl/goals` does.

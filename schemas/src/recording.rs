@@ -141,6 +141,20 @@ pub enum EventKind {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         error: Option<String>,
     },
+    /// the agent restored its goal set from its goals file at start (`--goals-file`): it
+    /// replaced the configured goals; `refused` says which stored goals the map no longer allows
+    GoalsRestored {
+        file: String,
+        goals: usize,
+        refused: Vec<String>,
+    },
+    /// the goals file could not be used: it was renamed to `kept_as`, and the agent started
+    /// with the configured goals
+    GoalsFileUnusable {
+        file: String,
+        error: String,
+        kept_as: String,
+    },
     /// the chair came into contact with an obstacle (`map` or `pedestrian`)
     Collision { pose: [f64; 3], obstacle: String },
     /// a scripted fault began (`joystick_dropout` | `laser_dropout` | `laser_freeze`)

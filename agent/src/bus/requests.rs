@@ -7,6 +7,7 @@
 
 use wheelchair_core::controller::{Controller, ModeRequest};
 use wheelchair_core::geometry::Pose;
+use wheelchair_core::refusal;
 use wheelchair_core::supervisor::Mode;
 use wheelchair_schemas::EventKind;
 use wheelchair_schemas::bus::{
@@ -42,11 +43,19 @@ pub struct Applied {
 }
 
 /// Who sent a request: the body's `"by"` string (at most 64 characters), if any, with the body.
+/// A body longer than [`MAX_LOGGED_BODY`] bytes is logged as a short excerpt of its text.
 pub fn requester(body: &[u8]) -> Option<(String, serde_json::Value)> {
     let value: serde_json::Value = serde_json::from_slice(body).ok()?;
     let by: String = value.get("by")?.as_str()?.chars().take(64).collect();
+    if body.len() > MAX_LOGGED_BODY {
+        let text = String::from_utf8_lossy(&body[..MAX_LOGGED_BODY]);
+        return Some((by, serde_json::Value::String(refusal::shorten(&text))));
+    }
     Some((by, value))
 }
+
+/// The longest request body an event carries whole, bytes.
+pub const MAX_LOGGED_BODY: usize = 1024;
 
 /// Parses a JSON body; the error names the problem, and says so plainly for NaN and
 /// Infinity (which JSON cannot carry, but Python's `json.dumps` writes).
@@ -59,6 +68,8 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, String> {
             .any(|token| text.contains(token));
         if inner.is_syntax() && non_finite {
             format!("not a finite number: NaN and Infinity are not allowed ({inner})")
+        } else if (inner.is_syntax() || inner.is_eof()) && path != "." {
+            format!("`{path}`: malformed JSON: {inner}")
         } else if inner.is_syntax() || inner.is_eof() {
             format!("malformed JSON: {inner}")
         } else if path == "." {
@@ -96,15 +107,19 @@ fn pose_of(pose: [f64; 3]) -> Pose {
 
 /// Parses and applies one request.
 pub fn apply(controller: &mut Controller, kind: ControlKind, body: &[u8]) -> Applied {
-    let refused_early = |error: String| Applied {
-        event: Some(EventKind::RequestRejected {
-            request: kind.name().to_string(),
-            error: error.clone(),
-        }),
-        reply: ControlReply::refused(error),
+    // a refusal quotes at most a short excerpt of what it refuses
+    let refused_early = |error: String| {
+        let error = refusal::shorten(&error);
+        Applied {
+            event: Some(EventKind::RequestRejected {
+                request: kind.name().to_string(),
+                error: error.clone(),
+            }),
+            reply: ControlReply::refused(error),
+        }
     };
     let refused = |error: String| Applied {
-        reply: ControlReply::refused(error),
+        reply: ControlReply::refused(refusal::shorten(&error)),
         event: None,
     };
     match kind {
@@ -254,6 +269,33 @@ mod tests {
             assert_eq!(a.event.is_some(), early, "{error}");
             assert_eq!(telemetry::goals(&c), before);
         }
+    }
+
+    #[test]
+    fn refusals_quote_a_short_excerpt_of_hostile_values() {
+        let mut c = controller();
+        let huge_id = "g".repeat(100_000);
+        let cases = [
+            (
+                format!(r#"{{"op": "add", "id": "far", "pose": [1e308, 0, 0]}}"#),
+                "1.000e308",
+            ),
+            (format!(r#"{{"op": "remove", "id": "{huge_id}"}}"#), "no goal"),
+            (format!(r#"{{"op": "{huge_id}", "id": "x"}}"#), "unknown variant"),
+            (format!(r#"{{"op": "add", "id": "x", "pose": [{}, 0, 0]}}"#, "9".repeat(400)), "pose"),
+        ];
+        for (body, expected) in cases {
+            let a = apply(&mut c, ControlKind::Goals, body.as_bytes());
+            let e = a.reply.error.expect("refused");
+            assert!(e.contains(expected), "{e}");
+            assert!(e.chars().count() < 200, "{} characters: {e}", e.len());
+            assert!(wheelchair_core::refusal::is_short(&e), "{e}");
+        }
+        // the agent's own log of a huge body is an excerpt too
+        let body = format!(r#"{{"by": "ana", "op": "remove", "id": "{huge_id}"}}"#);
+        let (by, logged) = requester(body.as_bytes()).expect("a requester");
+        assert_eq!(by, "ana");
+        assert!(logged.to_string().len() < 2 * MAX_LOGGED_BODY, "{}", logged.to_string().len());
     }
 
     #[test]

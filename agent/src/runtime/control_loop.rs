@@ -14,10 +14,11 @@ use tokio::sync::{mpsc, watch};
 use tokio::time::MissedTickBehavior;
 use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
-use wheelchair_schemas::bus::{HealthMsg, WatchdogsMsg};
+use wheelchair_schemas::bus::{CertificateMsg, HealthMsg, WatchdogsMsg};
 use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
 use super::AgentStatus;
+use super::goals_store::{GoalsStore, SaveJob};
 use super::health::TickTiming;
 use super::recording::{Line, RecorderThread};
 use super::tick::AgentTick;
@@ -75,6 +76,12 @@ pub struct LoopParts {
     pub map: Arc<Vec<u8>>,
     /// the Rerun recording, when asked for
     pub recorder: Option<RecorderThread>,
+    /// where accepted goal changes are saved before their reply (`--goals-file`)
+    pub goals_store: Option<GoalsStore>,
+    /// events of the start (the goals restored, or a goals file set aside), on the first tick
+    pub start_events: Vec<EventKind>,
+    /// the TLS certificates of the Zenoh configuration, for `health`
+    pub certificates: Vec<crate::tls::Expiry>,
 }
 
 /// The bounded, never-waiting way out.
@@ -101,6 +108,21 @@ impl Outbox {
     }
 }
 
+/// The certificates' expiry as `health` reports it, now.
+fn certificates_msg(certificates: &[crate::tls::Expiry]) -> Vec<CertificateMsg> {
+    let now = crate::tls::now_unix();
+    certificates
+        .iter()
+        .map(|c| CertificateMsg {
+            file: c.file.clone(),
+            subject: c.subject.clone(),
+            not_after_unix: c.not_after_unix,
+            days_left: (c.days_left(now) * 10.0).round() / 10.0,
+            status: c.status(now).to_string(),
+        })
+        .collect()
+}
+
 /// The sensor's pose in the map frame for a chair at `pose` with the laser at `mount`.
 fn sensor_pose(pose: &Pose, mount: &Pose) -> Pose {
     let p = pose.point_in_world(nalgebra::Point2::new(mount.x, mount.y));
@@ -120,6 +142,9 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         duration,
         map,
         mut recorder,
+        goals_store,
+        mut start_events,
+        certificates,
     } = parts;
     let config = source.tick().controller.config().clone();
     let period = Duration::from_secs_f64(config.tick_s());
@@ -151,6 +176,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
             Source::Sim(sim) => sim.time_s(),
             Source::External(_) => epoch.elapsed().as_secs_f64(),
         };
+        events.extend(start_events.drain(..).map(|kind| EventRecord {
+            t: now_before,
+            kind,
+        }));
 
         // requests, between two ticks; the goals queryable's cache is updated before the
         // replies go, so a client that reads `goals` after its reply sees its change
@@ -179,10 +208,21 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         }
         if !replies.is_empty() {
             let controller = &source.tick().controller;
-            if published_goals_version != Some(controller.goals().version()) {
+            let goals_changed = published_goals_version != Some(controller.goals().version());
+            if goals_changed {
                 let bytes = serde_json::to_vec(&telemetry::goals(controller)).unwrap_or_default();
                 goals_cache.send_replace(Arc::new(bytes));
             }
+            // a change to the goals is answered once it is on disk (off this thread)
+            let replies = match (&goals_store, goals_changed) {
+                (Some(store), true) => store
+                    .send(SaveJob {
+                        goals: controller.goals().goals().to_vec(),
+                        replies,
+                    })
+                    .map_or_else(|job| job.replies, |()| Vec::new()),
+                _ => replies,
+            };
             for (to, reply) in replies {
                 let _ = to.send(reply);
             }
@@ -343,6 +383,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         }),
                     },
                     uptime_s: epoch.elapsed().as_secs_f64(),
+                    certificates: certificates_msg(&certificates),
                 };
                 outbox.send(Topic::Health, &msg);
             }

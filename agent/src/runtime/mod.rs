@@ -8,6 +8,7 @@
 //! connect them.
 
 pub mod control_loop;
+pub mod goals_store;
 pub mod health;
 pub mod inputs;
 pub mod planner;
@@ -104,6 +105,8 @@ pub struct AgentOptions {
     pub zenoh: zenoh::Config,
     /// where a Rerun recording of the run goes (none when empty)
     pub rerun: RerunSinks,
+    /// where the goal set is kept across restarts (`--goals-file`); `None`: in memory only
+    pub goals_file: Option<std::path::PathBuf>,
 }
 
 /// A running agent.
@@ -128,7 +131,23 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         duration,
         zenoh,
         rerun,
+        goals_file,
     } = options;
+    let certificates = crate::tls::expiries(&crate::tls::zenoh_certificate_files(&zenoh))?;
+    for w in crate::tls::warnings(&certificates, crate::tls::now_unix()) {
+        eprintln!("warning: {w}");
+    }
+    let mut start_events = Vec::new();
+    // the goals of the last run replace the configured ones
+    let mut restore = |controller: &mut Controller| {
+        if let Some(file) = &goals_file {
+            let restored = goals_store::restore(file, chair.as_str(), controller);
+            if let Some(event) = restored.event(file) {
+                eprintln!("{}", describe_restore(&restored, file));
+                start_events.push(event);
+            }
+        }
+    };
     let grid = match &source {
         SourceSpec::Sim(scenario) => scenario_grid(scenario)?,
         SourceSpec::External(grid) => grid.as_ref().clone(),
@@ -140,7 +159,8 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
     let recorder;
     let source = match source {
         SourceSpec::Sim(scenario) => {
-            let controller = scenario_controller(&scenario, &config, &grid)?;
+            let mut controller = scenario_controller(&scenario, &config, &grid)?;
+            restore(&mut controller);
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             let tick = AgentTick::new(controller, planner, input_board);
             let mut sim = Simulator::with_controller(*scenario, config, grid, tick)?;
@@ -150,7 +170,8 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
             Source::Sim(Box::new(sim))
         }
         SourceSpec::External(_) => {
-            let controller = Controller::new(config, &grid);
+            let mut controller = Controller::new(config, &grid);
+            restore(&mut controller);
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             let view = WorldView {
                 scenario: chair.as_str(),
@@ -193,6 +214,15 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         duration,
         map,
         recorder,
+        goals_store: match goals_file {
+            Some(file) => Some(goals_store::GoalsStore::spawn(
+                file,
+                chair.as_str().to_string(),
+            )?),
+            None => None,
+        },
+        start_events,
+        certificates,
     };
     std::thread::Builder::new()
         .name("control-tick".into())
@@ -218,6 +248,25 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         session,
         node,
     })
+}
+
+/// What restoring the goals did, in a line for the operator.
+fn describe_restore(restored: &goals_store::Restored, file: &std::path::Path) -> String {
+    match restored {
+        goals_store::Restored::Absent => String::new(),
+        goals_store::Restored::Goals { restored, refused } => {
+            let mut line = format!("goals: {restored} restored from {}", file.display());
+            for r in refused {
+                line.push_str(&format!("; not restored: {r}"));
+            }
+            line
+        }
+        goals_store::Restored::Unusable { error, kept_as } => format!(
+            "warning: goals file {} cannot be used ({error}): kept as {}; starting with the configured goals",
+            file.display(),
+            kept_as.display()
+        ),
+    }
 }
 
 /// The Rerun recording of the run, when `sinks` asks for one: the static world drawn, then

@@ -144,6 +144,7 @@ pub async fn sim_agent(scenario: &str, chair: &str, zenoh: Config) -> AgentHandl
         duration: None,
         zenoh,
         rerun: Default::default(),
+        goals_file: None,
     };
     within(
         10.0,

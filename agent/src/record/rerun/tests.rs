@@ -212,6 +212,7 @@ fn agent_rrd_read_back_by_the_rerun_cli_has_the_entities_and_timelines() {
             rrd: Some(rrd.clone()),
             connect_url: None,
         },
+        goals_file: None,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
