@@ -5,7 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use std::time::Duration;
+
 use serde::Deserialize;
+
+use crate::limits::LimitConfig;
 
 /// What a signed-in person may do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -50,9 +54,32 @@ pub struct RawConfig {
     /// the dashboard's own loopback address
     #[serde(default)]
     pub allowed_origins: Vec<String>,
-    /// mark the session cookie `Secure` (needs HTTPS in front of the dashboard)
+    /// mark the session cookie `Secure` even on plain HTTP (HTTPS in front of the dashboard);
+    /// always on when the dashboard serves HTTPS itself
     #[serde(default)]
     pub secure_cookies: bool,
+    /// serve HTTPS with this certificate chain (PEM); with `tls_private_key`
+    #[serde(default)]
+    pub tls_certificate: Option<PathBuf>,
+    /// the certificate's private key (PEM: PKCS#8, PKCS#1 or SEC1)
+    #[serde(default)]
+    pub tls_private_key: Option<PathBuf>,
+    /// serve plain HTTP on an address other than loopback (behind a TLS proxy on the same
+    /// host, or on a network nobody else can reach)
+    #[serde(default)]
+    pub allow_plain_http: bool,
+    /// `Strict-Transport-Security: max-age` on HTTPS, s
+    #[serde(default = "default_hsts")]
+    pub hsts_max_age_s: u64,
+    /// rotate the audit log before it grows past this, bytes
+    #[serde(default = "default_audit_max")]
+    pub audit_max_bytes: u64,
+    /// rotated audit logs kept (`audit_log.1` … `.N`)
+    #[serde(default = "default_audit_keep")]
+    pub audit_keep: u32,
+    /// failed sign-in limits
+    #[serde(default)]
+    pub sign_in: RawSignIn,
     /// sign out after this long without a request, s
     #[serde(default = "default_idle")]
     pub session_idle_s: u64,
@@ -64,8 +91,71 @@ pub struct RawConfig {
     pub request_timeout_s: f64,
 }
 
+/// `[sign_in]` as written (see `limits.rs`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawSignIn {
+    pub address_free_failures: u32,
+    pub address_max_delay_s: f64,
+    pub user_free_failures: u32,
+    pub user_max_delay_s: f64,
+    pub base_delay_s: f64,
+    pub forget_after_s: f64,
+}
+
+impl Default for RawSignIn {
+    fn default() -> Self {
+        let d = LimitConfig::default();
+        Self {
+            address_free_failures: d.address_free_failures,
+            address_max_delay_s: d.address_max_delay.as_secs_f64(),
+            user_free_failures: d.user_free_failures,
+            user_max_delay_s: d.user_max_delay.as_secs_f64(),
+            base_delay_s: d.base_delay.as_secs_f64(),
+            forget_after_s: d.forget_after.as_secs_f64(),
+        }
+    }
+}
+
+impl RawSignIn {
+    fn validate(&self) -> Result<LimitConfig, String> {
+        let seconds = |key: &str, v: f64, max: f64| -> Result<Duration, String> {
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(Duration::from_secs_f64(v))
+            } else {
+                Err(format!(
+                    "sign_in.{key}: must be > 0 and at most {max} s, got {}",
+                    wheelchair_core::refusal::number(v)
+                ))
+            }
+        };
+        let day = 86_400.0;
+        let c = LimitConfig {
+            address_free_failures: self.address_free_failures,
+            address_max_delay: seconds("address_max_delay_s", self.address_max_delay_s, day)?,
+            user_free_failures: self.user_free_failures,
+            user_max_delay: seconds("user_max_delay_s", self.user_max_delay_s, day)?,
+            base_delay: seconds("base_delay_s", self.base_delay_s, day)?,
+            forget_after: seconds("forget_after_s", self.forget_after_s, 30.0 * day)?,
+        };
+        if c.base_delay > c.address_max_delay || c.base_delay > c.user_max_delay {
+            return Err("sign_in.base_delay_s: must not exceed the max delays".into());
+        }
+        Ok(c)
+    }
+}
+
 fn default_idle() -> u64 {
-    8 * 3600
+    30 * 60
+}
+fn default_hsts() -> u64 {
+    365 * 86_400
+}
+fn default_audit_max() -> u64 {
+    10 << 20
+}
+fn default_audit_keep() -> u32 {
+    10
 }
 fn default_audit() -> PathBuf {
     PathBuf::from("out/dashboard-audit.jsonl")
@@ -89,8 +179,15 @@ pub struct Config {
     pub users: BTreeMap<String, User>,
     pub allowed_origins: Vec<String>,
     pub secure_cookies: bool,
+    /// certificate chain and key files, when the dashboard serves HTTPS
+    pub tls: Option<(PathBuf, PathBuf)>,
+    pub allow_plain_http: bool,
+    pub hsts_max_age_s: u64,
     pub session_idle_s: u64,
     pub audit_log: PathBuf,
+    pub audit_max_bytes: u64,
+    pub audit_keep: u32,
+    pub sign_in: LimitConfig,
     pub request_timeout_s: f64,
 }
 
@@ -103,10 +200,17 @@ impl Config {
     }
 
     pub fn parse(text: &str) -> Result<Self, String> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
-        let raw: RawConfig = serde_path_to_error::deserialize(table)
-            .map_err(|e| format!("`{}`: {}", e.path(), e.inner().to_string().trim_end()))?;
-        Self::from_raw(raw)
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| wheelchair_core::refusal::shorten(&e.to_string()))?;
+        let raw: RawConfig = serde_path_to_error::deserialize(table).map_err(|e| {
+            wheelchair_core::refusal::shorten(&format!(
+                "`{}`: {}",
+                e.path(),
+                e.inner().to_string().trim_end()
+            ))
+        })?;
+        Self::from_raw(raw).map_err(|e| wheelchair_core::refusal::shorten(&e))
     }
 
     pub fn from_raw(raw: RawConfig) -> Result<Self, String> {
@@ -140,9 +244,19 @@ impl Config {
                 ));
             }
         }
-        if raw.session_idle_s == 0 {
-            return Err("session_idle_s: must be > 0".into());
+        if raw.session_idle_s == 0 || raw.session_idle_s > 7 * 86_400 {
+            return Err("session_idle_s: must be > 0 and at most 604800 (a week)".into());
         }
+        let tls = match (raw.tls_certificate, raw.tls_private_key) {
+            (Some(c), Some(k)) => Some((c, k)),
+            (None, None) => None,
+            (Some(_), None) => return Err("tls_private_key: needed with tls_certificate".into()),
+            (None, Some(_)) => return Err("tls_certificate: needed with tls_private_key".into()),
+        };
+        if raw.audit_max_bytes < 4096 {
+            return Err("audit_max_bytes: must be at least 4096".into());
+        }
+        let sign_in = raw.sign_in.validate()?;
         if !(raw.request_timeout_s.is_finite() && raw.request_timeout_s > 0.0) {
             return Err("request_timeout_s: must be > 0".into());
         }
@@ -150,8 +264,14 @@ impl Config {
             users,
             allowed_origins: raw.allowed_origins,
             secure_cookies: raw.secure_cookies,
+            tls,
+            allow_plain_http: raw.allow_plain_http,
+            hsts_max_age_s: raw.hsts_max_age_s,
             session_idle_s: raw.session_idle_s,
             audit_log: raw.audit_log,
+            audit_max_bytes: raw.audit_max_bytes,
+            audit_keep: raw.audit_keep,
+            sign_in,
             request_timeout_s: raw.request_timeout_s,
         })
     }

@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 use wheelchair_agent::bus::args::ZenohArgs;
 use wheelchair_dashboard::bus::Bus;
 use wheelchair_dashboard::config::{Config, hash_password};
-use wheelchair_dashboard::web;
+use wheelchair_dashboard::{tls, web};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -67,7 +67,29 @@ fn main() -> Result<()> {
         .enable_all()
         .thread_name("dashboard")
         .build()?;
+    // HTTPS, or plain HTTP on loopback only (unless the configuration allows it)
+    let tls = match &config.tls {
+        Some((cert, key)) => Some(tls::server_config(cert, key)?),
+        None if cli.bind.ip().is_loopback() || config.allow_plain_http => None,
+        None => {
+            return Err(anyhow!(
+                "--bind {}: plain HTTP on an address other than loopback would carry passwords \
+                 and session cookies in the clear; set tls_certificate and tls_private_key in {} \
+                 (or allow_plain_http = true behind a TLS proxy on this host)",
+                cli.bind,
+                cli.config.display()
+            ));
+        }
+    };
+    let mut certificate_files = wheelchair_agent::tls::zenoh_certificate_files(&zenoh);
+    if let Some((cert, _)) = &config.tls
+        && !certificate_files.contains(cert)
+    {
+        certificate_files.push(cert.clone());
+    }
+    let certificates = wheelchair_agent::tls::expiries(&certificate_files)?;
     runtime.block_on(async move {
+        tokio::spawn(warn_of_expiry(certificates));
         let session = wheelchair_agent::bus::args::open(zenoh).await?;
         let timeout = Duration::from_secs_f64(config.request_timeout_s);
         let bus = Bus::start(session, timeout).await?;
@@ -75,13 +97,44 @@ fn main() -> Result<()> {
             .await
             .map_err(|e| anyhow!("--bind {}: {e}", cli.bind))?;
         let addr = listener.local_addr()?;
-        let state = web::AppState::new(config, bus, web::own_origins(addr))?;
-        println!("dashboard listening on http://{addr}");
-        axum::serve(listener, web::router(state))
-            .with_graceful_shutdown(async {
-                let _ = tokio::signal::ctrl_c().await;
-            })
-            .await
-            .map_err(|e| anyhow!("server: {e}"))
+        let scheme = if tls.is_some() { "https" } else { "http" };
+        let state = web::AppState::new(config, bus, web::own_origins_of(scheme, addr))?;
+        let app = web::router(state);
+        let shutdown = async {
+            let _ = tokio::signal::ctrl_c().await;
+        };
+        println!("dashboard listening on {scheme}://{addr}");
+        match tls {
+            Some(tls) => {
+                let listener = tls::TlsListener::new(listener, tls)?;
+                axum::serve(
+                    listener,
+                    app.into_make_service_with_connect_info::<tls::ClientAddr>(),
+                )
+                .with_graceful_shutdown(shutdown)
+                .await
+            }
+            None => {
+                axum::serve(
+                    listener,
+                    app.into_make_service_with_connect_info::<tls::ClientAddr>(),
+                )
+                .with_graceful_shutdown(shutdown)
+                .await
+            }
+        }
+        .map_err(|e| anyhow!("server: {e}"))
     })
+}
+
+/// Warns on stderr, at start and then daily, of every certificate within 30 days of expiry.
+async fn warn_of_expiry(certificates: Vec<wheelchair_agent::tls::Expiry>) {
+    let mut daily = tokio::time::interval(Duration::from_secs(86_400));
+    loop {
+        daily.tick().await;
+        let now = wheelchair_agent::tls::now_unix();
+        for w in wheelchair_agent::tls::warnings(&certificates, now) {
+            eprintln!("warning: {w}");
+        }
+    }
 }

@@ -5,14 +5,20 @@
 //! `X-CSRF-Token` header must equal the session's token; the role must be `clinician`. The
 //! WebSocket upgrade checks the origin and the session. Each refusal is a JSON
 //! `{"ok": false, "error": "..."}` that names the problem, and changes nothing.
+//!
+//! Sign-in is limited per client address and per user ([`crate::limits`]); a session ends when
+//! its user signs out or after `session_idle_s` idle ([`crate::sessions`]), and its WebSockets
+//! are closed at once. Over HTTPS every reply carries `Strict-Transport-Security` and the
+//! session cookie is `Secure`. Each audit line is on disk before the reply goes.
 
-use std::sync::Arc;
-use std::time::Duration;
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, State};
+use axum::extract::{ConnectInfo, FromRequestParts, Path, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -23,9 +29,12 @@ use tower_sessions::{Expiry, MemoryStore, Session, SessionManagerLayer};
 use wheelchair_schemas::bus::{GoalRequest, ModeRequestMsg, StopRequest};
 use wheelchair_schemas::keys::{ChairId, suffix};
 
-use crate::audit::{AuditLog, AuditRecord, now_rfc3339};
+use crate::audit::{AuditLog, AuditOptions, AuditRecord, now_rfc3339};
 use crate::bus::Bus;
 use crate::config::{Config, Role, verify_password};
+use crate::limits::{SignInLimits, Subject};
+use crate::sessions::{CLOSE_SIGNED_OUT, Sessions};
+use crate::tls::ClientAddr;
 
 const INDEX_HTML: &str = include_str!("../web/index.html");
 const APP_JS: &str = include_str!("../web/app.js");
@@ -44,14 +53,20 @@ pub struct Identity {
     pub user: String,
     pub role: Role,
     pub csrf: String,
+    /// this sign-in's id in [`Sessions`]
+    pub sid: String,
 }
 
 #[derive(Debug)]
 struct Inner {
     config: Config,
     bus: Bus,
-    audit: AuditLog,
+    audit: Arc<AuditLog>,
     origins: Vec<String>,
+    /// served over HTTPS (HSTS, `Secure` cookies)
+    https: bool,
+    sessions: Sessions,
+    limits: Mutex<SignInLimits>,
     /// verified against when the user name is unknown, so both failures take as long
     dummy_hash: String,
 }
@@ -63,29 +78,107 @@ pub struct AppState(Arc<Inner>);
 impl AppState {
     /// `own_origins` are the dashboard's own addresses (e.g. `http://127.0.0.1:8080`),
     /// allowed beside `config.allowed_origins`.
+    /// Over HTTPS when `config` has a certificate. Inside a tokio runtime, also starts the task
+    /// that ends idle sessions.
     pub fn new(config: Config, bus: Bus, own_origins: Vec<String>) -> anyhow::Result<Self> {
-        let audit = AuditLog::open(&config.audit_log)?;
+        let audit = Arc::new(AuditLog::open(AuditOptions {
+            path: config.audit_log.clone(),
+            max_bytes: config.audit_max_bytes,
+            keep: config.audit_keep,
+        })?);
         let mut origins = config.allowed_origins.clone();
         origins.extend(own_origins);
         let dummy_hash = crate::config::hash_password(&crate::config::random_token(16))?;
-        Ok(Self(Arc::new(Inner {
+        let state = Self(Arc::new(Inner {
+            https: config.tls.is_some(),
+            sessions: Sessions::new(Duration::from_secs(config.session_idle_s)),
+            limits: Mutex::new(SignInLimits::new(config.sign_in)),
             config,
             bus,
             audit,
             origins,
             dummy_hash,
-        })))
+        }));
+        if tokio::runtime::Handle::try_current().is_ok() {
+            tokio::spawn(expire_sessions(Arc::downgrade(&state.0)));
+        }
+        Ok(state)
+    }
+
+    /// The live sessions.
+    pub fn sessions(&self) -> &Sessions {
+        &self.0.sessions
+    }
+
+    /// Appends `record` to the audit log and waits until it is on disk.
+    async fn audit(&self, record: AuditRecord) {
+        let log = Arc::clone(&self.0.audit);
+        // the error is on stderr already; the request has happened, its reply still goes
+        let _ = tokio::task::spawn_blocking(move || log.record(&record)).await;
     }
 }
 
-/// The origins a dashboard bound to `addr` serves itself from.
+/// Ends idle sessions once a second (closing their WebSockets), with an audit line each.
+async fn expire_sessions(state: std::sync::Weak<Inner>) {
+    let mut every = tokio::time::interval(Duration::from_secs(1));
+    loop {
+        every.tick().await;
+        let Some(inner) = state.upgrade() else { return };
+        let state = AppState(inner);
+        for (sid, e) in state.0.sessions.idle(Instant::now()) {
+            state.audit(expiry_record(&e)).await;
+            state.0.sessions.end_expired(&sid);
+        }
+    }
+}
+
+fn expiry_record(e: &crate::sessions::Expired) -> AuditRecord {
+    AuditRecord {
+        time: now_rfc3339(),
+        user: e.user.clone(),
+        role: e.role.into(),
+        chair: None,
+        action: "expired".into(),
+        request: serde_json::Value::Null,
+        outcome: "expired".into(),
+        error: None,
+        address: None,
+    }
+}
+
+/// The origins a dashboard bound to `addr` serves itself from over plain HTTP.
 pub fn own_origins(addr: std::net::SocketAddr) -> Vec<String> {
+    own_origins_of("http", addr)
+}
+
+/// The origins a dashboard bound to `addr` serves itself from, with `scheme` (`http` or
+/// `https`): the address as bound, and `localhost` when it is loopback.
+pub fn own_origins_of(scheme: &str, addr: std::net::SocketAddr) -> Vec<String> {
     let port = addr.port();
-    let mut v = vec![format!("http://{addr}")];
+    let mut v = vec![format!("{scheme}://{addr}")];
     if addr.ip().is_loopback() {
-        v.push(format!("http://localhost:{port}"));
+        v.push(format!("{scheme}://localhost:{port}"));
     }
     v
+}
+
+/// The client's address (unspecified when the app runs without a listener, as in tests).
+#[derive(Debug, Clone, Copy)]
+struct Client(IpAddr);
+
+impl<S: Send + Sync> FromRequestParts<S> for Client {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _state: &S,
+    ) -> Result<Self, Self::Rejection> {
+        let ip = parts
+            .extensions
+            .get::<ConnectInfo<ClientAddr>>()
+            .map_or(IpAddr::V4(Ipv4Addr::UNSPECIFIED), |c| c.0.0.ip());
+        Ok(Client(ip))
+    }
 }
 
 /// A refusal: status and a message naming the problem.
@@ -115,7 +208,7 @@ pub fn router(state: AppState) -> Router {
     let config = &state.0.config;
     let sessions = SessionManagerLayer::new(MemoryStore::default())
         .with_name(SESSION_COOKIE)
-        .with_secure(config.secure_cookies)
+        .with_secure(config.secure_cookies || state.0.https)
         .with_http_only(true)
         .with_same_site(SameSite::Strict)
         .with_expiry(Expiry::OnInactivity(time::Duration::seconds(
@@ -134,12 +227,23 @@ pub fn router(state: AppState) -> Router {
         .route("/api/chairs/{chair}/stop", post(ctl_stop))
         .route("/api/ws", get(websocket))
         .layer(sessions)
-        .layer(axum::middleware::map_response(security_headers))
+        .layer(axum::middleware::map_response_with_state(
+            state.clone(),
+            security_headers,
+        ))
         .with_state(state)
 }
 
-async fn security_headers(mut response: Response) -> Response {
+async fn security_headers(State(state): State<AppState>, mut response: Response) -> Response {
     let h = response.headers_mut();
+    if state.0.https
+        && let Ok(v) = HeaderValue::from_str(&format!(
+            "max-age={}; includeSubDomains",
+            state.0.config.hsts_max_age_s
+        ))
+    {
+        h.insert(header::STRICT_TRANSPORT_SECURITY, v);
+    }
     h.insert(
         header::CONTENT_SECURITY_POLICY,
         HeaderValue::from_static(
@@ -195,8 +299,26 @@ fn check_origin(state: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
     }
 }
 
-async fn identity(session: &Session) -> Result<Option<Identity>, ApiError> {
-    session.get(KEY_USER).await.map_err(session_err)
+/// Who is signed in on `session`, if its sign-in is still live (this is activity: it keeps the
+/// session from expiring). A session that ended is cleared.
+async fn identity(state: &AppState, session: &Session) -> Result<Option<Identity>, ApiError> {
+    let Some(who) = session
+        .get::<Identity>(KEY_USER)
+        .await
+        .map_err(session_err)?
+    else {
+        return Ok(None);
+    };
+    let (live, expired) = state.0.sessions.touch(&who.sid, Instant::now());
+    if let Some(e) = expired {
+        state.audit(expiry_record(&e)).await;
+    }
+    if live {
+        Ok(Some(who))
+    } else {
+        session.flush().await.map_err(session_err)?;
+        Ok(None)
+    }
 }
 
 /// Equal-time comparison of two tokens.
@@ -215,7 +337,7 @@ async fn signed_in_change(
     headers: &HeaderMap,
 ) -> Result<Identity, ApiError> {
     check_origin(state, headers)?;
-    let who = identity(session)
+    let who = identity(state, session)
         .await?
         .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
     let token = headers
@@ -284,6 +406,7 @@ fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError
 
 async fn login(
     State(state): State<AppState>,
+    Client(address): Client,
     session: Session,
     headers: HeaderMap,
     body: Bytes,
@@ -291,6 +414,44 @@ async fn login(
     check_origin(&state, &headers)?;
     let body: LoginBody = parse_body(&body)?;
     let user = state.0.config.users.get(&body.user).cloned();
+    let record = |action: &str, outcome: &str, role: &str, error: Option<String>| AuditRecord {
+        time: now_rfc3339(),
+        user: body.user.chars().take(64).collect(),
+        role: role.into(),
+        chair: None,
+        action: action.into(),
+        request: serde_json::Value::Null,
+        outcome: outcome.into(),
+        error,
+        address: Some(address.to_string()),
+    };
+    // the limits first: a refused attempt checks no password
+    let begun = {
+        let mut limits = match state.0.limits.lock() {
+            Ok(l) => l,
+            Err(poisoned) => poisoned.into_inner(),
+        };
+        limits.begin(address, &body.user, user.is_some(), Instant::now())
+    };
+    let lockouts = match begun {
+        Ok(lockouts) => lockouts,
+        Err(wait) => {
+            let secs = wait.retry_after.as_secs_f64().ceil().max(1.0) as u64;
+            let who = match wait.by {
+                Subject::Address => "from this address",
+                Subject::User => "for this user",
+            };
+            let mut response = err(
+                StatusCode::TOO_MANY_REQUESTS,
+                format!("too many failed sign-ins {who}: try again in {secs} s"),
+            )
+            .into_response();
+            if let Ok(v) = HeaderValue::from_str(&secs.to_string()) {
+                response.headers_mut().insert(header::RETRY_AFTER, v);
+            }
+            return Ok(response);
+        }
+    };
     let hash = user
         .as_ref()
         .map_or(state.0.dummy_hash.clone(), |u| u.password_hash.clone());
@@ -298,32 +459,43 @@ async fn login(
     let matches = tokio::task::spawn_blocking(move || verify_password(&password, &hash))
         .await
         .unwrap_or(false);
-    let record = |outcome: &str, role: &str| AuditRecord {
-        time: now_rfc3339(),
-        user: body.user.clone(),
-        role: role.into(),
-        chair: None,
-        action: "login".into(),
-        request: serde_json::Value::Null,
-        outcome: outcome.into(),
-        error: None,
-    };
     let Some(user) = user.filter(|_| matches) else {
-        state.0.audit.record(&record("refused", ""));
+        state.audit(record("login", "refused", "", None)).await;
+        for l in lockouts {
+            let by = match l.by {
+                Subject::Address => format!("address {address}"),
+                Subject::User => "user (every address)".to_string(),
+            };
+            let msg = format!(
+                "too many failed sign-ins: {by} must wait {} s between attempts",
+                l.duration.as_secs()
+            );
+            state
+                .audit(record("lockout", "locked", "", Some(msg)))
+                .await;
+        }
         return Err(err(StatusCode::UNAUTHORIZED, "wrong user name or password"));
     };
+    match state.0.limits.lock() {
+        Ok(mut l) => l.succeeded(address, &user.name),
+        Err(poisoned) => poisoned.into_inner().succeeded(address, &user.name),
+    }
     // a new session id at sign-in (no session fixation)
     session.cycle_id().await.map_err(session_err)?;
     let who = Identity {
         user: user.name.clone(),
         role: user.role,
         csrf: crate::config::random_token(32),
+        sid: crate::config::random_token(24),
     };
     session.insert(KEY_USER, &who).await.map_err(session_err)?;
     state
         .0
-        .audit
-        .record(&record("accepted", user.role.as_str()));
+        .sessions
+        .begin(&who.sid, &who.user, who.role.as_str(), Instant::now());
+    state
+        .audit(record("login", "accepted", user.role.as_str(), None))
+        .await;
     Ok(me_reply(&who).into_response())
 }
 
@@ -333,29 +505,34 @@ async fn logout(
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     let who = signed_in_change(&state, &session, &headers).await?;
+    // ends the sign-in everywhere it is used: its WebSockets close now
+    state.0.sessions.sign_out(&who.sid);
     session.flush().await.map_err(session_err)?;
-    state.0.audit.record(&AuditRecord {
-        time: now_rfc3339(),
-        user: who.user,
-        role: who.role.as_str().into(),
-        chair: None,
-        action: "logout".into(),
-        request: serde_json::Value::Null,
-        outcome: "accepted".into(),
-        error: None,
-    });
+    state
+        .audit(AuditRecord {
+            time: now_rfc3339(),
+            user: who.user,
+            role: who.role.as_str().into(),
+            chair: None,
+            action: "logout".into(),
+            request: serde_json::Value::Null,
+            outcome: "accepted".into(),
+            error: None,
+            address: None,
+        })
+        .await;
     Ok(axum::Json(serde_json::json!({"ok": true})).into_response())
 }
 
-async fn me(session: Session) -> Result<Response, ApiError> {
-    match identity(&session).await? {
+async fn me(State(state): State<AppState>, session: Session) -> Result<Response, ApiError> {
+    match identity(&state, &session).await? {
         Some(who) => Ok(me_reply(&who).into_response()),
         None => Err(err(StatusCode::UNAUTHORIZED, "not signed in")),
     }
 }
 
 async fn chairs(State(state): State<AppState>, session: Session) -> Result<Response, ApiError> {
-    identity(&session)
+    identity(&state, &session)
         .await?
         .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
     Ok(axum::Json(serde_json::json!({"ok": true, "chairs": state.0.bus.chairs()})).into_response())
@@ -372,7 +549,7 @@ async fn control(
 ) -> Result<Response, ApiError> {
     let who = signed_in_change(&state, &session, &headers).await?;
     let audit = |outcome: &str, request: serde_json::Value, error: Option<String>| {
-        state.0.audit.record(&AuditRecord {
+        state.audit(AuditRecord {
             time: now_rfc3339(),
             user: who.user.clone(),
             role: who.role.as_str().into(),
@@ -381,14 +558,15 @@ async fn control(
             request,
             outcome: outcome.into(),
             error,
-        });
+            address: None,
+        })
     };
     if !who.role.may_control() {
         let msg = format!(
             "{} is signed in as a viewer: only a clinician may do this",
             who.user
         );
-        audit("forbidden", request.unwrap_or_default(), Some(msg.clone()));
+        audit("forbidden", request.unwrap_or_default(), Some(msg.clone())).await;
         return Err(err(StatusCode::FORBIDDEN, msg));
     }
     let mut request = request?;
@@ -407,16 +585,16 @@ async fn control(
     match state.0.bus.request(&id, ctl, bytes).await {
         Ok(reply) => {
             let status = if reply.ok {
-                audit("accepted", request, None);
+                audit("accepted", request, None).await;
                 StatusCode::OK
             } else {
-                audit("refused", request, reply.error.clone());
+                audit("refused", request, reply.error.clone()).await;
                 StatusCode::UNPROCESSABLE_ENTITY
             };
             Ok((status, axum::Json(reply)).into_response())
         }
         Err(e) => {
-            audit("failed", request, Some(e.clone()));
+            audit("failed", request, Some(e.clone())).await;
             Err(err(StatusCode::GATEWAY_TIMEOUT, e))
         }
     }
@@ -473,10 +651,15 @@ async fn websocket(
     ws: WebSocketUpgrade,
 ) -> Result<Response, ApiError> {
     check_origin(&state, &headers)?;
-    let who = identity(&session)
+    let who = identity(&state, &session)
         .await?
         .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
-    Ok(ws.on_upgrade(move |socket| client(socket, state, who)))
+    let ended = state
+        .0
+        .sessions
+        .watch(&who.sid)
+        .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
+    Ok(ws.on_upgrade(move |socket| client(socket, state, who, ended)))
 }
 
 #[derive(Debug, Deserialize)]
@@ -489,7 +672,12 @@ const OTHER_STATE_PERIOD: Duration = Duration::from_millis(250);
 
 /// One browser: the chair list twice a second, everything of the watched chair, the state of
 /// the others (throttled).
-async fn client(mut socket: WebSocket, state: AppState, who: Identity) {
+async fn client(
+    mut socket: WebSocket,
+    state: AppState,
+    who: Identity,
+    mut ended: tokio::sync::watch::Receiver<Option<crate::sessions::Ended>>,
+) {
     let mut frames = state.0.bus.subscribe();
     let hello = serde_json::json!({"type": "hello", "user": who.user, "role": who.role});
     if socket
@@ -505,6 +693,16 @@ async fn client(mut socket: WebSocket, state: AppState, who: Identity) {
     let mut list = tokio::time::interval(Duration::from_millis(500));
     loop {
         tokio::select! {
+            // the session ended (signed out, expired): close with the reason, now
+            _ = ended.changed() => {
+                let reason = (*ended.borrow()).map_or("signed out", |e| e.reason());
+                let close = axum::extract::ws::CloseFrame {
+                    code: CLOSE_SIGNED_OUT,
+                    reason: reason.into(),
+                };
+                let _ = socket.send(Message::Close(Some(close))).await;
+                return;
+            }
             frame = frames.recv() => {
                 let frame = match frame {
                     Ok(f) => f,
@@ -535,6 +733,10 @@ async fn client(mut socket: WebSocket, state: AppState, who: Identity) {
                     Some(Ok(Message::Close(_))) | None | Some(Err(_)) => return,
                     Some(Ok(_)) => continue,
                 };
+                // the page's messages are the user's activity
+                if !state.0.sessions.touch(&who.sid, Instant::now()).0 {
+                    continue;
+                }
                 let Ok(msg) = serde_json::from_str::<ClientMsg>(&text) else { continue };
                 if let Some(chair) = msg.watch {
                     for f in state.0.bus.snapshot(&chair) {

@@ -512,6 +512,7 @@ async fn sim_agent(chair: &str, zenoh: zenoh::Config) -> wheelchair_agent::runti
         duration: None,
         zenoh,
         rerun: Default::default(),
+        goals_file: None,
     };
     within(
         20.0,
@@ -684,4 +685,259 @@ async fn requests_reach_the_agent_its_reply_comes_back_and_everything_is_audited
     within(10.0, "the agent to stop", agent.finished())
         .await
         .expect("stops");
+}
+
+/// A sign-in from `addr` (as the listener would report it).
+async fn sign_in_from(app: &Router, addr: &str, user: &str, password: &str) -> Reply {
+    use axum::extract::ConnectInfo;
+    use wheelchair_dashboard::tls::ClientAddr;
+    let body = format!(r#"{{"user": "{user}", "password": "{password}"}}"#);
+    let mut req = Request::builder()
+        .method("POST")
+        .uri("/api/login")
+        .header(header::ORIGIN, ORIGIN)
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Body::from(body))
+        .expect("request");
+    let socket: std::net::SocketAddr = format!("{addr}:40000").parse().expect("address");
+    req.extensions_mut().insert(ConnectInfo(ClientAddr(socket)));
+    let res = within(10.0, "a sign-in reply", app.clone().oneshot(req))
+        .await
+        .expect("infallible");
+    let status = res.status();
+    let retry = res
+        .headers()
+        .get(header::RETRY_AFTER)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string);
+    let bytes = axum::body::to_bytes(res.into_body(), 1 << 20)
+        .await
+        .expect("body");
+    Reply {
+        status,
+        cookie: None,
+        set_cookie: retry,
+        body: serde_json::from_slice(&bytes).unwrap_or_default(),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn failed_sign_ins_back_off_per_address_and_per_user_and_lockouts_are_audited() {
+    let limits = "[sign_in]\naddress_free_failures = 2\naddress_max_delay_s = 600.0\nuser_free_failures = 4\nuser_max_delay_s = 30.0\nbase_delay_s = 30.0";
+    let app = app(limits, zenoh_config(None, None)).await;
+    // one address: 2 free failures, then it waits (the right password is not even checked)
+    for _ in 0..2 {
+        let r = sign_in_from(&app.router, "10.0.0.1", "clara", "wrong").await;
+        assert_eq!(r.status, StatusCode::UNAUTHORIZED);
+    }
+    let r = sign_in_from(&app.router, "10.0.0.1", "clara", "clara-pw").await;
+    assert_eq!(r.status, StatusCode::TOO_MANY_REQUESTS, "{}", r.body);
+    assert_eq!(r.set_cookie.as_deref(), Some("30"), "Retry-After");
+    assert!(error_of(&r).contains("from this address"), "{}", r.body);
+    // another user from another address is not slowed
+    let r = sign_in_from(&app.router, "10.0.0.2", "victor", "victor-pw").await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    // guesses at clara from new addresses: 4 failures in all, then every address waits for
+    // this user, at most user_max_delay_s (the clinician from their own address too)
+    for a in ["10.0.0.3", "10.0.0.4"] {
+        let r = sign_in_from(&app.router, a, "clara", "wrong").await;
+        assert_eq!(r.status, StatusCode::UNAUTHORIZED);
+    }
+    let r = sign_in_from(&app.router, "10.0.0.9", "clara", "clara-pw").await;
+    assert_eq!(r.status, StatusCode::TOO_MANY_REQUESTS, "{}", r.body);
+    assert!(error_of(&r).contains("for this user"), "{}", r.body);
+    let wait: u64 = r.set_cookie.as_deref().expect("Retry-After").parse().expect("s");
+    assert!((1..=30).contains(&wait), "{wait}");
+    let audit = audit_lines(&app.audit);
+    let lockouts: Vec<_> = audit
+        .iter()
+        .filter(|a| a.action == "lockout")
+        .map(|a| (a.user.as_str(), a.address.as_deref().unwrap_or(""), a.error.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(lockouts.len(), 1, "{lockouts:?}");
+    assert_eq!(lockouts[0].0, "clara");
+    assert_eq!(lockouts[0].1, "10.0.0.4");
+    assert!(lockouts[0].2.contains("user (every address)"), "{lockouts:?}");
+    // the refused attempts while waiting are not sign-in attempts in the log
+    let clara: Vec<_> = audit
+        .iter()
+        .filter(|a| a.action == "login" && a.user == "clara")
+        .map(|a| (a.outcome.as_str(), a.address.as_deref().unwrap_or("")))
+        .collect();
+    assert_eq!(
+        clara,
+        [("refused", "10.0.0.1"), ("refused", "10.0.0.1"), ("refused", "10.0.0.3"), ("refused", "10.0.0.4")]
+    );
+}
+
+/// Serves `router` on loopback; the WebSocket of a signed-in `cookie`.
+async fn live_socket(
+    router: &Router,
+    cookie: &str,
+) -> (
+    tokio::task::JoinHandle<()>,
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>,
+) {
+    use futures_util::StreamExt;
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let listener = within(5.0, "bind", tokio::net::TcpListener::bind("127.0.0.1:0"))
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    let router = router.clone();
+    let server = tokio::spawn(async move {
+        let _ = axum::serve(listener, router).await;
+    });
+    let mut req = format!("ws://{addr}/api/ws")
+        .into_client_request()
+        .expect("request");
+    req.headers_mut()
+        .insert("origin", ORIGIN.parse().expect("header"));
+    req.headers_mut()
+        .insert("cookie", cookie.parse().expect("header"));
+    let (mut ws, _) = within(10.0, "the upgrade", tokio_tungstenite::connect_async(req))
+        .await
+        .expect("connects");
+    let hello = within(10.0, "hello", ws.next()).await.expect("a frame").expect("ok");
+    assert!(hello.to_text().expect("text").contains("hello"));
+    (server, ws)
+}
+
+/// Reads frames until the close frame; returns its code and reason.
+async fn close_of(
+    ws: &mut tokio_tungstenite::WebSocketStream<
+        tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
+    >,
+    secs: f64,
+) -> (u16, String) {
+    use futures_util::StreamExt;
+    use tokio_tungstenite::tungstenite::Message;
+    let deadline = Instant::now() + Duration::from_secs_f64(secs);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match within(left.as_secs_f64().max(0.01), "the close frame", ws.next()).await {
+            Some(Ok(Message::Close(Some(frame)))) => {
+                return (u16::from(frame.code), frame.reason.to_string());
+            }
+            Some(Ok(_)) => continue,
+            other => panic!("the socket ended without a close frame: {other:?}"),
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn signing_out_closes_that_sessions_websockets_at_once() {
+    let app = app("", zenoh_config(None, None)).await;
+    let (cookie, csrf) = sign_in(&app.router, "clara", "clara-pw").await;
+    let (other_cookie, _) = sign_in(&app.router, "victor", "victor-pw").await;
+    let (server, mut ws) = live_socket(&app.router, &cookie).await;
+    let (_server2, mut other) = live_socket(&app.router, &other_cookie).await;
+    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), Some(&csrf), "").await;
+    assert_eq!(out.status, StatusCode::OK);
+    let (code, reason) = close_of(&mut ws, 2.0).await;
+    assert_eq!(code, wheelchair_dashboard::sessions::CLOSE_SIGNED_OUT);
+    assert_eq!(reason, "signed out");
+    // the other session's socket stays open
+    use futures_util::StreamExt;
+    let next = within(5.0, "the other socket's next frame", other.next()).await;
+    assert!(matches!(next, Some(Ok(ref m)) if m.is_text()), "{next:?}");
+    server.abort();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idle_session_expires_its_websockets_close_and_an_audit_line_says_so() {
+    let app = app("session_idle_s = 1", zenoh_config(None, None)).await;
+    let (cookie, _) = sign_in(&app.router, "victor", "victor-pw").await;
+    let started = Instant::now();
+    let (server, mut ws) = live_socket(&app.router, &cookie).await;
+    // nothing from the page: the telemetry it receives is not activity
+    let (code, reason) = close_of(&mut ws, 5.0).await;
+    assert_eq!(code, wheelchair_dashboard::sessions::CLOSE_SIGNED_OUT);
+    assert!(reason.contains("expired"), "{reason}");
+    assert!(started.elapsed() >= Duration::from_secs(1));
+    let me = call(&app.router, "GET", "/api/me", None, Some(&cookie), None, "").await;
+    assert_eq!(me.status, StatusCode::UNAUTHORIZED);
+    let audit = audit_lines(&app.audit);
+    assert!(
+        audit.iter().any(|a| a.action == "expired" && a.user == "victor"),
+        "{audit:?}"
+    );
+    server.abort();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn over_https_replies_carry_hsts_and_the_cookie_is_secure() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    wheelchair_agent::tls::make_certificates(
+        dir.path(),
+        "Test CA",
+        &["dashboard=localhost,127.0.0.1".into()],
+        2,
+    )
+    .expect("certificates");
+    let extra = format!(
+        "tls_certificate = {:?}\ntls_private_key = {:?}\nhsts_max_age_s = 600",
+        dir.path().join("dashboard.pem"),
+        dir.path().join("dashboard-key.pem")
+    );
+    let app = app(&extra, zenoh_config(None, None)).await;
+    let r = call(&app.router, "GET", "/", None, None, None, "").await;
+    assert_eq!(r.status, StatusCode::OK);
+    let r = call(
+        &app.router,
+        "POST",
+        "/api/login",
+        Some(ORIGIN),
+        None,
+        None,
+        r#"{"user": "clara", "password": "clara-pw"}"#,
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    let set_cookie = r.set_cookie.expect("cookie");
+    assert!(set_cookie.contains("Secure"), "{set_cookie}");
+    // the header, on a real TLS connection with the test CA
+    let config = wheelchair_dashboard::tls::server_config(
+        &dir.path().join("dashboard.pem"),
+        &dir.path().join("dashboard-key.pem"),
+    )
+    .expect("server config");
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    let listener = wheelchair_dashboard::tls::TlsListener::new(listener, config).expect("tls");
+    let router = app.router.clone();
+    let server = tokio::spawn(async move {
+        let _ = axum::serve(listener, router).await;
+    });
+    let mut roots = rustls::RootCertStore::empty();
+    use rustls_pki_types::pem::PemObject;
+    for der in rustls_pki_types::CertificateDer::pem_file_iter(dir.path().join("ca.pem")).expect("ca") {
+        roots.add(der.expect("der")).expect("root");
+    }
+    let client = rustls::ClientConfig::builder_with_provider(std::sync::Arc::new(
+        wheelchair_dashboard::tls::ring_provider(),
+    ))
+    .with_safe_default_protocol_versions()
+    .expect("versions")
+    .with_root_certificates(roots)
+    .with_no_client_auth();
+    let connector = tokio_rustls::TlsConnector::from(std::sync::Arc::new(client));
+    let tcp = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    let name = rustls_pki_types::ServerName::try_from("localhost").expect("name");
+    let mut tls = within(10.0, "the handshake", connector.connect(name, tcp))
+        .await
+        .expect("a certificate of the test CA for localhost");
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    tls.write_all(b"GET / HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n")
+        .await
+        .expect("write");
+    let mut reply = Vec::new();
+    let _ = within(10.0, "the reply", tls.read_to_end(&mut reply)).await;
+    let reply = String::from_utf8_lossy(&reply).to_lowercase();
+    assert!(reply.starts_with("http/1.1 200"), "{reply}");
+    assert!(
+        reply.contains("strict-transport-security: max-age=600; includesubdomains"),
+        "{reply}"
+    );
+    server.abort();
 }
