@@ -57,6 +57,10 @@ async function boot() {
   if (r.data.ok) { S.me = r.data; start(); } else showLogin();
 }
 function showLogin() { $("login").hidden = false; $("app").hidden = true; $("login-user").focus(); }
+function signedOut(why) {
+  S.me = null; S.ws = null; S.watched = null;
+  showLogin(); $("login-error").textContent = why;
+}
 $("login-form").addEventListener("submit", async (e) => {
   e.preventDefault();
   $("login-error").textContent = "";
@@ -84,7 +88,13 @@ function connect() {
   S.ws = ws;
   ws.onopen = () => { retry = 500; if (S.watched) watch(S.watched, true); };
   ws.onmessage = (e) => { S.stats.msgs++; onMessage(JSON.parse(e.data)); };
-  ws.onclose = () => { setTimeout(connect, retry); retry = Math.min(retry * 2, 5000); };
+  ws.onclose = async (e) => {
+    // the session ended (signed out elsewhere, or idle too long): back to the sign-in form
+    if (e.code === 4401) { signedOut(e.reason || "Your session ended: sign in again."); return; }
+    const me = await api("/api/me");
+    if (me.status === 401) { signedOut("Your session ended: sign in again."); return; }
+    setTimeout(connect, retry); retry = Math.min(retry * 2, 5000);
+  };
 }
 function watch(id, again) {
   if (S.watched !== id || !again) { S.watched = id; S.data = fresh(); S.view.fitted = false; S.selected = null; renderGoals(); $("events").textContent = ""; }
@@ -443,15 +453,33 @@ function describe(e) {
     case "start": return [`Started (${e.mode})`, ""];
     case "success": return [`Arrived at ${e.goal}`, ""];
     case "end": return [`Scenario ended (${e.reason})`, ""];
-    default: return [e.event.replace(/_/g, " "), ""];
+    case "goals_restored": return [`${e.goals} goal${e.goals === 1 ? "" : "s"} restored after a restart${e.refused.length ? ` (${e.refused.length} no longer possible)` : ""}`, e.refused.length ? "warn" : ""];
+    case "goals_file_unusable": return [`The saved goals could not be read (${e.error}): the configured goals are used`, "bad"];
+    default: return [e.message || e.event.replace(/_/g, " "), ""];
   }
 }
+// Identical consecutive events (same kind, same words) are one row with a count and the time
+// span; only `event` and the row's text are compared, whatever other fields an event has.
 function addEvent(e) {
   const d = S.data; if (e.event === "intervention") d.lastIntervention = e;
-  const [text, cls] = describe(e), li = document.createElement("li"); li.className = cls; li.dataset.event = e.event;
-  const t = document.createElement("span"); t.className = "t"; t.textContent = e.t.toFixed(1) + " s";
-  const m = document.createElement("span"); m.className = "m"; m.textContent = text; li.append(t, m);
-  const ol = $("events"); ol.prepend(li); while (ol.children.length > 80) ol.lastChild.remove();
+  const [text, cls] = describe(e), ol = $("events"), top = ol.firstElementChild;
+  const t = typeof e.t === "number" ? e.t : 0;
+  if (top && top.dataset.event === e.event && top.dataset.text === text) {
+    const n = Number(top.dataset.count) + 1; top.dataset.count = String(n);
+    top.querySelector(".t").textContent = `${Number(top.dataset.t0).toFixed(1)}–${t.toFixed(1)} s`;
+    top.querySelector(".n").textContent = `×${n}`;
+    return;
+  }
+  const li = document.createElement("li"); li.className = cls;
+  li.dataset.event = e.event; li.dataset.text = text; li.dataset.count = "1"; li.dataset.t0 = String(t);
+  const ts = document.createElement("span"); ts.className = "t"; ts.textContent = t.toFixed(1) + " s";
+  const m = document.createElement("span"); m.className = "m"; m.textContent = text;
+  const n = document.createElement("span"); n.className = "n";
+  li.append(ts, m, n);
+  ol.prepend(li); while (ol.children.length > 80) ol.lastChild.remove();
 }
+
+// for the browser tests: feed a message as if it came over the WebSocket
+window.__dashMessage = (m) => onMessage(m);
 
 boot();
