@@ -1,7 +1,10 @@
 // End-to-end tests of the clinician dashboard in headless Chromium (Debian's /usr/bin/chromium,
-// driven by playwright-core). The whole system runs on loopback: a Zenoh router, simulated
-// chairs (`wheelchair agent --sim`) and `wheelchair-dashboard`, all started here from the
-// binaries of the cargo target folder. Every wait polls with a deadline; nothing sleeps to
+// driven by playwright-core). The whole system runs on loopback and on TLS, as in a clinic: a
+// test CA and host certificates made with `wheelchair certs`, a Zenoh router on TLS with mutual
+// authentication, simulated chairs (`wheelchair agent --sim`) and `wheelchair-dashboard`
+// serving HTTPS, all started here from the binaries of the cargo target folder; Chromium trusts
+// the test CA through an NSS database of its own (`certutil`, Debian's libnss3-tools), so no
+// certificate error is ignored. Every wait polls with a deadline; nothing sleeps to
 // synchronise. Screenshots go to tests/browser/artefacts/ (gitignored).
 //
 //   WHEELCHAIR_BIN, DASHBOARD_BIN  the binaries (default: $CARGO_TARGET_DIR or ../../target, /debug/)
@@ -68,25 +71,47 @@ function start(name, file, args, ready, secs = 60) {
   });
 }
 
+/** A Zenoh configuration (JSON5 is a superset of JSON) for `host` on the test CA. */
+function zenohConfig(host, mode, extra) {
+  const tls = path.join(tmp, "tls");
+  const file = path.join(tmp, `zenoh-${host}.json5`);
+  const link = mode === "router"
+    ? { root_ca_certificate: path.join(tls, "ca.pem"), listen_certificate: path.join(tls, `${host}.pem`), listen_private_key: path.join(tls, `${host}-key.pem`), enable_mtls: true }
+    : { root_ca_certificate: path.join(tls, "ca.pem"), connect_certificate: path.join(tls, `${host}.pem`), connect_private_key: path.join(tls, `${host}-key.pem`), enable_mtls: true };
+  fs.writeFileSync(file, JSON.stringify({ mode, scouting: { multicast: { enabled: false } }, transport: { link: { tls: link } }, ...extra }));
+  return file;
+}
+
 function agent(id) {
-  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", id, "-m", "client", "-e", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /running/);
+  const config = zenohConfig(id, "client", { connect: { endpoints: [`tls/localhost:${zenohPort}`] } });
+  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", id, "--zenoh-config", config], /running/);
 }
 
 before(async () => {
   fs.mkdirSync(ARTEFACTS, { recursive: true });
   tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dash-e2e-"));
   const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
+  const tls = path.join(tmp, "tls");
+  execFileSync(WHEELCHAIR, ["certs", "--dir", tls, "--days", "2", "router=localhost,127.0.0.1", "dashboard=localhost,127.0.0.1", "chair-1", "chair-2", "chair-3", "chair-4"]);
+  // Chromium's own certificate store, trusting the test CA (and nothing of this machine's)
+  const home = path.join(tmp, "home"), nss = `sql:${path.join(home, ".pki/nssdb")}`;
+  fs.mkdirSync(path.join(home, ".pki/nssdb"), { recursive: true });
+  execFileSync("certutil", ["-d", nss, "-N", "--empty-password"]);
+  execFileSync("certutil", ["-d", nss, "-A", "-t", "C,,", "-n", "wheelchair-test-ca", "-i", path.join(tls, "ca.pem")]);
   fs.writeFileSync(path.join(tmp, "dashboard.toml"), [
     `audit_log = ${JSON.stringify(path.join(tmp, "audit.jsonl"))}`,
+    `tls_certificate = ${JSON.stringify(path.join(tls, "dashboard.pem"))}`,
+    `tls_private_key = ${JSON.stringify(path.join(tls, "dashboard-key.pem"))}`,
     ...Object.entries(creds).map(([role, [name, pw]]) => `[[users]]\nname = "${name}"\nrole = "${role}"\npassword_hash = "${hash(pw)}"`),
   ].join("\n") + "\n");
   zenohPort = await freePort();
-  router = await start("router", WHEELCHAIR, ["router", "-l", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /running/);
+  router = await start("router", WHEELCHAIR, ["router", "--zenoh-config", zenohConfig("router", "router", { listen: { endpoints: [`tls/127.0.0.1:${zenohPort}`] } })], /running/);
   await agent("chair-1");
-  const d = await start("dashboard", DASHBOARD, ["--bind", "127.0.0.1:0", "--config", path.join(tmp, "dashboard.toml"), "-m", "client", "-e", `tcp/127.0.0.1:${zenohPort}`, "--no-multicast-scouting"], /dashboard listening on (http:\/\/\S+)/);
+  const dashZenoh = zenohConfig("dashboard", "client", { connect: { endpoints: [`tls/localhost:${zenohPort}`] } });
+  const d = await start("dashboard", DASHBOARD, ["--bind", "127.0.0.1:0", "--config", path.join(tmp, "dashboard.toml"), "--zenoh-config", dashZenoh], /dashboard listening on (https:\/\/\S+)/);
   dashUrl = d.match[1];
   browser = await chromium.launch({
-    executablePath: CHROMIUM, headless: true, timeout: 60000,
+    executablePath: CHROMIUM, headless: true, timeout: 60000, env: { ...process.env, HOME: home },
     args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"],
   });
 });
@@ -131,6 +156,24 @@ test("a wrong password is refused on the sign-in form", async () => {
   await page.click("#login-submit");
   await until("the sign-in error", 10, async () => (await page.textContent("#login-error")).includes("wrong user name or password"));
   assert.equal(await page.isHidden("#app"), true);
+  await context.close();
+});
+
+test("the page comes over HTTPS from the test CA, with HSTS and a Secure session cookie", async () => {
+  const context = await browser.newContext();
+  const page = await context.newPage();
+  const response = await page.goto(dashUrl);
+  assert.ok(dashUrl.startsWith("https://"), dashUrl);
+  assert.equal(response.status(), 200);
+  const security = await response.securityDetails();
+  assert.ok(security && /TLS/.test(security.protocol), JSON.stringify(security));
+  assert.match(response.headers()["strict-transport-security"] || "", /max-age=\d+/);
+  await page.fill("#login-user", creds.viewer[0]);
+  await page.fill("#login-password", creds.viewer[1]);
+  await page.click("#login-submit");
+  await page.waitForSelector("#app:not([hidden])");
+  const cookie = (await context.cookies()).find((c) => c.name === "wheelchair_session");
+  assert.ok(cookie && cookie.secure && cookie.httpOnly && cookie.sameSite === "Strict", JSON.stringify(cookie));
   await context.close();
 });
 
@@ -216,6 +259,38 @@ test("a viewer's goal is refused on the page and at the API", async () => {
   assert.equal(after, before);
   await viewer.screenshot({ path: path.join(ARTEFACTS, "viewer-refused.png") });
   await viewer.context().close();
+});
+
+test("repeated events are one row with a count and a time span", async () => {
+  const page = await signIn("viewer");
+  // the same words three times in a row, then something else, then the first again: three
+  // rows (read in the same task, so no live event comes between)
+  const [top, second, third] = await page.evaluate(() => {
+    const send = (t, msg) => window.__dashMessage({ type: "msg", chair: window.__dash.watched, topic: "events", msg: { t, ...msg } });
+    send(1000.0, { event: "intervention", intervention: "slow", reason: "obstacle_ahead", message: "obstacle ahead: slowing" });
+    send(1000.4, { event: "intervention", intervention: "slow", reason: "obstacle_ahead", message: "obstacle ahead: slowing", duration_s: 0.4 });
+    send(1000.9, { event: "intervention", intervention: "slow", reason: "obstacle_ahead", message: "obstacle ahead: slowing" });
+    send(1001.0, { event: "some_future_event", message: "a kind this page has never seen" });
+    send(1002.0, { event: "intervention", intervention: "slow", reason: "obstacle_ahead", message: "obstacle ahead: slowing" });
+    return [...document.querySelectorAll("#events li")].slice(0, 3).map((li) => li.textContent);
+  });
+  assert.match(top, /^1002\.0 sobstacle ahead: slowing$/, top);
+  assert.equal(second, "1001.0 sa kind this page has never seen");
+  assert.equal(third, "1000.0–1000.9 sobstacle ahead: slowing×3");
+  await page.screenshot({ path: path.join(ARTEFACTS, "grouped-events.png") });
+  await page.context().close();
+});
+
+test("signing out closes the session's live view in every tab at once", async () => {
+  const first = await signIn("viewer");
+  const second = await first.context().newPage();
+  await second.goto(dashUrl);
+  await second.waitForSelector("#app:not([hidden])");
+  await until("the second tab's WebSocket", 10, () => second.evaluate(() => window.__dash.ws && window.__dash.ws.readyState === 1));
+  await first.click("#logout");
+  await until("the second tab to show the sign-in form", 5, async () => !(await second.isHidden("#login")));
+  assert.match(await page_text(second, "#login-error"), /signed out/);
+  await first.context().close();
 });
 
 test("frame rate with 4 live chairs", async () => {

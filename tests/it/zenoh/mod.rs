@@ -11,3 +11,4 @@ mod interop;
 mod requests;
 mod router_loss;
 mod telemetry;
+mod tls;
