@@ -187,7 +187,9 @@ pub struct ApiError(StatusCode, String);
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = serde_json::json!({"ok": false, "error": self.1});
+        // a refusal quotes at most a short excerpt of what it refuses
+        let body =
+            serde_json::json!({"ok": false, "error": wheelchair_core::refusal::shorten(&self.1)});
         (self.0, axum::Json(body)).into_response()
     }
 }
@@ -309,11 +311,7 @@ async fn identity(state: &AppState, session: &Session) -> Result<Option<Identity
     else {
         return Ok(None);
     };
-    let (live, expired) = state.0.sessions.touch(&who.sid, Instant::now());
-    if let Some(e) = expired {
-        state.audit(expiry_record(&e)).await;
-    }
-    if live {
+    if state.0.sessions.touch(&who.sid, Instant::now()) {
         Ok(Some(who))
     } else {
         session.flush().await.map_err(session_err)?;
@@ -734,7 +732,7 @@ async fn client(
                     Some(Ok(_)) => continue,
                 };
                 // the page's messages are the user's activity
-                if !state.0.sessions.touch(&who.sid, Instant::now()).0 {
+                if !state.0.sessions.touch(&who.sid, Instant::now()) {
                     continue;
                 }
                 let Ok(msg) = serde_json::from_str::<ClientMsg>(&text) else { continue };

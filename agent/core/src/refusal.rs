@@ -52,7 +52,10 @@ pub fn shorten(message: &str) -> String {
             i = end;
         } else if matches!(c, '"' | '`' | '\'') {
             // a quoted part, up to the same quote (or the end)
-            let close = chars[i + 1..].iter().position(|&d| d == c).map(|n| i + 1 + n);
+            let close = chars[i + 1..]
+                .iter()
+                .position(|&d| d == c)
+                .map(|n| i + 1 + n);
             let end = close.unwrap_or(chars.len());
             let inner = &chars[i + 1..end];
             out.push(c);
@@ -79,12 +82,12 @@ pub fn shorten(message: &str) -> String {
     out
 }
 
-/// Digits cut inside a quoted part (no nested quote handling).
+/// A quoted part, shortened in turn (a quote inside it is dropped: no nesting).
 fn shorten_plain(chars: &[char]) -> String {
-    let text: String = chars.iter().collect();
-    if text.contains(['"', '`', '\'']) {
-        return text.replace(['"', '`', '\''], "");
-    }
+    let text: String = chars
+        .iter()
+        .filter(|c| !matches!(c, '"' | '`' | '\''))
+        .collect();
     shorten(&text)
 }
 
@@ -109,11 +112,14 @@ mod tests {
         let big = format!("{:.2}", 1e308);
         assert!(big.len() > 300);
         let m = shorten(&format!("goal at ({big}, 0.00) is outside the map"));
-        assert!(m.len() < 80 && m.contains("309 digits") && m.contains("outside"), "{m}");
+        assert!(
+            m.len() < 80 && m.contains("309 digits") && m.contains("outside"),
+            "{m}"
+        );
         assert!(is_short(&m));
         assert!(!is_short(&big));
         assert_eq!(number(1e308), "1.000e308");
-        assert_eq!(number(-3.14159), "-3.14");
+        assert_eq!(number(-1.23456), "-1.23");
         let id = "x".repeat(100_000);
         let m = shorten(&format!("unknown variant `{id}`, expected `add`"));
         assert!(m.len() < 120 && m.ends_with("expected `add`"), "{m}");
@@ -121,6 +127,9 @@ mod tests {
         assert_eq!(quote("abc"), "\"abc\"");
         let long = "word ".repeat(1000);
         assert!(shorten(&long).chars().count() <= MAX_MESSAGE + 1);
+        // a quote inside a quoted part does not shield its digits (found by fuzzing)
+        let m = shorten("`version922337203685477580'`: unknown field");
+        assert!(is_short(&m), "{m}");
         // short messages pass unchanged
         let plain = "`pose[1]`: invalid type: string \"a\", expected f64";
         assert_eq!(shorten(plain), plain);
