@@ -498,15 +498,21 @@ fn sim(
     )?;
     outln!(
         "collisions {} ({} ticks in contact)",
-        s.collisions, s.collision_ticks
+        s.collisions,
+        s.collision_ticks
     )?;
     outln!(
         "interventions slow {} ({} ticks), stop {} ({} ticks)",
-        i.slow, i.slow_ticks, i.stop, i.stop_ticks
+        i.slow,
+        i.slow_ticks,
+        i.stop,
+        i.stop_ticks
     )?;
     outln!(
         "clearance  min {:.3} m, final {:.3} m; distance driven {:.2} m",
-        s.min_clearance_m, s.final_clearance_m, s.distance_m
+        s.min_clearance_m,
+        s.final_clearance_m,
+        s.distance_m
     )?;
     outln!("recording  {}{rerun_target}", record.display())?;
     Ok(())

@@ -369,8 +369,8 @@ mod tests {
         assert_eq!(e[0].status(now - 30 * 86_400), "ok");
         assert_eq!(warnings(&e, now).len(), 1);
         // a second run reuses the CA
-        let again = make_certificates(dir.path(), "Test CA", &["chair-2".into()], 10)
-            .expect("second run");
+        let again =
+            make_certificates(dir.path(), "Test CA", &["chair-2".into()], 10).expect("second run");
         assert!(!again.ca_created);
         #[cfg(unix)]
         {

@@ -187,7 +187,12 @@ fn a_closed_pipe_ends_the_output_quietly() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out_path = dir.path().join("demo.jsonl");
     let mut child = Command::new(env!("CARGO_BIN_EXE_wheelchair"))
-        .args(["sim", "--scenario", "config/scenarios/demo.toml", "--record"])
+        .args([
+            "sim",
+            "--scenario",
+            "config/scenarios/demo.toml",
+            "--record",
+        ])
         .arg(&out_path)
         .current_dir(repo_root())
         .stdout(std::process::Stdio::piped())
@@ -214,16 +219,35 @@ fn certs_makes_a_ca_and_host_certificates() {
         "chair-1",
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    for f in ["ca.pem", "ca-key.pem", "router.pem", "router-key.pem", "chair-1.pem", "chair-1-key.pem"] {
+    for f in [
+        "ca.pem",
+        "ca-key.pem",
+        "router.pem",
+        "router-key.pem",
+        "chair-1.pem",
+        "chair-1-key.pem",
+    ] {
         assert!(tls.join(f).is_file(), "{f} missing");
     }
     assert!(text(&out.stdout).contains("new CA"));
-    let again = wheelchair(&["certs", "--dir", tls.to_str().expect("utf-8 path"), "dashboard"]);
+    let again = wheelchair(&[
+        "certs",
+        "--dir",
+        tls.to_str().expect("utf-8 path"),
+        "dashboard",
+    ]);
     assert!(again.status.success(), "{}", text(&again.stderr));
-    assert!(!text(&again.stdout).contains("new CA"), "the CA was replaced");
+    assert!(
+        !text(&again.stdout).contains("new CA"),
+        "the CA was replaced"
+    );
     let bad = wheelchair(&["certs", "--dir", tls.to_str().expect("utf-8 path"), "a/b"]);
     assert!(!bad.status.success());
-    assert!(text(&bad.stderr).contains("host \"a/b\""), "{}", text(&bad.stderr));
+    assert!(
+        text(&bad.stderr).contains("host \"a/b\""),
+        "{}",
+        text(&bad.stderr)
+    );
 }
 
 #[test]
@@ -239,5 +263,8 @@ fn plain_tcp_off_loopback_is_refused() {
     ]);
     assert!(!out.status.success());
     let stderr = text(&out.stderr);
-    assert!(stderr.contains("plain TCP") && stderr.contains("tls/0.0.0.0:7447"), "{stderr}");
+    assert!(
+        stderr.contains("plain TCP") && stderr.contains("tls/0.0.0.0:7447"),
+        "{stderr}"
+    );
 }

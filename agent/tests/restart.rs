@@ -48,13 +48,16 @@ fn agent(port: u16, goals: &Path) -> (Child, mpsc::Receiver<String>) {
         .expect("the agent starts");
     let (tx, rx) = mpsc::channel();
     let stderr = child.stderr.take().expect("stderr");
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                return;
+    std::thread::Builder::new()
+        .name("agent-stderr".to_string())
+        .spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    return;
+                }
             }
-        }
-    });
+        })
+        .expect("a thread");
     (child, rx)
 }
 
@@ -93,7 +96,10 @@ async fn goals(session: &zenoh::Session) -> Vec<String> {
             let msg: GoalsMsg = serde_json::from_slice(&bytes).expect("goals");
             return msg.goals.into_iter().map(|g| g.id).collect();
         }
-        assert!(std::time::Instant::now() < deadline, "the agent's goals queryable never answered");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the agent's goals queryable never answered"
+        );
         tokio::time::sleep(Duration::from_millis(100)).await; // polling, with a deadline
     }
 }
@@ -109,7 +115,9 @@ async fn request(session: &zenoh::Session, body: &str) -> ControlReply {
     )
     .await
     .expect("get");
-    let reply = within(5, "a reply", replies.recv_async()).await.expect("reply");
+    let reply = within(5, "a reply", replies.recv_async())
+        .await
+        .expect("reply");
     serde_json::from_slice(&reply.result().expect("ok").payload().to_bytes()).expect("reply")
 }
 
@@ -127,25 +135,32 @@ async fn goals_come_back_after_a_kill_and_a_corrupt_file_is_set_aside() {
     for (k, v) in [
         ("mode", serde_json::json!("router")),
         ("scouting/multicast/enabled", serde_json::json!(false)),
-        ("listen/endpoints", serde_json::json!([format!("tcp/127.0.0.1:{port}")])),
+        (
+            "listen/endpoints",
+            serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+        ),
     ] {
-        config.insert_json5(k, &v.to_string()).expect("zenoh config");
+        config
+            .insert_json5(k, &v.to_string())
+            .expect("zenoh config");
     }
-    let session = within(10, "the router", zenoh::open(config)).await.expect("router");
+    let session = within(10, "the router", zenoh::open(config))
+        .await
+        .expect("router");
 
     // first run: no file, the scenario's goals; a clinician adds one and moves another
     let (child, rx) = agent(port, &file);
     wait_line(&rx, "running");
     let configured = goals(&session).await;
     assert!(!configured.is_empty());
-    let reply = request(&session, r#"{"op": "add", "id": "kitchen", "pose": [2.5, 2.0, 1.0]}"#).await;
-    assert!(reply.ok, "{reply:?}");
-    let moved = &configured[0];
     let reply = request(
         &session,
-        &format!(r#"{{"op": "remove", "id": "{moved}"}}"#),
+        r#"{"op": "add", "id": "kitchen", "pose": [2.5, 2.0, 1.0]}"#,
     )
     .await;
+    assert!(reply.ok, "{reply:?}");
+    let moved = &configured[0];
+    let reply = request(&session, &format!(r#"{{"op": "remove", "id": "{moved}"}}"#)).await;
     assert!(reply.ok, "{reply:?}");
     // the reply came after the change was on disk: kill at once
     kill(child);
@@ -156,18 +171,24 @@ async fn goals_come_back_after_a_kill_and_a_corrupt_file_is_set_aside() {
     let (child, rx) = agent(port, &file);
     let said = wait_line(&rx, "running");
     assert!(
-        said.iter().any(|l| l.contains(&format!("goals: {} restored", expected.len()))),
+        said.iter()
+            .any(|l| l.contains(&format!("goals: {} restored", expected.len()))),
         "{said:#?}"
     );
     assert_eq!(goals(&session).await, expected);
     kill(child);
 
     // a corrupt file: reported, kept aside, the scenario's goals
-    std::fs::write(&file, b"{\"version\": 1, \"chair\": \"chair-1\", \"goals\": [{\"id\"").expect("write");
+    std::fs::write(
+        &file,
+        b"{\"version\": 1, \"chair\": \"chair-1\", \"goals\": [{\"id\"",
+    )
+    .expect("write");
     let (child, rx) = agent(port, &file);
     let said = wait_line(&rx, "running");
     assert!(
-        said.iter().any(|l| l.contains("cannot be used") && l.contains("kept as")),
+        said.iter()
+            .any(|l| l.contains("cannot be used") && l.contains("kept as")),
         "{said:#?}"
     );
     assert_eq!(goals(&session).await, configured);

@@ -220,7 +220,10 @@ mod tests {
 
     fn lines(path: &Path) -> Vec<AuditRecord> {
         let text = std::fs::read_to_string(path).unwrap_or_default();
-        assert!(text.is_empty() || text.ends_with('\n'), "half a line in {text:?}");
+        assert!(
+            text.is_empty() || text.ends_with('\n'),
+            "half a line in {text:?}"
+        );
         text.lines()
             .map(|l| serde_json::from_str(l).expect("a whole JSON line"))
             .collect()

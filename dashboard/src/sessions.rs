@@ -81,19 +81,18 @@ impl Sessions {
         );
     }
 
-    /// Activity of `sid` at `now`: `false` if it is not live (ended, or idle too long: then it
-    /// ends now, and its expiry is returned for the audit log).
-    pub fn touch(&self, sid: &str, now: Instant) -> (bool, Option<Expired>) {
+    /// Activity of `sid` at `now`: `false` if it is not live (ended, or idle too long: the
+    /// once-a-second expiry then ends it, with its audit line, within a second).
+    pub fn touch(&self, sid: &str, now: Instant) -> bool {
         let mut live = self.live();
         let Some(s) = live.get_mut(sid) else {
-            return (false, None);
+            return false;
         };
         if now.saturating_duration_since(s.last_seen) >= self.idle {
-            let expired = end(&mut live, sid, Ended::Expired);
-            return (false, expired);
+            return false;
         }
         s.last_seen = now;
-        (true, None)
+        true
     }
 
     /// Ends `sid` (signed out): its WebSockets close.
@@ -137,13 +136,10 @@ impl Sessions {
     }
 }
 
-fn end(live: &mut HashMap<String, Live>, sid: &str, why: Ended) -> Option<Expired> {
-    let s = live.remove(sid)?;
-    s.ended.send_replace(Some(why));
-    (why == Ended::Expired).then(|| Expired {
-        user: s.user,
-        role: s.role,
-    })
+fn end(live: &mut HashMap<String, Live>, sid: &str, why: Ended) {
+    if let Some(s) = live.remove(sid) {
+        s.ended.send_replace(Some(why));
+    }
 }
 
 #[cfg(test)]
@@ -159,10 +155,12 @@ mod tests {
         let mut a = sessions.watch("a").expect("live");
         let mut b = sessions.watch("b").expect("live");
         // activity keeps a session
-        assert_eq!(sessions.touch("a", t + Duration::from_secs(50)), (true, None));
+        assert!(sessions.touch("a", t + Duration::from_secs(50)));
         sessions.sign_out("a");
         assert_eq!(*a.borrow_and_update(), Some(Ended::SignedOut));
-        assert!(!sessions.touch("a", t).0);
+        assert!(!sessions.touch("a", t));
+        // an idle session is not live, even before it is ended
+        assert!(!sessions.touch("b", t + Duration::from_secs(61)));
         // b has been idle a minute
         assert!(!b.has_changed().expect("open"));
         assert!(sessions.idle(t + Duration::from_secs(59)).is_empty());

@@ -35,8 +35,12 @@ pub fn server_config(cert_file: &Path, key_file: &Path) -> Result<rustls::Server
             cert_file.display()
         ));
     }
-    let key = PrivateKeyDer::from_pem_file(key_file)
-        .map_err(|e| anyhow!("tls_private_key {}: no private key: {e}", key_file.display()))?;
+    let key = PrivateKeyDer::from_pem_file(key_file).map_err(|e| {
+        anyhow!(
+            "tls_private_key {}: no private key: {e}",
+            key_file.display()
+        )
+    })?;
     let provider = Arc::new(ring_provider());
     let mut config = rustls::ServerConfig::builder_with_provider(provider)
         .with_safe_default_protocol_versions()

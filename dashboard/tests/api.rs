@@ -746,18 +746,32 @@ async fn failed_sign_ins_back_off_per_address_and_per_user_and_lockouts_are_audi
     let r = sign_in_from(&app.router, "10.0.0.9", "clara", "clara-pw").await;
     assert_eq!(r.status, StatusCode::TOO_MANY_REQUESTS, "{}", r.body);
     assert!(error_of(&r).contains("for this user"), "{}", r.body);
-    let wait: u64 = r.set_cookie.as_deref().expect("Retry-After").parse().expect("s");
+    let wait: u64 = r
+        .set_cookie
+        .as_deref()
+        .expect("Retry-After")
+        .parse()
+        .expect("s");
     assert!((1..=30).contains(&wait), "{wait}");
     let audit = audit_lines(&app.audit);
     let lockouts: Vec<_> = audit
         .iter()
         .filter(|a| a.action == "lockout")
-        .map(|a| (a.user.as_str(), a.address.as_deref().unwrap_or(""), a.error.clone().unwrap_or_default()))
+        .map(|a| {
+            (
+                a.user.as_str(),
+                a.address.as_deref().unwrap_or(""),
+                a.error.clone().unwrap_or_default(),
+            )
+        })
         .collect();
     assert_eq!(lockouts.len(), 1, "{lockouts:?}");
     assert_eq!(lockouts[0].0, "clara");
     assert_eq!(lockouts[0].1, "10.0.0.4");
-    assert!(lockouts[0].2.contains("user (every address)"), "{lockouts:?}");
+    assert!(
+        lockouts[0].2.contains("user (every address)"),
+        "{lockouts:?}"
+    );
     // the refused attempts while waiting are not sign-in attempts in the log
     let clara: Vec<_> = audit
         .iter()
@@ -766,7 +780,12 @@ async fn failed_sign_ins_back_off_per_address_and_per_user_and_lockouts_are_audi
         .collect();
     assert_eq!(
         clara,
-        [("refused", "10.0.0.1"), ("refused", "10.0.0.1"), ("refused", "10.0.0.3"), ("refused", "10.0.0.4")]
+        [
+            ("refused", "10.0.0.1"),
+            ("refused", "10.0.0.1"),
+            ("refused", "10.0.0.3"),
+            ("refused", "10.0.0.4")
+        ]
     );
 }
 
@@ -798,7 +817,10 @@ async fn live_socket(
     let (mut ws, _) = within(10.0, "the upgrade", tokio_tungstenite::connect_async(req))
         .await
         .expect("connects");
-    let hello = within(10.0, "hello", ws.next()).await.expect("a frame").expect("ok");
+    let hello = within(10.0, "hello", ws.next())
+        .await
+        .expect("a frame")
+        .expect("ok");
     assert!(hello.to_text().expect("text").contains("hello"));
     (server, ws)
 }
@@ -832,7 +854,16 @@ async fn signing_out_closes_that_sessions_websockets_at_once() {
     let (other_cookie, _) = sign_in(&app.router, "victor", "victor-pw").await;
     let (server, mut ws) = live_socket(&app.router, &cookie).await;
     let (_server2, mut other) = live_socket(&app.router, &other_cookie).await;
-    let out = call(&app.router, "POST", "/api/logout", Some(ORIGIN), Some(&cookie), Some(&csrf), "").await;
+    let out = call(
+        &app.router,
+        "POST",
+        "/api/logout",
+        Some(ORIGIN),
+        Some(&cookie),
+        Some(&csrf),
+        "",
+    )
+    .await;
     assert_eq!(out.status, StatusCode::OK);
     let (code, reason) = close_of(&mut ws, 2.0).await;
     assert_eq!(code, wheelchair_dashboard::sessions::CLOSE_SIGNED_OUT);
@@ -859,7 +890,9 @@ async fn an_idle_session_expires_its_websockets_close_and_an_audit_line_says_so(
     assert_eq!(me.status, StatusCode::UNAUTHORIZED);
     let audit = audit_lines(&app.audit);
     assert!(
-        audit.iter().any(|a| a.action == "expired" && a.user == "victor"),
+        audit
+            .iter()
+            .any(|a| a.action == "expired" && a.user == "victor"),
         "{audit:?}"
     );
     server.abort();
@@ -902,7 +935,9 @@ async fn over_https_replies_carry_hsts_and_the_cookie_is_secure() {
         &dir.path().join("dashboard-key.pem"),
     )
     .expect("server config");
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
     let addr = listener.local_addr().expect("addr");
     let listener = wheelchair_dashboard::tls::TlsListener::new(listener, config).expect("tls");
     let router = app.router.clone();
@@ -911,7 +946,9 @@ async fn over_https_replies_carry_hsts_and_the_cookie_is_secure() {
     });
     let mut roots = rustls::RootCertStore::empty();
     use rustls_pki_types::pem::PemObject;
-    for der in rustls_pki_types::CertificateDer::pem_file_iter(dir.path().join("ca.pem")).expect("ca") {
+    for der in
+        rustls_pki_types::CertificateDer::pem_file_iter(dir.path().join("ca.pem")).expect("ca")
+    {
         roots.add(der.expect("der")).expect("root");
     }
     let client = rustls::ClientConfig::builder_with_provider(std::sync::Arc::new(

@@ -123,7 +123,10 @@ fn every_answered_request_has_its_complete_line_after_a_kill() {
     for (k, v) in [
         ("mode", serde_json::json!("peer")),
         ("scouting/multicast/enabled", serde_json::json!(false)),
-        ("listen/endpoints", serde_json::json!([format!("tcp/127.0.0.1:{port}")])),
+        (
+            "listen/endpoints",
+            serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+        ),
     ] {
         zc.insert_json5(k, &v.to_string()).expect("zenoh config");
     }
@@ -159,25 +162,30 @@ fn every_answered_request_has_its_complete_line_after_a_kill() {
     for c in 0..4 {
         let (addr, cookie, csrf) = (addr.clone(), cookie.clone(), csrf.clone());
         let answered = Arc::clone(&answered);
-        clients.push(std::thread::spawn(move || {
-            let mut ok = Vec::new();
-            for n in 0.. {
-                let id = format!("c{c}-{n}");
-                let body = format!(r#"{{"op":"add","id":"{id}","pose":[1.0,1.0,0.0]}}"#);
-                match post(&addr, "/api/chairs/chair-1/goals", &cookie, &csrf, &body) {
-                    Some((200, _)) => {
-                        ok.push(id);
-                        answered.fetch_add(1, Ordering::Relaxed);
+        clients.push(
+            std::thread::Builder::new()
+                .name(format!("client-{c}").to_string())
+                .spawn(move || {
+                    let mut ok = Vec::new();
+                    for n in 0.. {
+                        let id = format!("c{c}-{n}");
+                        let body = format!(r#"{{"op":"add","id":"{id}","pose":[1.0,1.0,0.0]}}"#);
+                        match post(&addr, "/api/chairs/chair-1/goals", &cookie, &csrf, &body) {
+                            Some((200, _)) => {
+                                ok.push(id);
+                                answered.fetch_add(1, Ordering::Relaxed);
+                            }
+                            Some((status, reply)) => panic!("{status}: {reply}"),
+                            None => return ok,
+                        }
+                        if n > 5000 {
+                            return ok;
+                        }
                     }
-                    Some((status, reply)) => panic!("{status}: {reply}"),
-                    None => return ok,
-                }
-                if n > 5000 {
-                    return ok;
-                }
-            }
-            ok
-        }));
+                    ok
+                })
+                .expect("a thread"),
+        );
     }
     while answered.load(Ordering::Relaxed) < 150 {
         std::thread::sleep(Duration::from_millis(5)); // polling the count, not synchronising

@@ -71,14 +71,17 @@ fn spawn(procs: &mut Procs, name: &str, bin: &Path, args: &[String], ready: &str
     ] {
         let tx = tx.clone();
         let name = name.to_string();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stream).lines().map_while(Result::ok) {
-                if line.contains("warning") || line.contains("error") {
-                    eprintln!("[{name}] {line}");
+        std::thread::Builder::new()
+            .name(format!("{name}-output").to_string())
+            .spawn(move || {
+                for line in BufReader::new(stream).lines().map_while(Result::ok) {
+                    if line.contains("warning") || line.contains("error") {
+                        eprintln!("[{name}] {line}");
+                    }
+                    let _ = tx.send(line);
                 }
-                let _ = tx.send(line);
-            }
-        });
+            })
+            .expect("a thread");
     }
     procs.0.push((name.to_string(), child));
     loop {
@@ -162,7 +165,11 @@ fn soak_on_tls() {
         .unwrap_or(1800);
     let dashboard_bin = PathBuf::from(env!("CARGO_BIN_EXE_wheelchair-dashboard"));
     let wheelchair = dashboard_bin.with_file_name("wheelchair");
-    assert!(wheelchair.is_file(), "{} is not built", wheelchair.display());
+    assert!(
+        wheelchair.is_file(),
+        "{} is not built",
+        wheelchair.display()
+    );
     let dir = tempfile::tempdir().expect("tempdir");
     let tls = dir.path().join("tls");
     let made = wheelchair_agent::tls::make_certificates(
@@ -192,12 +199,18 @@ fn soak_on_tls() {
     let mut args: Vec<String> = vec![
         "router".into(),
         "--zenoh-config".into(),
-        repo_root().join("deploy/router.json5").display().to_string(),
+        repo_root()
+            .join("deploy/router.json5")
+            .display()
+            .to_string(),
         "-l".into(),
         format!("tls/127.0.0.1:{port}"),
     ];
     for (k, v) in [
-        ("transport/auth/usrpwd/dictionary_file", serde_json::json!(credentials.display().to_string()).to_string()),
+        (
+            "transport/auth/usrpwd/dictionary_file",
+            serde_json::json!(credentials.display().to_string()).to_string(),
+        ),
         ("transport/link/tls/root_ca_certificate", f("ca.pem")),
         ("transport/link/tls/listen_certificate", f("router.pem")),
         ("transport/link/tls/listen_private_key", f("router-key.pem")),
@@ -230,7 +243,10 @@ fn soak_on_tls() {
                 "--zenoh-config".into(),
                 config,
                 "--goals-file".into(),
-                dir.path().join(format!("goals-{chair}.json")).display().to_string(),
+                dir.path()
+                    .join(format!("goals-{chair}.json"))
+                    .display()
+                    .to_string(),
             ],
             "running",
         );
@@ -247,7 +263,11 @@ fn soak_on_tls() {
     );
     let mut users = String::new();
     for i in 0..SESSIONS {
-        let role = if i < CLINICIANS { "clinician" } else { "viewer" };
+        let role = if i < CLINICIANS {
+            "clinician"
+        } else {
+            "viewer"
+        };
         let hash = wheelchair_dashboard::config::hash_password(&format!("pw-{i}")).expect("hash");
         users.push_str(&format!(
             "[[users]]\nname = \"user-{i}\"\nrole = \"{role}\"\npassword_hash = \"{hash}\"\n"
@@ -285,8 +305,7 @@ fn soak_on_tls() {
         .to_string();
 
     let mut roots = rustls::RootCertStore::empty();
-    for der in rustls_pki_types::pem::PemObject::pem_file_iter(tls.join("ca.pem"))
-        .expect("ca.pem")
+    for der in rustls_pki_types::pem::PemObject::pem_file_iter(tls.join("ca.pem")).expect("ca.pem")
     {
         let der: rustls_pki_types::CertificateDer<'static> = der.expect("certificate");
         roots.add(der).expect("root");
@@ -308,7 +327,8 @@ fn soak_on_tls() {
     runtime.block_on(async {
         let mut tasks = Vec::new();
         for i in 0..SESSIONS {
-            let (addr, connector, counters) = (addr.clone(), connector.clone(), Arc::clone(&counters));
+            let (addr, connector, counters) =
+                (addr.clone(), connector.clone(), Arc::clone(&counters));
             tasks.push(tokio::spawn(async move {
                 session(i, &addr, &connector, &counters, end).await;
             }));
@@ -327,7 +347,9 @@ fn soak_on_tls() {
     // the agents' own count of dropped publishes, from their health on the dashboard's bus
     let health = runtime.block_on(dropped_publishes(&addr, &connector));
     let c = &counters;
-    println!("soak on TLS: {seconds} s, {SESSIONS} sessions ({CLINICIANS} clinicians), router + 2 chairs + dashboard");
+    println!(
+        "soak on TLS: {seconds} s, {SESSIONS} sessions ({CLINICIANS} clinicians), router + 2 chairs + dashboard"
+    );
     println!(
         "requests: {} sent, {} answered, {} unanswered",
         c.sent.load(Ordering::Relaxed),
@@ -359,11 +381,24 @@ fn soak_on_tls() {
             grew.push(name.clone());
         }
     }
-    assert_eq!(c.unanswered.load(Ordering::Relaxed), 0, "unanswered requests");
-    assert!(c.answered.load(Ordering::Relaxed) > 0, "no request was sent");
+    assert_eq!(
+        c.unanswered.load(Ordering::Relaxed),
+        0,
+        "unanswered requests"
+    );
+    assert!(
+        c.answered.load(Ordering::Relaxed) > 0,
+        "no request was sent"
+    );
     assert_eq!(c.gaps.load(Ordering::Relaxed), 0, "commands were dropped");
-    assert!(health.iter().all(|&d| d == 0), "an agent dropped publishes: {health:?}");
-    assert!(grew.is_empty(), "resident memory grew by more than 20 %: {grew:?}");
+    assert!(
+        health.iter().all(|&d| d == 0),
+        "an agent dropped publishes: {health:?}"
+    );
+    assert!(
+        grew.is_empty(),
+        "resident memory grew by more than 20 %: {grew:?}"
+    );
 }
 
 /// Least-squares slope of (s, MiB), in MiB per hour.
@@ -415,9 +450,15 @@ async fn session(
     end: Instant,
 ) {
     let (cookie, csrf) = sign_in(addr, tls, i).await;
-    let chair = if i % 2 == 0 { "chair-1" } else { "chair-2" };
+    let chair = if i.is_multiple_of(2) {
+        "chair-1"
+    } else {
+        "chair-2"
+    };
     let stream = connect(addr, tls).await.expect("TLS");
-    let mut req = format!("wss://{addr}/api/ws").into_client_request().expect("request");
+    let mut req = format!("wss://{addr}/api/ws")
+        .into_client_request()
+        .expect("request");
     req.headers_mut()
         .insert("origin", format!("https://{addr}").parse().expect("origin"));
     req.headers_mut()
@@ -482,7 +523,9 @@ async fn dropped_publishes(addr: &str, tls: &tokio_rustls::TlsConnector) -> Vec<
     let (cookie, _) = sign_in(addr, tls, SESSIONS - 1).await;
     for chair in ["chair-1", "chair-2"] {
         let stream = connect(addr, tls).await.expect("TLS");
-        let mut req = format!("wss://{addr}/api/ws").into_client_request().expect("request");
+        let mut req = format!("wss://{addr}/api/ws")
+            .into_client_request()
+            .expect("request");
         req.headers_mut()
             .insert("origin", format!("https://{addr}").parse().expect("origin"));
         req.headers_mut()

@@ -34,12 +34,60 @@ impl std::fmt::Debug for Target {
 
 /// Tokens that break parsers.
 pub const HOSTILE: &[&str] = &[
-    "1e308", "-1e308", "1e309", "NaN", "nan", "inf", "-inf", "Infinity", "1e-320", "-0", "0",
-    "-1", "255", "256", "65535", "65536", "4294967296", "18446744073709551616",
-    "9223372036854775807", "100000", "100000 100000", "0.0", "\"\"", "\"", "'", "[", "]", "{",
-    "}", "[[", "]]", ",", ":", "=", "\n", "\r\n", "\t", "#", "\\", "\\u0000", "null", "true",
-    "false", "\u{feff}", "\u{1F600}", "é", "\"\"\"", "'''", "- ", "&a", "*a", "!!binary",
-    "<<: *a", "~",
+    "1e308",
+    "-1e308",
+    "1e309",
+    "NaN",
+    "nan",
+    "inf",
+    "-inf",
+    "Infinity",
+    "1e-320",
+    "-0",
+    "0",
+    "-1",
+    "255",
+    "256",
+    "65535",
+    "65536",
+    "4294967296",
+    "18446744073709551616",
+    "9223372036854775807",
+    "100000",
+    "100000 100000",
+    "0.0",
+    "\"\"",
+    "\"",
+    "'",
+    "[",
+    "]",
+    "{",
+    "}",
+    "[[",
+    "]]",
+    ",",
+    ":",
+    "=",
+    "\n",
+    "\r\n",
+    "\t",
+    "#",
+    "\\",
+    "\\u0000",
+    "null",
+    "true",
+    "false",
+    "\u{feff}",
+    "\u{1F600}",
+    "é",
+    "\"\"\"",
+    "'''",
+    "- ",
+    "&a",
+    "*a",
+    "!!binary",
+    "<<: *a",
+    "~",
 ];
 
 /// Cases per target (`FUZZ_CASES`, default 1000).
@@ -81,7 +129,10 @@ enum Mutation {
 
 #[derive(Debug, Clone)]
 enum Case {
-    Mutated { seed: usize, mutations: Vec<Mutation> },
+    Mutated {
+        seed: usize,
+        mutations: Vec<Mutation>,
+    },
     Random(Vec<u8>),
 }
 
@@ -118,7 +169,12 @@ fn apply(input: &mut Vec<u8>, m: &Mutation, dictionary: &[Vec<u8>]) {
             let part = input[i..end].to_vec();
             // at most 64 kB more, so a case stays fast
             let times = usize::from(*times).min(65_536 / part.len().max(1));
-            let more: Vec<u8> = part.iter().copied().cycle().take(part.len() * times).collect();
+            let more: Vec<u8> = part
+                .iter()
+                .copied()
+                .cycle()
+                .take(part.len() * times)
+                .collect();
             input.splice(end..end, more);
         }
         Mutation::Bytes { at, bytes } => {
@@ -136,11 +192,17 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (any::<u16>(), any::<u8>()).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
         (any::<u16>(), any::<u16>()).prop_map(|(at, token)| Mutation::Insert { at, token }),
-        (any::<u16>(), 0u8..16, any::<u16>())
-            .prop_map(|(at, len, token)| Mutation::Replace { at, len, token }),
+        (any::<u16>(), 0u8..16, any::<u16>()).prop_map(|(at, len, token)| Mutation::Replace {
+            at,
+            len,
+            token
+        }),
         (any::<u16>(), 1u8..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (any::<u16>(), 1u8..32, 1u16..4000)
-            .prop_map(|(at, len, times)| Mutation::Repeat { at, len, times }),
+        (any::<u16>(), 1u8..32, 1u16..4000).prop_map(|(at, len, times)| Mutation::Repeat {
+            at,
+            len,
+            times
+        }),
         (any::<u16>(), proptest::collection::vec(any::<u8>(), 1..16))
             .prop_map(|(at, bytes)| Mutation::Bytes { at, bytes }),
         any::<u16>().prop_map(|at| Mutation::Truncate { at }),

@@ -60,7 +60,14 @@ pub fn scenario_toml() -> Target {
     target(
         "scenario_toml",
         seeds,
-        &["[[walls]]", "[[boxes]]", "[[pedestrians]]", "[[faults]]", "[[requests]]", "[config.emergency]"],
+        &[
+            "[[walls]]",
+            "[[boxes]]",
+            "[[pedestrians]]",
+            "[[faults]]",
+            "[[requests]]",
+            "[config.emergency]",
+        ],
         move |bytes| {
             let Ok(text) = std::str::from_utf8(bytes) else {
                 return Outcome::Refused("not UTF-8".into());
@@ -77,7 +84,10 @@ pub fn agent_config_toml() -> Target {
     let anchor = repo_root().join("config/fuzz-agent.toml");
     target(
         "agent_config_toml",
-        vec![file("config/agent.toml"), b"[robot]\nmax_forward_speed_mps = 0.5\n".to_vec()],
+        vec![
+            file("config/agent.toml"),
+            b"[robot]\nmax_forward_speed_mps = 0.5\n".to_vec(),
+        ],
         &["[telemetry]", "[inputs]", "rate_hz", "footprint"],
         move |bytes| {
             let Ok(text) = std::str::from_utf8(bytes) else {
@@ -104,7 +114,11 @@ pub fn dashboard_config_toml() -> Target {
     target(
         "dashboard_config_toml",
         vec![file("config/dashboard.toml"), users.into_bytes()],
-        &["tls_certificate = \"a.pem\"", "tls_private_key = \"k.pem\"", "role = \"viewer\""],
+        &[
+            "tls_certificate = \"a.pem\"",
+            "tls_private_key = \"k.pem\"",
+            "role = \"viewer\"",
+        ],
         |bytes| {
             let Ok(text) = std::str::from_utf8(bytes) else {
                 return Outcome::Refused("not UTF-8".into());
@@ -140,7 +154,11 @@ fn small_png(colour: png::ColorType, depth: png::BitDepth) -> Vec<u8> {
             png::ColorType::Rgb => 3,
             _ => 4,
         };
-        let bytes_per = if depth == png::BitDepth::Sixteen { 2 } else { 1 };
+        let bytes_per = if depth == png::BitDepth::Sixteen {
+            2
+        } else {
+            1
+        };
         let data: Vec<u8> = (0..8 * 6 * channels * bytes_per)
             .map(|i| (i * 37 % 256) as u8)
             .collect();
@@ -182,16 +200,19 @@ fn image_target(name: &'static str, seeds: Vec<Vec<u8>>, tokens: &[&str]) -> Tar
         Path::new("fuzz.yaml"),
     )
     .expect("metadata");
-    target(name, seeds, tokens, move |bytes| {
-        match wheelchair_core::map::image::decode_image(bytes) {
+    target(
+        name,
+        seeds,
+        tokens,
+        move |bytes| match wheelchair_core::map::image::decode_image(bytes) {
             Ok(image) => {
                 let grid = meta.occupancy_grid(&image);
                 assert_eq!(grid.data.len(), image.width() * image.height());
                 Outcome::Accepted
             }
             Err(e) => refused(e),
-        }
-    })
+        },
+    )
 }
 
 pub fn pgm() -> Target {
@@ -204,7 +225,13 @@ pub fn pgm() -> Target {
     image_target(
         "pgm",
         vec![small_pgm(), ascii, sixteen],
-        &["P5", "P2", "100000 100000 255\n", "4294967295 4294967295 255\n", "65535\n"],
+        &[
+            "P5",
+            "P2",
+            "100000 100000 255\n",
+            "4294967295 4294967295 255\n",
+            "65535\n",
+        ],
     )
 }
 
@@ -218,7 +245,12 @@ pub fn png() -> Target {
             small_png(ColorType::GrayscaleAlpha, BitDepth::Sixteen),
             small_png(ColorType::Rgb, BitDepth::Eight),
         ],
-        &["IHDR", "IDAT", "IEND", "\u{0}\u{1}\u{86}\u{a0}\u{0}\u{1}\u{86}\u{a0}"],
+        &[
+            "IHDR",
+            "IDAT",
+            "IEND",
+            "\u{0}\u{1}\u{86}\u{a0}\u{0}\u{1}\u{86}\u{a0}",
+        ],
     )
 }
 
@@ -245,7 +277,15 @@ fn ctl_target(name: &'static str, kind: ControlKind, seeds: &[&str]) -> Target {
     target(
         name,
         seeds.iter().map(|s| s.as_bytes().to_vec()).collect(),
-        &["\"add\"", "\"move\"", "\"remove\"", "\"autonomous\"", "\"manual\"", "\"collaborative\"", "\"by\": \"x\""],
+        &[
+            "\"add\"",
+            "\"move\"",
+            "\"remove\"",
+            "\"autonomous\"",
+            "\"manual\"",
+            "\"collaborative\"",
+            "\"by\": \"x\"",
+        ],
         move |body| {
             let mut c = match controller.lock() {
                 Ok(c) => c,
@@ -302,7 +342,11 @@ pub fn ctl_mode() -> Target {
 }
 
 pub fn ctl_stop() -> Target {
-    ctl_target("ctl_stop", ControlKind::Stop, &["{}", r#"{"by": "ana"}"#, ""])
+    ctl_target(
+        "ctl_stop",
+        ControlKind::Stop,
+        &["{}", r#"{"by": "ana"}"#, ""],
+    )
 }
 
 /// The agent's path for external inputs: the subscriber's parse into the board, then the
@@ -341,10 +385,19 @@ fn input_target(
     target(
         name,
         seeds.iter().map(|s| s.as_bytes().to_vec()).collect(),
-        &["\"forward\"", "\"turn\"", "\"ranges_m\"", "\"pose\"", "\"velocity\""],
+        &[
+            "\"forward\"",
+            "\"turn\"",
+            "\"ranges_m\"",
+            "\"pose\"",
+            "\"velocity\"",
+        ],
         move |bytes| {
             with_rig(|rig| {
-                let invalid = rig.senders.invalid.load(std::sync::atomic::Ordering::Relaxed);
+                let invalid = rig
+                    .senders
+                    .invalid
+                    .load(std::sync::atomic::Ordering::Relaxed);
                 offer(&rig.senders, bytes);
                 // a valid odometry, unless this target is the odometry
                 if name != "input_odometry" {
@@ -371,7 +424,10 @@ fn input_target(
                 let out = ControlTick::step(tick, &inputs);
                 let [v, w] = out.cmd_safe.as_array();
                 assert!(v.is_finite() && w.is_finite(), "a non-finite motor command");
-                let now_invalid = rig.senders.invalid.load(std::sync::atomic::Ordering::Relaxed);
+                let now_invalid = rig
+                    .senders
+                    .invalid
+                    .load(std::sync::atomic::Ordering::Relaxed);
                 if now_invalid > invalid {
                     Outcome::Refused(String::new())
                 } else {
@@ -385,7 +441,10 @@ fn input_target(
 pub fn input_joystick() -> Target {
     input_target(
         "input_joystick",
-        &[r#"{"forward": 0.5, "turn": -0.2}"#, r#"{"forward": 1.0, "turn": 1.0, "seq": 42}"#],
+        &[
+            r#"{"forward": 0.5, "turn": -0.2}"#,
+            r#"{"forward": 1.0, "turn": 1.0, "seq": 42}"#,
+        ],
         |s, b| s.offer::<wheelchair_schemas::bus::JoystickMsg>(b, &s.joystick),
     )
 }
@@ -561,7 +620,10 @@ async fn call(
 pub fn dashboard_api() -> Target {
     let seeds: Vec<Vec<u8>> = [
         (0u8, r#"{"user": "clara", "password": "wrong"}"#),
-        (1, r#"{"op": "add", "id": "window", "pose": [2.0, 1.0, 1.57]}"#),
+        (
+            1,
+            r#"{"op": "add", "id": "window", "pose": [2.0, 1.0, 1.57]}"#,
+        ),
         (2, r#"{"mode": "autonomous", "goal": "door"}"#),
         (3, "{}"),
     ]
@@ -586,7 +648,8 @@ pub fn dashboard_api() -> Target {
             };
             let path = ENDPOINTS[usize::from(which) % ENDPOINTS.len()];
             // sign-in attempts come without the session (a success would replace it)
-            let session = (path != "/api/login").then_some((api.cookie.as_str(), api.csrf.as_str()));
+            let session =
+                (path != "/api/login").then_some((api.cookie.as_str(), api.csrf.as_str()));
             let (status, _, reply) = api.runtime.block_on(call(&api.router, path, session, body));
             assert!(status < 500, "{path}: status {status}: {reply}");
             match status {

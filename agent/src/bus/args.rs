@@ -79,17 +79,33 @@ impl ZenohArgs {
             set(&mut config, "mode", serde_json::json!(mode.as_str()))?;
         }
         if !self.listen.is_empty() {
-            set(&mut config, "listen/endpoints", serde_json::json!(self.listen))?;
+            set(
+                &mut config,
+                "listen/endpoints",
+                serde_json::json!(self.listen),
+            )?;
         }
         if !self.connect.is_empty() {
-            set(&mut config, "connect/endpoints", serde_json::json!(self.connect))?;
+            set(
+                &mut config,
+                "connect/endpoints",
+                serde_json::json!(self.connect),
+            )?;
         }
         if self.no_multicast_scouting {
-            set(&mut config, "scouting/multicast/enabled", serde_json::json!(false))?;
+            set(
+                &mut config,
+                "scouting/multicast/enabled",
+                serde_json::json!(false),
+            )?;
         }
         // zenoh's default listeners are plain TCP on every interface: on loopback instead
         let listen = config.get_json("listen/endpoints").unwrap_or_default();
-        if listen == zenoh::Config::default().get_json("listen/endpoints").unwrap_or_default() {
+        if listen
+            == zenoh::Config::default()
+                .get_json("listen/endpoints")
+                .unwrap_or_default()
+        {
             set(
                 &mut config,
                 "listen/endpoints",
@@ -160,6 +176,13 @@ fn is_loopback(host: &str) -> bool {
             .is_ok_and(|ip| ip.is_loopback())
 }
 
+/// Opens a Zenoh session.
+pub async fn open(config: zenoh::Config) -> Result<zenoh::Session> {
+    zenoh::open(config)
+        .await
+        .map_err(|e| anyhow!("cannot open the Zenoh session: {e}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,13 +220,9 @@ mod tests {
         // zenoh's default (every interface) becomes loopback
         let config = args(&[], &[]).config().expect("default");
         let listen = config.get_json("listen/endpoints").expect("listen");
-        assert!(listen.contains("127.0.0.1") && !listen.contains("[::]"), "{listen}");
+        assert!(
+            listen.contains("127.0.0.1") && !listen.contains("[::]"),
+            "{listen}"
+        );
     }
-}
-
-/// Opens a Zenoh session.
-pub async fn open(config: zenoh::Config) -> Result<zenoh::Session> {
-    zenoh::open(config)
-        .await
-        .map_err(|e| anyhow!("cannot open the Zenoh session: {e}"))
 }

@@ -277,12 +277,24 @@ mod tests {
         let huge_id = "g".repeat(100_000);
         let cases = [
             (
-                format!(r#"{{"op": "add", "id": "far", "pose": [1e308, 0, 0]}}"#),
+                r#"{"op": "add", "id": "far", "pose": [1e308, 0, 0]}"#.to_string(),
                 "1.000e308",
             ),
-            (format!(r#"{{"op": "remove", "id": "{huge_id}"}}"#), "no goal"),
-            (format!(r#"{{"op": "{huge_id}", "id": "x"}}"#), "unknown variant"),
-            (format!(r#"{{"op": "add", "id": "x", "pose": [{}, 0, 0]}}"#, "9".repeat(400)), "pose"),
+            (
+                format!(r#"{{"op": "remove", "id": "{huge_id}"}}"#),
+                "no goal",
+            ),
+            (
+                format!(r#"{{"op": "{huge_id}", "id": "x"}}"#),
+                "unknown variant",
+            ),
+            (
+                format!(
+                    r#"{{"op": "add", "id": "x", "pose": [{}, 0, 0]}}"#,
+                    "9".repeat(400)
+                ),
+                "pose",
+            ),
         ];
         for (body, expected) in cases {
             let a = apply(&mut c, ControlKind::Goals, body.as_bytes());
@@ -295,7 +307,11 @@ mod tests {
         let body = format!(r#"{{"by": "ana", "op": "remove", "id": "{huge_id}"}}"#);
         let (by, logged) = requester(body.as_bytes()).expect("a requester");
         assert_eq!(by, "ana");
-        assert!(logged.to_string().len() < 2 * MAX_LOGGED_BODY, "{}", logged.to_string().len());
+        assert!(
+            logged.to_string().len() < 2 * MAX_LOGGED_BODY,
+            "{}",
+            logged.to_string().len()
+        );
     }
 
     #[test]

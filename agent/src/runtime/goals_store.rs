@@ -180,8 +180,8 @@ pub fn save(file: &Path, chair: &str, goals: &[Goal]) -> Result<()> {
     let mut tmp = file.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    let mut f = std::fs::File::create(&tmp)
-        .with_context(|| format!("{}: cannot create", tmp.display()))?;
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
     f.write_all(&bytes)
         .and_then(|()| f.sync_all())
         .with_context(|| format!("{}: cannot write", tmp.display()))?;
@@ -306,9 +306,18 @@ mod tests {
         let dir = tempfile::tempdir().expect("tempdir");
         let file = dir.path().join("goals.json");
         for (content, expected) in [
-            (&b"{\"version\": 1, \"chair\": \"chair-1\", \"goals\": [{\"id\": "[..], "goals"),
-            (&b"{\"version\": 1, \"chair\": \"chair-2\", \"goals\": []}"[..], "chair-2"),
-            (&b"{\"version\": 7, \"chair\": \"chair-1\", \"goals\": []}"[..], "version"),
+            (
+                &b"{\"version\": 1, \"chair\": \"chair-1\", \"goals\": [{\"id\": "[..],
+                "goals",
+            ),
+            (
+                &b"{\"version\": 1, \"chair\": \"chair-2\", \"goals\": []}"[..],
+                "chair-2",
+            ),
+            (
+                &b"{\"version\": 7, \"chair\": \"chair-1\", \"goals\": []}"[..],
+                "version",
+            ),
             (&b"\xff\xfe garbage"[..], "expected value"),
         ] {
             std::fs::write(&file, content).expect("write");

@@ -52,14 +52,18 @@ impl Pki {
             not_after: now - time::Duration::days(1),
         };
         let expired_name = |name: &str| {
-            let c = ca.issue("dashboard", &[], expired).expect("expired certificate");
+            let c = ca
+                .issue("dashboard", &[], expired)
+                .expect("expired certificate");
             std::fs::write(dir.path().join(format!("{name}.pem")), &c.cert_pem).expect("cert");
             std::fs::write(dir.path().join(format!("{name}-key.pem")), &c.key_pem).expect("key");
         };
         expired_name("expired");
         // a certificate named `dashboard` from a CA the clinic does not know
         let rogue = Authority::create("Rogue CA", Validity::days_from_now(30)).expect("rogue CA");
-        let c = rogue.issue("dashboard", &[], valid).expect("rogue certificate");
+        let c = rogue
+            .issue("dashboard", &[], valid)
+            .expect("rogue certificate");
         std::fs::write(dir.path().join("rogue.pem"), &c.cert_pem).expect("cert");
         std::fs::write(dir.path().join("rogue-key.pem"), &c.key_pem).expect("key");
         Self { dir }
@@ -78,11 +82,31 @@ impl Pki {
 async fn tls_router(pki: &Pki, port: u16, credentials: &Path) -> ::zenoh::Session {
     let file = repo_root().join("deploy/router.json5");
     let mut config = Config::from_file(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-    set(&mut config, "listen/endpoints", serde_json::json!([format!("tls/127.0.0.1:{port}")]));
-    set(&mut config, "transport/auth/usrpwd/dictionary_file", serde_json::json!(credentials.display().to_string()));
-    set(&mut config, "transport/link/tls/root_ca_certificate", pki.s("ca.pem"));
-    set(&mut config, "transport/link/tls/listen_certificate", pki.s("router.pem"));
-    set(&mut config, "transport/link/tls/listen_private_key", pki.s("router-key.pem"));
+    set(
+        &mut config,
+        "listen/endpoints",
+        serde_json::json!([format!("tls/127.0.0.1:{port}")]),
+    );
+    set(
+        &mut config,
+        "transport/auth/usrpwd/dictionary_file",
+        serde_json::json!(credentials.display().to_string()),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/root_ca_certificate",
+        pki.s("ca.pem"),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/listen_certificate",
+        pki.s("router.pem"),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/listen_private_key",
+        pki.s("router-key.pem"),
+    );
     within(10.0, "the TLS router to open", ::zenoh::open(config))
         .await
         .expect("TLS router opens")
@@ -92,16 +116,48 @@ async fn tls_router(pki: &Pki, port: u16, credentials: &Path) -> ::zenoh::Sessio
 fn tls_client(pki: &Pki, port: u16, cert: Option<&str>, user: (&str, &str)) -> Config {
     let mut config = Config::default();
     set(&mut config, "mode", serde_json::json!("client"));
-    set(&mut config, "connect/endpoints", serde_json::json!([format!("tls/localhost:{port}")]));
-    set(&mut config, "scouting/multicast/enabled", serde_json::json!(false));
-    set(&mut config, "transport/link/tls/root_ca_certificate", pki.s("ca.pem"));
+    set(
+        &mut config,
+        "connect/endpoints",
+        serde_json::json!([format!("tls/localhost:{port}")]),
+    );
+    set(
+        &mut config,
+        "scouting/multicast/enabled",
+        serde_json::json!(false),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/root_ca_certificate",
+        pki.s("ca.pem"),
+    );
     if let Some(cert) = cert {
-        set(&mut config, "transport/link/tls/enable_mtls", serde_json::json!(true));
-        set(&mut config, "transport/link/tls/connect_certificate", pki.s(&format!("{cert}.pem")));
-        set(&mut config, "transport/link/tls/connect_private_key", pki.s(&format!("{cert}-key.pem")));
+        set(
+            &mut config,
+            "transport/link/tls/enable_mtls",
+            serde_json::json!(true),
+        );
+        set(
+            &mut config,
+            "transport/link/tls/connect_certificate",
+            pki.s(&format!("{cert}.pem")),
+        );
+        set(
+            &mut config,
+            "transport/link/tls/connect_private_key",
+            pki.s(&format!("{cert}-key.pem")),
+        );
     }
-    set(&mut config, "transport/auth/usrpwd/user", serde_json::json!(user.0));
-    set(&mut config, "transport/auth/usrpwd/password", serde_json::json!(user.1));
+    set(
+        &mut config,
+        "transport/auth/usrpwd/user",
+        serde_json::json!(user.0),
+    );
+    set(
+        &mut config,
+        "transport/auth/usrpwd/password",
+        serde_json::json!(user.1),
+    );
     config
 }
 
@@ -147,17 +203,28 @@ async fn the_clinic_router_on_tls_lets_in_only_the_clinics_certificates_and_user
     let dashboard = within(
         20.0,
         "the dashboard to connect",
-        ::zenoh::open(tls_client(&pki, port, Some("dashboard"), ("dashboard", "pw-dashboard"))),
+        ::zenoh::open(tls_client(
+            &pki,
+            port,
+            Some("dashboard"),
+            ("dashboard", "pw-dashboard"),
+        )),
     )
     .await
     .expect("the dashboard connects over TLS");
     wait_alive(&dashboard, "chair-1").await;
 
     // health reports the chair's certificates (the CA and its own), 10 days left: expiring
-    let health = within(5.0, "subscribe", dashboard.declare_subscriber("wheelchair/chair-1/health"))
+    let health = within(
+        5.0,
+        "subscribe",
+        dashboard.declare_subscriber("wheelchair/chair-1/health"),
+    )
+    .await
+    .expect("subscriber");
+    let sample = within(10.0, "chair-1's health", health.recv_async())
         .await
-        .expect("subscriber");
-    let sample = within(10.0, "chair-1's health", health.recv_async()).await.expect("health");
+        .expect("health");
     let msg: HealthMsg = serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
     let own = msg
         .certificates
@@ -166,7 +233,11 @@ async fn the_clinic_router_on_tls_lets_in_only_the_clinics_certificates_and_user
         .unwrap_or_else(|| panic!("no chair-1 certificate in health: {:?}", msg.certificates));
     assert_eq!(own.status, "expiring");
     assert!((9.8..=10.0).contains(&own.days_left), "{own:?}");
-    assert!(msg.certificates.iter().any(|c| c.subject == "Test clinic CA" && c.status == "ok"));
+    assert!(
+        msg.certificates
+            .iter()
+            .any(|c| c.subject == "Test clinic CA" && c.status == "ok")
+    );
 
     // a valid certificate but the wrong user (visitor: no policy), a chair's user on another
     // chair's prefix, and the dashboard's user with chair-2's certificate: no reply from
@@ -193,14 +264,22 @@ async fn the_clinic_router_on_tls_lets_in_only_the_clinics_certificates_and_user
         );
         within(5.0, "close", session.close()).await.expect("close");
     }
-    assert_ne!(agent.status.borrow().mode, "stopped", "a denied stop was applied");
+    assert_ne!(
+        agent.status.borrow().mode,
+        "stopped",
+        "a denied stop was applied"
+    );
 
     // the dashboard, with its own certificate and user, stops the chair
     let reply = request(&dashboard, "wheelchair/chair-1/ctl/stop", b"{}").await;
     assert!(reply.ok, "{reply:?}");
     let mut status = agent.status.clone();
-    within(5.0, "the chair to stop", status.wait_for(|s| s.mode == "stopped"))
-        .await
-        .expect("status");
+    within(
+        5.0,
+        "the chair to stop",
+        status.wait_for(|s| s.mode == "stopped"),
+    )
+    .await
+    .expect("status");
     stop_agent(agent).await;
 }

@@ -596,7 +596,16 @@ mod tests {
         let crc = crc32(&png[12..29]);
         png[29..33].copy_from_slice(&crc.to_be_bytes());
         let e = decode_image(&png).expect_err("refused");
-        assert!(matches!(e, ImageProblem::TooLarge { width: 100_000, height: 100_000 }), "{e:?}");
+        assert!(
+            matches!(
+                e,
+                ImageProblem::TooLarge {
+                    width: 100_000,
+                    height: 100_000
+                }
+            ),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("100000×100000"), "{e}");
         // a long bad token is quoted short
         let e = decode_image(format!("P5 {} 2 255\n", "x".repeat(10_000)).as_bytes())
@@ -610,7 +619,11 @@ mod tests {
         for &b in bytes {
             crc ^= u32::from(b);
             for _ in 0..8 {
-                crc = if crc & 1 == 1 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+                crc = if crc & 1 == 1 {
+                    (crc >> 1) ^ 0xedb8_8320
+                } else {
+                    crc >> 1
+                };
             }
         }
         !crc
