@@ -1,4 +1,5 @@
-//! deploy/router.json5 on loopback: user-password authentication and access control. A chair
+//! deploy/router.json5 on loopback (on TLS with a test CA): user-password authentication and
+//! access control. A chair
 //! publishes only under its own prefix, the dashboard subscribes and sends requests, a known
 //! user without a policy is denied everything, a wrong password cannot connect.
 
@@ -21,14 +22,14 @@ async fn clinic_router_authenticates_and_enforces_the_acl() {
     let refused = within(
         15.0,
         "a client with a wrong password to be refused",
-        ::zenoh::open(client_config(port, Some(("dashboard", "wrong")))),
+        ::zenoh::open(clinic_client_config(port, Some(("dashboard", "wrong")))),
     )
     .await;
     assert!(refused.is_err(), "a wrong password was let in");
     let anonymous = within(
         15.0,
         "a client without credentials to be refused",
-        ::zenoh::open(client_config(port, None)),
+        ::zenoh::open(clinic_client_config(port, None)),
     )
     .await;
     assert!(
@@ -36,7 +37,7 @@ async fn clinic_router_authenticates_and_enforces_the_acl() {
         "a client without credentials was let in"
     );
 
-    let dashboard = client(port, Some(("dashboard", "pw-dashboard"))).await;
+    let dashboard = clinic_client(port, Some(("dashboard", "pw-dashboard"))).await;
     let all = within(
         5.0,
         "subscribe",
@@ -47,7 +48,7 @@ async fn clinic_router_authenticates_and_enforces_the_acl() {
     let agent = sim_agent(
         "demo.toml",
         "chair-1",
-        client_config(port, Some(("chair-1", "pw-chair-1"))),
+        clinic_client_config(port, Some(("chair-1", "pw-chair-1"))),
     )
     .await;
     wait_alive(&dashboard, "chair-1").await;
@@ -65,7 +66,7 @@ async fn clinic_router_authenticates_and_enforces_the_acl() {
 
     // chair-2 may publish under its own prefix only: its put under chair-1's prefix is dropped
     // by the router, the one under its own prefix that follows it on the same link arrives
-    let chair2 = client(port, Some(("chair-2", "pw-chair-2"))).await;
+    let chair2 = clinic_client(port, Some(("chair-2", "pw-chair-2"))).await;
     let forged = within(
         5.0,
         "put",
@@ -101,7 +102,7 @@ async fn clinic_router_authenticates_and_enforces_the_acl() {
         let session = if name == "chair-2" {
             chair2.clone()
         } else {
-            client(port, Some((name, password))).await
+            clinic_client(port, Some((name, password))).await
         };
         let replies = query_all(&session, "wheelchair/chair-1/ctl/stop", 1.0).await;
         assert!(

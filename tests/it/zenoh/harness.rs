@@ -51,24 +51,110 @@ pub async fn plain_router(port: u16) -> Session {
         .expect("router opens")
 }
 
-/// The clinic router of `deploy/router.json5` (access control, usrpwd), listening on `port`
-/// with the credentials file `credentials`.
+/// A test CA and certificates for `router` (localhost, 127.0.0.1), `chair-1`, `chair-2`,
+/// `dashboard` and `visitor`, made once per test process (the folder lives as long as it).
+pub fn clinic_pki() -> &'static Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let hosts: Vec<String> = [
+            "router=localhost,127.0.0.1",
+            "chair-1",
+            "chair-2",
+            "dashboard",
+            "visitor",
+        ]
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+        wheelchair_agent::tls::make_certificates(dir.path(), "Test clinic CA", &hosts, 10)
+            .expect("certificates");
+        dir
+    })
+    .path()
+}
+
+fn pki_file(name: &str) -> serde_json::Value {
+    serde_json::json!(clinic_pki().join(name).display().to_string())
+}
+
+/// The clinic router of `deploy/router.json5` (TLS with mutual authentication, usrpwd, access
+/// control), listening on `port` with the test CA and the credentials file `credentials`.
 pub async fn clinic_router(port: u16, credentials: &Path) -> Session {
     let file = repo_root().join("deploy/router.json5");
     let mut config = Config::from_file(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     set(
         &mut config,
         "listen/endpoints",
-        serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
+        serde_json::json!([format!("tls/127.0.0.1:{port}")]),
     );
     set(
         &mut config,
         "transport/auth/usrpwd/dictionary_file",
         serde_json::json!(credentials.display().to_string()),
     );
+    set(
+        &mut config,
+        "transport/link/tls/root_ca_certificate",
+        pki_file("ca.pem"),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/listen_certificate",
+        pki_file("router.pem"),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/listen_private_key",
+        pki_file("router-key.pem"),
+    );
     within(10.0, "the clinic router to open", ::zenoh::open(config))
         .await
         .expect("clinic router opens")
+}
+
+/// A client of the clinic router on `port` over TLS, as `user` when given, presenting the
+/// certificate named after the user (`dashboard`'s without a user).
+pub fn clinic_client_config(port: u16, user: Option<(&str, &str)>) -> Config {
+    let mut config = client_config(port, user);
+    set(
+        &mut config,
+        "connect/endpoints",
+        serde_json::json!([format!("tls/localhost:{port}")]),
+    );
+    let cert = user.map_or("dashboard", |(name, _)| name);
+    set(
+        &mut config,
+        "transport/link/tls/root_ca_certificate",
+        pki_file("ca.pem"),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/enable_mtls",
+        serde_json::json!(true),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/connect_certificate",
+        pki_file(&format!("{cert}.pem")),
+    );
+    set(
+        &mut config,
+        "transport/link/tls/connect_private_key",
+        pki_file(&format!("{cert}-key.pem")),
+    );
+    config
+}
+
+/// A client session of the clinic router.
+pub async fn clinic_client(port: u16, user: Option<(&str, &str)>) -> Session {
+    within(
+        10.0,
+        "a client session to open",
+        ::zenoh::open(clinic_client_config(port, user)),
+    )
+    .await
+    .expect("client opens")
 }
 
 /// A client configuration connecting to the router on `port`, as `user` when given.
