@@ -14,6 +14,9 @@ pub enum Outcome {
     Refused(String),
 }
 
+/// Runs one input through a parser; panics are failures.
+pub type RunFn = dyn Fn(&[u8]) -> Outcome + Send + Sync;
+
 /// A parser of outside data under fuzzing.
 #[derive(Clone)]
 pub struct Target {
@@ -23,7 +26,7 @@ pub struct Target {
     /// tokens of this format to insert, beside [`HOSTILE`] and the words of the seeds
     pub tokens: Vec<Vec<u8>>,
     /// runs one input; panics are failures
-    pub run: std::sync::Arc<dyn Fn(&[u8]) -> Outcome + Send + Sync>,
+    pub run: std::sync::Arc<RunFn>,
 }
 
 impl std::fmt::Debug for Target {

@@ -7,7 +7,7 @@
 //! short excerpt (`wheelchair_core::refusal::is_short`).
 //!
 //! `FUZZ_CASES` sets the cases per target (default 1000; `scripts/test-all` runs this binary
-//! on its own step); `FUZZ_SEED` replays a run (the seed is printed). A failing input is
+//! on its own step with 10000); `FUZZ_SEED` replays a run (the seed is printed). A failing input is
 //! shrunk by proptest and written to `target/fuzz-failures/<target>.bin`: once fixed, copy it
 //! into `tests/fuzz/regressions/<target>/`, where every file is replayed first on each run.
 //!
