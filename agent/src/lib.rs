@@ -7,7 +7,8 @@
 //! - [`record`]: where the recording lines go (JSONL, memory), and the metrics of a recording;
 //! - [`wst`]: the Wheelchair Skills Test battery and its report;
 //! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
-//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests.
+//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests;
+//! - [`tls`]: the pilot CA and host certificates (`wheelchair certs`), certificate expiry.
 
 pub mod bus;
 pub mod config_file;

@@ -20,6 +20,9 @@
 //! (SPEC §11), with a Rerun recording when asked. `wheelchair router [Zenoh flags]` runs
 //! a Zenoh router (a session in router mode), e.g. with `--zenoh-config deploy/router.json5`.
 //!
+//! `wheelchair certs --dir DIR NAME[=DNS,IP,…]…` makes a pilot CA (once) and a certificate per
+//! host for the TLS links (`deploy/README.md`).
+//!
 //! Configuration: `--config FILE` when given; otherwise `config/agent.toml` under the current
 //! directory if it exists (running from the repository root); otherwise the built-in defaults,
 //! which are the same values as that file.
