@@ -46,6 +46,8 @@ pub const CSRF_HEADER: &str = "x-csrf-token";
 pub const SESSION_COOKIE: &str = "wheelchair_session";
 
 const KEY_USER: &str = "user";
+/// Password checks run at once (each Argon2 check holds 19 MiB while it runs).
+const VERIFY_AT_ONCE: usize = 2;
 
 /// Who is signed in, as kept in the session.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -67,6 +69,8 @@ struct Inner {
     https: bool,
     sessions: Sessions,
     limits: Mutex<SignInLimits>,
+    /// Argon2 checks under way at once
+    verifying: tokio::sync::Semaphore,
     /// verified against when the user name is unknown, so both failures take as long
     dummy_hash: String,
 }
@@ -93,6 +97,7 @@ impl AppState {
             https: config.tls.is_some(),
             sessions: Sessions::new(Duration::from_secs(config.session_idle_s)),
             limits: Mutex::new(SignInLimits::new(config.sign_in)),
+            verifying: tokio::sync::Semaphore::new(VERIFY_AT_ONCE),
             config,
             bus,
             audit,
@@ -454,9 +459,18 @@ async fn login(
         .as_ref()
         .map_or(state.0.dummy_hash.clone(), |u| u.password_hash.clone());
     let password = body.password.clone();
+    // each Argon2 check takes 19 MiB: at most VERIFY_AT_ONCE at a time, whatever the number of
+    // addresses signing in at once
+    let permit = state.0.verifying.acquire().await.map_err(|_| {
+        err(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the dashboard is shutting down",
+        )
+    })?;
     let matches = tokio::task::spawn_blocking(move || verify_password(&password, &hash))
         .await
         .unwrap_or(false);
+    drop(permit);
     let Some(user) = user.filter(|_| matches) else {
         state.audit(record("login", "refused", "", None)).await;
         for l in lockouts {
