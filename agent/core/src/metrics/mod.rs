@@ -8,9 +8,11 @@
 //! | [`entropy`] | Nakayama's behavioural entropy H over 9 bins scaled by α |
 //! | [`time_ratio`] | `T_optimal / T_spent` |
 //! | [`collisions`] | contact episodes and ticks |
+//! | [`episodes`] | hard stops of the emergency layer; the simulated user's fights and stalls |
 //! | [`inputs`] | joystick inputs (departures from the dead band) per minute |
 //! | [`attention`] | neglect rate and secondary-task rate |
 //! | [`prediction_accuracy`] | share of ticks whose most probable goal is the true one, by decile of the path |
+//! | [`paired`] | paired differences of two conditions with Student-t 95 % intervals (the WST report) |
 //!
 //! **Sampling.** The thesis and Nakayama et al. (1999) predict the stick at a fixed period; the
 //! control loop runs at 50 Hz but people move a stick much more slowly, and the real joystick logs
@@ -25,7 +27,9 @@
 pub mod attention;
 pub mod collisions;
 pub mod entropy;
+pub mod episodes;
 pub mod inputs;
+pub mod paired;
 pub mod prediction_accuracy;
 pub mod resample;
 pub mod smoothness;
@@ -51,6 +55,17 @@ pub struct Sample {
     pub is_attending: Option<bool>,
     /// the goal of highest belief; `None` when there are no goals or the top is tied
     pub predicted_goal: Option<String>,
+    /// the emergency layer or a fail-safe replaced the command by zero (intervention `stop`)
+    pub is_hard_stop: bool,
+    /// the goal the (simulated) user meant on this tick, when known; else the run's true goal
+    /// ([`TaskFacts::true_goal`]) counts
+    pub intended_goal: Option<String>,
+    /// whether the simulated user was fighting a chair that pulled the wrong way (pushing
+    /// harder, or letting go of it); `None` without a simulated user
+    pub is_in_fight: Option<bool>,
+    /// whether the simulated user was recovering from a chair that would not move (backing
+    /// off, turning); `None` without a simulated user
+    pub is_in_stall: Option<bool>,
 }
 
 /// What is known of the run beyond its ticks.
@@ -95,6 +110,12 @@ pub struct Metrics {
     /// contact episodes (contacts less than [`collisions::EPISODE_GAP_S`] apart count once)
     pub collisions: u64,
     pub collision_ticks: u64,
+    /// episodes of the `stop` intervention ([`episodes::HARD_STOP_GAP_S`] merges flicker)
+    pub hard_stops: u64,
+    /// episodes of the simulated user fighting the chair; `None` without a simulated user
+    pub fights: Option<u64>,
+    /// episodes of the simulated user recovering from a stall; `None` without one
+    pub stalls: Option<u64>,
     /// departures of the stick from the dead band ([`inputs`])
     pub inputs: u64,
     pub inputs_per_min: f64,
@@ -163,20 +184,24 @@ pub fn compute(samples: &[Sample], task: &TaskFacts, baseline_alpha: Option<[f64
     let collision_flags: Vec<(f64, bool)> =
         samples.iter().map(|s| (s.t_s, s.is_collision)).collect();
     let contacts = collisions::count(&collision_flags);
-    let accuracy = task.true_goal.as_deref().map(|goal| {
-        prediction_accuracy::measure(
-            samples
-                .iter()
-                .map(|s| ([s.pose[0], s.pose[1]], s.predicted_goal.as_deref())),
-            goal,
-        )
+    let accuracy = samples.iter().any(|s| meant(s, task).is_some()).then(|| {
+        prediction_accuracy::measure(samples.iter().filter_map(|s| {
+            meant(s, task).map(|goal| ([s.pose[0], s.pose[1]], s.predicted_goal.as_deref(), goal))
+        }))
     });
+    let hard_stops = episodes::count(
+        samples.iter().map(|s| (s.t_s, s.is_hard_stop)),
+        episodes::HARD_STOP_GAP_S,
+    );
     Metrics {
         time_spent_s,
         time_optimal_s,
         time_ratio: time_optimal_s.and_then(|t| time_ratio::ratio(t, time_spent_s)),
         collisions: contacts.episodes,
         collision_ticks: contacts.ticks,
+        hard_stops,
+        fights: episodes::count_known(samples.iter().map(|s| (s.t_s, s.is_in_fight))),
+        stalls: episodes::count_known(samples.iter().map(|s| (s.t_s, s.is_in_stall))),
         inputs,
         inputs_per_min: per_min(inputs),
         alpha_run,
@@ -194,6 +219,14 @@ pub fn compute(samples: &[Sample], task: &TaskFacts, baseline_alpha: Option<[f64
             .unwrap_or([None; prediction_accuracy::DECILES]),
         joystick_samples: axes.len(),
     }
+}
+
+/// The goal the driver meant on a tick: the tick's own, else the run's.
+fn meant<'a>(sample: &'a Sample, task: &'a TaskFacts) -> Option<&'a str> {
+    sample
+        .intended_goal
+        .as_deref()
+        .or(task.true_goal.as_deref())
 }
 
 /// The entropy of both axes' prediction errors with the bins scaled by `alpha`.

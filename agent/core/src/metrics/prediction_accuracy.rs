@@ -3,7 +3,8 @@
 //! done** at a tick is the distance the axle has driven so far over the distance it drives in
 //! the whole run (so it does not need the map; a chair that stands still stays in its decile).
 //! Ticks without a prediction (no goals, or a tie at the top) count as wrong: the system did not
-//! name the goal.
+//! name the goal. The true goal is given per tick: a user who changes its mind, or tours
+//! several goals, means another goal from then on.
 
 /// Number of path fractions accuracy is reported by.
 pub const DECILES: usize = 10;
@@ -15,16 +16,15 @@ pub struct Accuracy {
     pub by_decile: [Option<f64>; DECILES],
 }
 
-/// Measures `(position, predicted goal)` ticks in time order against `true_goal`.
+/// Measures `(position, predicted goal, true goal)` ticks in time order.
 pub fn measure<'a>(
-    ticks: impl IntoIterator<Item = ([f64; 2], Option<&'a str>)>,
-    true_goal: &str,
+    ticks: impl IntoIterator<Item = ([f64; 2], Option<&'a str>, &'a str)>,
 ) -> Accuracy {
-    let ticks: Vec<([f64; 2], Option<&str>)> = ticks.into_iter().collect();
+    let ticks: Vec<([f64; 2], Option<&str>, &str)> = ticks.into_iter().collect();
     let mut driven_m = Vec::with_capacity(ticks.len());
     let mut total_m = 0.0;
     let mut previous: Option<[f64; 2]> = None;
-    for (p, _) in &ticks {
+    for (p, _, _) in &ticks {
         if let Some(q) = previous {
             total_m += (p[0] - q[0]).hypot(p[1] - q[1]);
         }
@@ -33,12 +33,12 @@ pub fn measure<'a>(
     }
     let mut hits = [0u64; DECILES];
     let mut counts = [0u64; DECILES];
-    for ((_, predicted), done_m) in ticks.iter().zip(&driven_m) {
+    for ((_, predicted, true_goal), done_m) in ticks.iter().zip(&driven_m) {
         let fraction = if total_m > 0.0 { done_m / total_m } else { 0.0 };
         let decile = ((fraction * DECILES as f64).floor() as usize).min(DECILES - 1);
         if let (Some(c), Some(h)) = (counts.get_mut(decile), hits.get_mut(decile)) {
             *c += 1;
-            if *predicted == Some(true_goal) {
+            if predicted == &Some(*true_goal) {
                 *h += 1;
             }
         }
@@ -62,10 +62,10 @@ mod tests {
     fn accuracy_by_the_distance_driven() {
         // 11 ticks 1 m apart along x: tick k has driven k of 10 m, fraction k/10 → decile k
         // (tick 10, fraction 1.0, joins decile 9). Wrong ("b") on ticks 0–2, right after.
-        let ticks: Vec<([f64; 2], Option<&str>)> = (0..=10)
-            .map(|k| ([k as f64, 0.0], Some(if k < 3 { "b" } else { "a" })))
+        let ticks: Vec<([f64; 2], Option<&str>, &str)> = (0..=10)
+            .map(|k| ([k as f64, 0.0], Some(if k < 3 { "b" } else { "a" }), "a"))
             .collect();
-        let a = measure(ticks, "a");
+        let a = measure(ticks);
         // 8 of 11 right
         assert!((a.overall.expect("ticks") - 8.0 / 11.0).abs() < 1e-12);
         assert_eq!(a.by_decile[0], Some(0.0));
@@ -73,9 +73,16 @@ mod tests {
         assert_eq!(a.by_decile[3], Some(1.0));
         assert_eq!(a.by_decile[9], Some(1.0)); // ticks 9 and 10
         // a tie (None) counts as wrong; a chair at rest keeps every tick in decile 0
-        let still = measure([([0.0, 0.0], None), ([0.0, 0.0], Some("a"))], "a");
+        let still = measure([([0.0, 0.0], None, "a"), ([0.0, 0.0], Some("a"), "a")]);
         assert_eq!(still.overall, Some(0.5));
         assert_eq!(still.by_decile[0], Some(0.5));
         assert_eq!(still.by_decile[1], None);
+        // a change of mind: "b" was right while the user meant "b"
+        let changed = measure([
+            ([0.0, 0.0], Some("b"), "b"),
+            ([1.0, 0.0], Some("b"), "a"),
+            ([2.0, 0.0], Some("a"), "a"),
+        ]);
+        assert!((changed.overall.expect("ticks") - 2.0 / 3.0).abs() < 1e-12);
     }
 }

@@ -14,12 +14,19 @@ fn sample(t_s: f64, x: f64, joystick: [f64; 2]) -> Sample {
         is_collision: false,
         is_attending: Some(true),
         predicted_goal: Some("a".into()),
+        is_hard_stop: false,
+        intended_goal: None,
+        is_in_fight: Some(false),
+        is_in_stall: Some(false),
     }
 }
 
 /// A 2 s run at 50 Hz (100 ticks, t = 0 … 1.98): the stick is centred for the first 0.5 s,
 /// then full forward; the chair drives 0.01 m per tick from tick 25; a contact on ticks
-/// 60–61; the user on the task on ticks 80–89; the prediction wrong on ticks 0–24.
+/// 60–61; the user on the task on ticks 80–89; the prediction wrong on ticks 0–24; the
+/// emergency layer stops the chair on ticks 30–31 and 34 (one hard stop: 0.06 s apart) and on
+/// 70 (a second, 0.72 s later); the user fights the chair on ticks 40–49 and 52–55 (two
+/// fights: consecutive ticks only) and is unsticking the chair on ticks 90–99.
 fn run() -> Vec<Sample> {
     (0..100)
         .map(|k| {
@@ -31,6 +38,9 @@ fn run() -> Vec<Sample> {
             if k < 25 {
                 s.predicted_goal = Some("b".into());
             }
+            s.is_hard_stop = [30, 31, 34, 70].contains(&k);
+            s.is_in_fight = Some((40..50).contains(&k) || (52..56).contains(&k));
+            s.is_in_stall = Some(k >= 90);
             s
         })
         .collect()
@@ -51,6 +61,8 @@ fn every_metric_of_a_hand_made_run() {
     assert!((m.time_ratio.expect("ratio") - 0.25).abs() < 1e-12);
     // one contact episode of two ticks
     assert_eq!((m.collisions, m.collision_ticks), (1, 2));
+    assert_eq!(m.hard_stops, 2);
+    assert_eq!((m.fights, m.stalls), (Some(2), Some(1)));
     // 10 Hz: slots at 0, 0.1, …, 1.9 → 20 samples; forward 0 for slots 0–4 (ticks 0, 5, …,
     // 20), 1 from slot 5 (tick 25). One departure from the dead band: 1 input in 2 s = 30/min.
     assert_eq!(m.joystick_samples, 20);
@@ -102,6 +114,42 @@ fn a_baseline_alpha_scales_the_bins() {
     assert_eq!(baseline_alpha(&run()), [0.5, 0.0]);
     assert_eq!(m.time_ratio, None);
     assert_eq!(m.prediction_accuracy, None);
+    // no simulated user: no fights, no stalls
+    let mut samples = run();
+    for s in &mut samples {
+        s.is_in_fight = None;
+        s.is_in_stall = None;
+    }
+    let m = compute(&samples, &task, None);
+    assert_eq!((m.fights, m.stalls), (None, None));
+}
+
+/// A user who meant "b" until tick 25 and "a" after: the prediction (wrong for the run's true
+/// goal "a" on ticks 0–24, where it names "b") is right on every tick.
+#[test]
+fn the_goal_meant_on_each_tick_scores_the_prediction() {
+    let task = TaskFacts {
+        true_goal: Some("a".into()),
+        optimal_path_m: None,
+        max_speed_mps: 1.0,
+        dead_band: 0.1,
+    };
+    let mut samples = run();
+    for (k, s) in samples.iter_mut().enumerate() {
+        s.intended_goal = Some(if k < 25 { "b" } else { "a" }.into());
+    }
+    let m = compute(&samples, &task, None);
+    assert_eq!(m.prediction_accuracy, Some(1.0));
+    // without a run-level goal, the ticks' own still count
+    let m = compute(
+        &samples,
+        &TaskFacts {
+            true_goal: None,
+            ..task
+        },
+        None,
+    );
+    assert_eq!(m.prediction_accuracy, Some(1.0));
 }
 
 /// The folder of the WHILL CSV logs (GPL-3.0: read at run time, never copied), when present:
