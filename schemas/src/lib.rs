@@ -10,5 +10,5 @@ pub mod recording;
 
 pub use recording::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, RecordLine, RunMetrics, Summary,
-    SummaryRecord, TickRecord,
+    SummaryRecord, TickRecord, UserAction,
 };

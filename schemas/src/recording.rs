@@ -27,6 +27,38 @@ pub enum InterventionKind {
     Stop,
 }
 
+/// What a simulated user was doing on a tick (the user model of `agent/src/sim/user/`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UserAction {
+    /// driving toward its goal along its own path
+    Driving,
+    /// at its goal: the stick centred
+    Arrived,
+    /// the chair would not move for a while: backing off, turning toward the goal
+    BackingOff,
+    /// … then turning on the spot toward its way
+    Turning,
+    /// the chair pulled the wrong way for a while: pushing harder against it
+    Fighting,
+    /// tired of fighting: the stick let go for a moment
+    LettingGo,
+    /// leaving a goal it reached facing a wall or furniture: backing out
+    LeavingGoal,
+}
+
+impl UserAction {
+    /// part of a fight episode (the `fights` metric)
+    pub fn is_fight(self) -> bool {
+        matches!(self, UserAction::Fighting | UserAction::LettingGo)
+    }
+
+    /// part of a stall recovery (the `stalls` metric)
+    pub fn is_stall(self) -> bool {
+        matches!(self, UserAction::BackingOff | UserAction::Turning)
+    }
+}
+
 /// One control tick.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,6 +101,13 @@ pub struct TickRecord {
     /// task); absent when the driver is not a simulated user
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attending: Option<bool>,
+    /// what the simulated user was doing; absent when the driver is not a simulated user
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub user_action: Option<UserAction>,
+    /// the goal the simulated user was heading for (it changes on a tour or a change of
+    /// mind); absent when the driver is not a simulated user
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub user_goal: Option<String>,
 }
 
 /// One event line: `{"t": s, "event": "<kind>", ...details}`.
@@ -216,6 +255,18 @@ pub struct RunMetrics {
     /// contact episodes
     pub collisions: u64,
     pub collision_ticks: u64,
+    /// episodes of the `stop` intervention (stop ticks less than 0.5 s apart count once);
+    /// 0 in recordings made before it existed
+    #[serde(default)]
+    pub hard_stops: u64,
+    /// episodes of the simulated user fighting a chair that pulled the wrong way; `null`
+    /// without a simulated user (and in recordings made before it existed)
+    #[serde(default)]
+    pub fights: Option<u64>,
+    /// episodes of the simulated user recovering from a chair that would not move; `null`
+    /// without a simulated user
+    #[serde(default)]
+    pub stalls: Option<u64>,
     /// departures of the stick from the dead band
     pub inputs: u64,
     pub inputs_per_min: f64,
@@ -282,6 +333,8 @@ mod tests {
             safe_pose: Some([2.0, 2.0, 0.5]),
             collision_pose: None,
             attending: None,
+            user_action: None,
+            user_goal: None,
         }
     }
 
@@ -332,8 +385,23 @@ mod tests {
         assert!(matches!(start.kind, EventKind::Start { goal: None, .. }));
         let mut json = serde_json::to_value(tick()).expect("serialises");
         json["attending"] = serde_json::json!(false);
+        json["user_action"] = serde_json::json!("letting_go");
+        json["user_goal"] = serde_json::json!("door");
         let back: TickRecord = serde_json::from_value(json).expect("parses");
         assert_eq!(back.attending, Some(false));
+        assert_eq!(back.user_action, Some(UserAction::LettingGo));
+        assert_eq!(back.user_goal.as_deref(), Some("door"));
+        // a summary's metrics written before hard stops, fights and stalls were counted
+        let old = r#"{"time_spent_s":3.0,"time_optimal_s":null,"time_ratio":null,
+            "collisions":0,"collision_ticks":0,"inputs":1,"inputs_per_min":20.0,
+            "alpha_run":[0.1,0.1],"alpha":[0.1,0.1],"alpha_source":"run",
+            "entropy":[0.5,0.5],"entropy_pct":50.0,"error_bins":[[0,0,0,0,1,0,0,0,0],
+            [0,0,0,0,1,0,0,0,0]],"neglect_rate":null,"secondary_tasks":null,
+            "secondary_tasks_per_min":null,"prediction_accuracy":null,
+            "prediction_accuracy_by_decile":[null,null,null,null,null,null,null,null,null,null],
+            "joystick_samples":30}"#;
+        let m: RunMetrics = serde_json::from_str(old).expect("old metrics");
+        assert_eq!((m.hard_stops, m.fights, m.stalls), (0, None, None));
     }
 
     #[test]

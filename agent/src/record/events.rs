@@ -37,6 +37,8 @@ pub fn tick_record(t: f64, pose: &Pose, velocity: Twist, out: &Outputs) -> TickR
         safe_pose: out.emergency.safe_pose.as_ref().map(pose_array),
         collision_pose: out.emergency.collision_pose.as_ref().map(pose_array),
         attending: None,
+        user_action: None,
+        user_goal: None,
     }
 }
 

@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 use wheelchair_core::metrics::{self, Metrics, Sample, TaskFacts};
-use wheelchair_schemas::{EventKind, EventRecord, RecordLine, RunMetrics, Summary, TickRecord};
+use wheelchair_schemas::{
+    EventKind, EventRecord, InterventionKind, RecordLine, RunMetrics, Summary, TickRecord,
+};
 
 /// The sample of a tick line: the most probable goal is the one of highest determinate belief
-/// (none when the top is tied or there are no goals).
+/// (none when the top is tied or there are no goals); a hard stop is an intervention `stop`;
+/// the simulated user's goal, fights and stalls come from its `user_goal` and `user_action`.
 pub fn sample_of(tick: &TickRecord) -> Sample {
     let mut best: Option<(&str, f64)> = None;
     let mut is_tied = false;
@@ -39,6 +42,10 @@ pub fn sample_of(tick: &TickRecord) -> Sample {
         } else {
             best.map(|(id, _)| id.to_string())
         },
+        is_hard_stop: tick.intervention == InterventionKind::Stop,
+        intended_goal: tick.user_goal.clone(),
+        is_in_fight: tick.user_action.map(|a| a.is_fight()),
+        is_in_stall: tick.user_action.map(|a| a.is_stall()),
     }
 }
 
@@ -75,6 +82,9 @@ pub fn run_metrics(m: &Metrics) -> RunMetrics {
         time_ratio: m.time_ratio,
         collisions: m.collisions,
         collision_ticks: m.collision_ticks,
+        hard_stops: m.hard_stops,
+        fights: m.fights,
+        stalls: m.stalls,
         inputs: m.inputs,
         inputs_per_min: m.inputs_per_min,
         alpha_run: m.alpha_run,
@@ -197,6 +207,8 @@ mod tests {
             safe_pose: None,
             collision_pose: None,
             attending: Some(true),
+            user_action: None,
+            user_goal: None,
         }
     }
 
