@@ -120,6 +120,9 @@ pub struct SimulatedDriverSpec {
     /// after reaching `goal`, the user pauses and drives on to each of these in turn, then back
     /// to `goal`, for ever (a chair that keeps moving for a live demo); empty: stays at `goal`
     pub tour: Vec<String>,
+    /// the chance, in [0, 1], that the user first heads for another of the scenario's goals
+    /// and changes its mind for `goal` part-way (drawn from the run's seed; `sim::user::mind`)
+    pub change_of_mind: f64,
 }
 
 /// `[driver]`: who holds the joystick.
@@ -466,6 +469,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("inattention", d.inattention.is_some()),
                 ("reverse", d.reverse.is_some()),
                 ("tour", d.tour.is_some()),
+                ("change_of_mind", d.change_of_mind.is_some()),
             ] {
                 if present {
                     return refuse(key, "script");
@@ -527,6 +531,8 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             for (i, id) in tour.iter().enumerate() {
                 goal_exists(&format!("driver.tour[{i}]"), id)?;
             }
+            let change_of_mind = d.change_of_mind.unwrap_or(0.0);
+            check("driver.change_of_mind", unit_interval(change_of_mind))?;
             DriverSpec::Simulated(SimulatedDriverSpec {
                 goal,
                 tremor,
@@ -534,6 +540,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 inattention,
                 reverse: d.reverse.unwrap_or(false),
                 tour,
+                change_of_mind,
             })
         }
         RawDriverKind::None => {
@@ -545,6 +552,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 ("inattention", d.inattention.is_some()),
                 ("reverse", d.reverse.is_some()),
                 ("tour", d.tour.is_some()),
+                ("change_of_mind", d.change_of_mind.is_some()),
             ] {
                 if present {
                     return refuse(key, "none");

@@ -115,6 +115,9 @@ pub struct RawDriver {
     pub reverse: Option<bool>,
     /// a simulated user that, after `goal`, drives to each of these in turn and back, for ever
     pub tour: Option<Vec<String>>,
+    /// the chance that a simulated user first heads for another goal and changes its mind
+    /// part-way, in [0, 1]
+    pub change_of_mind: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

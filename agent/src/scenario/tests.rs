@@ -397,6 +397,7 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
             inattention: 0.2,
             reverse: false,
             tour: Vec::new(),
+            change_of_mind: 0.0,
         })
     );
     let backward = simulated.replace("inattention = 0.2", "inattention = 0.2\nreverse = true");
@@ -416,6 +417,32 @@ fn unsupported_modes_and_drivers_are_refused_with_a_clear_message() {
         .expect_err("unknown tour goal")
         .to_string();
     assert!(err.contains("driver.tour[0]"), "{err}");
+    let fickle = simulated.replace(
+        "inattention = 0.2",
+        "inattention = 0.2\nchange_of_mind = 0.25",
+    );
+    let s = Scenario::from_toml(&fickle, Path::new(FILE)).expect("a change of mind runs");
+    assert!(matches!(
+        s.driver,
+        DriverSpec::Simulated(SimulatedDriverSpec { change_of_mind, .. }) if change_of_mind == 0.25
+    ));
+    let bad = simulated.replace(
+        "inattention = 0.2",
+        "inattention = 0.2\nchange_of_mind = 2.0",
+    );
+    let err = Scenario::parse(&bad, Path::new(FILE))
+        .expect_err("out of range")
+        .to_string();
+    assert_names(&err, "driver.change_of_mind", "must be in [0, 1]");
+    let scripted = edited("turn = -0.5 }]", "turn = -0.5 }]\nchange_of_mind = 0.5");
+    let err = Scenario::parse(&scripted, Path::new(FILE))
+        .expect_err("not a script key")
+        .to_string();
+    assert_names(
+        &err,
+        "driver.change_of_mind",
+        "not a key of driver kind `script`",
+    );
     let bad = simulated.replace("inattention = 0.2", "inattention = 1.2");
     let err = Scenario::parse(&bad, Path::new(FILE))
         .expect_err("out of range")

@@ -56,6 +56,15 @@ impl Driver {
         }
     }
 
+    /// What a simulated user was doing on the latest tick, and the goal it was heading for;
+    /// `None` for other drivers.
+    pub fn user_state(&self) -> Option<(wheelchair_schemas::UserAction, &str)> {
+        match self {
+            Driver::Simulated(user) => Some((user.action(), user.goal())),
+            Driver::Script(_) | Driver::Centred => None,
+        }
+    }
+
     /// The stick at time `t_s`, with the chair as the driver perceives it.
     pub fn axes_at(&mut self, t_s: f64, chair: &ChairState, rng: &mut ChaCha8Rng) -> Joystick {
         match self {

@@ -23,7 +23,8 @@
 //!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
 //! clearance at that pose, whether a contact happened during the tick and, with a simulated
-//! user, whether the user attended to driving. Beside it, the tick's [`TickScene`] carries what a
+//! user, whether the user attended to driving, what it was doing (driving, backing off from a
+//! stall, fighting the chair, …) and the goal it was heading for. Beside it, the tick's [`TickScene`] carries what a
 //! drawing needs and the JSONL line leaves out: the emergency layer's forward-simulated poses,
 //! the scan, the pedestrians, and the goals when they changed.
 //!
@@ -651,10 +652,13 @@ impl<C: ControlTick> Simulator<C> {
             });
         }
 
+        let user = self.driver.user_state();
         let record = TickRecord {
             collision,
             clearance_m: clearance_now_m,
             attending: self.driver.is_attending(),
+            user_action: user.map(|(action, _)| action),
+            user_goal: user.map(|(_, goal)| goal.to_string()),
             ..tick_record(t, &state.pose, state.velocity, &out)
         };
         if self.keep_samples {

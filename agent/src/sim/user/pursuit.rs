@@ -35,8 +35,9 @@
 use std::sync::Arc;
 
 use wheelchair_core::config::{Config, Limits};
+use wheelchair_core::costmap::Costmap;
 use wheelchair_core::costmap::layered::LayeredCostmap;
-use wheelchair_core::geometry::Pose;
+use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::planner::field::CostField;
 
 /// How far ahead along the path the user looks, m.
@@ -104,8 +105,30 @@ impl Pursuit {
         self.is_done
     }
 
+    /// Whether the user backs to this goal.
+    pub fn is_reverse(&self) -> bool {
+        self.is_reverse
+    }
+
+    /// Forgets that the goal was reached (the user sets off for it again).
+    pub fn restart(&mut self) {
+        self.is_done = false;
+    }
+
+    /// The static costmap the user's way is planned on (what the user knows of the room).
+    pub fn costmap(&self) -> &Costmap {
+        self.field.costmap()
+    }
+
     /// The intended axes from the pose the user perceives.
     pub fn intent(&mut self, pose: &Pose, speed_mps: f64) -> Intent {
+        let wanted = self.wanted(pose, speed_mps);
+        stick_for(wanted.v_mps, wanted.w_radps, &self.limits, self.dead_band)
+    }
+
+    /// What the user wants the chair to do from the pose it perceives, `(v, ω)`: steps 1–4 of
+    /// the module docs (zero when done, and while braking by release).
+    pub fn wanted(&mut self, pose: &Pose, speed_mps: f64) -> Twist {
         let goal = self.field.goal();
         let to_goal_m = pose.distance_to(&goal);
         if self.is_done && to_goal_m > RESUME_RADIUS_M {
@@ -113,22 +136,18 @@ impl Pursuit {
         }
         if self.is_done || to_goal_m <= STOP_RADIUS_M {
             self.is_done = true;
-            return [0.0, 0.0];
+            return Twist::ZERO;
         }
         // backing up: the rule runs on the flipped chair (module docs, step 4)
         let (pose, speed_mps, limits) = if self.is_reverse {
-            let flipped = Pose::new(pose.x, pose.y, pose.theta + std::f64::consts::PI);
             let mut limits = self.limits;
             limits.max_forward_speed_mps = limits.max_reverse_speed_mps;
-            (flipped, -speed_mps, limits)
+            (flipped(pose), -speed_mps, limits)
         } else {
             (*pose, speed_mps, self.limits)
         };
         let pose = &pose;
-        let target = self
-            .field
-            .lookahead_target(pose, LOOKAHEAD_M)
-            .map_or(goal.position(), |t| t.position());
+        let target = self.target(pose);
         let remaining_m = self.field.value_at(pose.position());
         let remaining_m = if remaining_m.is_finite() {
             remaining_m
@@ -137,12 +156,41 @@ impl Pursuit {
         };
         let braking_m = speed_mps.max(0.0).powi(2) / (2.0 * self.limits.accel_limit_mps2);
         if speed_mps > CREEP_SPEED_MPS && braking_m >= remaining_m - STOP_RADIUS_M {
-            return [0.0, 0.0];
+            return Twist::ZERO;
         }
         let (v_mps, w_radps) = pure_pursuit(pose, target, remaining_m, &limits);
         let v_mps = if self.is_reverse { -v_mps } else { v_mps };
-        stick_for(v_mps, w_radps, &self.limits, self.dead_band)
+        Twist::new(v_mps, w_radps)
     }
+
+    /// The bearing of the user's target (step 2) from the way the user travels — the nose, or
+    /// for a reversing user the back — rad, > 0 on the left of that way.
+    pub fn target_bearing(&self, pose: &Pose) -> f64 {
+        let pose = if self.is_reverse {
+            flipped(pose)
+        } else {
+            *pose
+        };
+        let in_chair = pose.point_in_chair(self.target(&pose));
+        in_chair.y.atan2(in_chair.x)
+    }
+
+    /// The cost-to-go from `pose` to the goal along the user's way, m (`∞` without a path).
+    pub fn remaining_m(&self, pose: &Pose) -> f64 {
+        self.field.value_at(pose.position())
+    }
+
+    /// The point [`LOOKAHEAD_M`] ahead along the path from `pose` (the goal without a path).
+    fn target(&self, pose: &Pose) -> nalgebra::Point2<f64> {
+        self.field
+            .lookahead_target(pose, LOOKAHEAD_M)
+            .map_or(self.field.goal().position(), |t| t.position())
+    }
+}
+
+/// The chair turned round: a chair backing at `(−v, ω)` moves as this one driving at `(v, ω)`.
+fn flipped(pose: &Pose) -> Pose {
+    Pose::new(pose.x, pose.y, pose.theta + std::f64::consts::PI)
 }
 
 /// The wanted `(v, ω)` toward a map-frame `target` from `pose`, with `remaining_m` left to the
