@@ -6,5 +6,6 @@ mod emergency;
 mod failsafe;
 mod modes;
 mod prediction;
+mod users;
 mod wst;
 mod zenoh;
