@@ -10,9 +10,10 @@
 //! `wheelchair metrics FILE.jsonl [--baseline MANUAL.jsonl]` reads a recording and prints its
 //! SPEC §14 metrics as JSON (α from the baseline recording's stick when given).
 //!
-//! `wheelchair wst [--modes …] [--users N] [--tremor-levels …] [--out DIR]` runs the WST battery
-//! of `config/scenarios/wst/` on all cores and writes every run's JSONL and `report.md` with
-//! its plots into DIR (see `docs/wst.md`).
+//! `wheelchair wst [--modes …] [--users N] [--seeds N] [--tremor-levels …] [--out DIR]` runs
+//! the WST battery of `config/scenarios/wst/` on all cores and writes every run's JSONL,
+//! `report.md` (paired comparisons with 95 % intervals, the targets) and `runs.csv`
+//! with its plots into DIR (see `docs/wst.md`).
 //!
 //! `wheelchair agent [--sim SCENARIO | --map MAP.yaml] [--chair-id ID] [--rrd OUT.rrd]
 //! [--rerun-connect URL] [Zenoh flags]` runs the onboard agent at `control.rate_hz` in real
@@ -88,6 +89,14 @@ enum Command {
         /// number of simulated users, at rising tremor levels
         #[arg(long, default_value_t = 5)]
         users: usize,
+        /// seeds per user: every run is repeated with this many seeds (the same in every mode,
+        /// so that runs pair up)
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..))]
+        seeds: u16,
+        /// the chance, per run, that a user first heads for another goal and changes its mind
+        /// part-way, in [0, 1]
+        #[arg(long, default_value_t = wst::users::DEFAULT_CHANGE_OF_MIND)]
+        change_of_mind: f64,
         /// one tremor level per user, in [0, 1] [default for 5: 0.02,0.1,0.2,0.35,0.5]
         #[arg(long, value_delimiter = ',')]
         tremor_levels: Option<Vec<f64>>,
@@ -185,6 +194,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Wst {
             modes,
             users,
+            seeds,
+            change_of_mind,
             tremor_levels,
             out,
             scenarios,
@@ -202,14 +213,26 @@ fn run(cli: Cli) -> Result<()> {
             }
             variants.sort();
             variants.dedup();
+            if !(0.0..=1.0).contains(&change_of_mind) {
+                return Err(anyhow!(
+                    "--change-of-mind: {change_of_mind} is not in [0, 1]"
+                ));
+            }
             let users = wst::users::population(users, tremor_levels.as_deref())
-                .map_err(anyhow::Error::msg)?;
+                .map_err(anyhow::Error::msg)?
+                .into_iter()
+                .map(|u| wst::users::User {
+                    change_of_mind,
+                    ..u
+                })
+                .collect();
             let threads = threads.unwrap_or_else(|| {
                 std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
             });
             let options = wst::battery::Options {
                 variants,
                 users,
+                seeds: usize::from(seeds),
                 config: ConfigSource::locate(config.as_deref())?,
                 recordings: (!no_recordings).then(|| out.join("runs")),
                 threads,
@@ -248,25 +271,34 @@ fn wst_battery(
         battery.threads
     );
     println!(
-        "| mode | entropy % | time ratio % | collisions | inputs/min | neglect % | WST score | successes |"
+        "| mode | entropy % | time ratio % | collisions | hard stops/run | inputs/min | fights/run | neglect % | WST score | successes |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for v in wst::report::variants(&battery) {
         let a = wst::report::averages(battery.of(v));
         let f = |x: Option<f64>| x.map_or("n/a".to_string(), |x| format!("{x:.2}"));
         println!(
-            "| {} | {} | {} | {} | {:.2} | {} | {:.2} | {}/{} |",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {}/{} |",
             v.as_str(),
             f(a.entropy_pct),
             f(a.time_ratio_pct),
             a.collisions,
+            a.hard_stops_per_run,
             a.inputs_per_min,
+            f(a.fights_per_run),
             f(a.neglect_pct),
             a.score_mean,
             a.successes,
             a.runs
         );
     }
+    let targets = wst::report::targets(&battery);
+    let missed: Vec<_> = targets.iter().filter(|t| !t.is_met).collect();
+    println!(
+        "targets    {} of {} missed (listed at the top of the report)",
+        missed.len(),
+        targets.len()
+    );
     println!("report     {}", report.display());
     Ok(())
 }
@@ -429,6 +461,15 @@ fn sim(
         "clearance  min {:.3} m, final {:.3} m; distance driven {:.2} m",
         s.min_clearance_m, s.final_clearance_m, s.distance_m
     );
+    if let Some(m) = &s.metrics {
+        let user = match (m.fights, m.stalls) {
+            (Some(fights), Some(stalls)) => {
+                format!("; the simulated user fought the chair {fights}×, was stalled {stalls}×")
+            }
+            _ => String::new(),
+        };
+        println!("hard stops {}{user}", m.hard_stops);
+    }
     println!("recording  {}{rerun_target}", record.display());
     Ok(())
 }

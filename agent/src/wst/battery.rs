@@ -1,10 +1,14 @@
-//! Running the battery: every task × variant × user, on all cores.
+//! Running the battery: every task × variant × user × seed, on all cores.
 //!
 //! A run is the task's scenario with its mode set by the variant, its simulated user's
-//! `tremor`, `delay_s` and `inattention` replaced by the user's, its seed offset by the user's
-//! seed, and for [`Variant::ManualEmergencyOff`] the override `[config.emergency] enabled =
-//! false`. Autonomous runs have nobody at the joystick (a simulated user's stick would take
-//! over) and drive to the task's success goal.
+//! `tremor`, `delay_s`, `inattention` and `change_of_mind` replaced by the user's, its seed
+//! offset by the user's seed and by [`SEED_STRIDE`] per seed index, and for
+//! [`Variant::ManualEmergencyOff`] the override `[config.emergency] enabled = false`.
+//! Autonomous runs have nobody at the joystick (a simulated user's stick would take over) and
+//! drive to the task's success goal; with nobody driving, nothing in such a run depends on the
+//! user (the simulator's random source feeds only the driver), so they run for the first user
+//! only, once per seed, and stand for every user. The same task, user and seed index give the
+//! same scenario seed in every mode: the runs of two modes pair up (`super::paired`).
 //!
 //! Manual runs go first: the α of each user's manual runs (their prediction errors pooled over
 //! the ten tasks) is that user's baseline, and scales the entropy bins of the user's
@@ -33,6 +37,10 @@ use crate::config_file::{ConfigFileError, ConfigSource};
 use crate::record::{JsonlWriter, Recorder};
 use crate::scenario::{DriverSpec, Mode, Scenario, ScenarioError, WstSpec};
 use crate::sim::{SimError, Simulator};
+
+/// The scenario seed of seed index `s` is offset by `s · SEED_STRIDE` (beyond the users'
+/// offsets of `1000 · (i + 1)`, so no two (user, seed) share a seed).
+pub const SEED_STRIDE: u64 = 100_000;
 
 /// A battery that cannot run; names the file.
 #[derive(Debug, Error)]
@@ -100,9 +108,12 @@ pub fn load_tasks(folder: &Path) -> Result<Vec<Task>, BatteryError> {
 pub struct Options {
     pub variants: Vec<Variant>,
     pub users: Vec<User>,
+    /// seeds per user (each run of a user is repeated with `seeds` seeds), at least 1
+    pub seeds: usize,
     /// the agent configuration the scenarios' overrides apply to
     pub config: ConfigSource,
-    /// where each run's JSONL goes (`<dir>/<task>_<variant>_u<user>.jsonl`); `None`: not written
+    /// where each run's JSONL goes (`<dir>/<task>_<variant>_u<user>_s<seed>.jsonl`); `None`:
+    /// not written
     pub recordings: Option<PathBuf>,
     /// worker threads (at least 1)
     pub threads: usize,
@@ -128,6 +139,12 @@ pub struct RunResult {
     pub task_name: String,
     pub variant: Variant,
     pub user: User,
+    /// the seed index (0-based; the scenario seed is in `summary.seed`)
+    pub seed: usize,
+    /// goals of the task (the prediction has something to do with two or more)
+    pub goals: usize,
+    /// the task has pedestrians (else it is static: the map is all there is)
+    pub has_pedestrians: bool,
     pub summary: Summary,
     pub metrics: Metrics,
     pub score: u8,
@@ -156,9 +173,12 @@ impl Battery {
 }
 
 /// The scenario of one run (module docs).
-pub fn scenario_for(task: &Task, variant: Variant, user: &User) -> Scenario {
+pub fn scenario_for(task: &Task, variant: Variant, user: &User, seed: usize) -> Scenario {
     let mut s = task.scenario.clone();
-    s.seed = s.seed.wrapping_add(user.seed);
+    s.seed = s
+        .seed
+        .wrapping_add(user.seed)
+        .wrapping_add(SEED_STRIDE.wrapping_mul(seed as u64));
     s.mode = match variant {
         Variant::Manual | Variant::ManualEmergencyOff => Mode::Manual,
         Variant::Collaborative => Mode::Collaborative,
@@ -168,6 +188,7 @@ pub fn scenario_for(task: &Task, variant: Variant, user: &User) -> Scenario {
         spec.tremor = user.tremor;
         spec.delay_s = user.delay_s;
         spec.inattention = user.inattention;
+        spec.change_of_mind = user.change_of_mind;
     }
     if variant == Variant::Autonomous {
         s.autonomous_goal = s.success.as_ref().map(|g| g.goal.clone());
@@ -187,26 +208,28 @@ pub fn scenario_for(task: &Task, variant: Variant, user: &User) -> Scenario {
     s
 }
 
-/// Runs one task for one variant and user.
+/// Runs one task for one variant, user and seed index.
 pub fn run_one(
     task: &Task,
     variant: Variant,
     user: &User,
+    seed: usize,
     config: &ConfigSource,
     baseline_alpha: Option<[f64; 2]>,
     recordings: Option<&Path>,
 ) -> Result<RunResult, BatteryError> {
     let started = Instant::now();
-    let scenario = scenario_for(task, variant, user);
+    let scenario = scenario_for(task, variant, user, seed);
     let cfg = config.config_with_overrides(&scenario.config_overrides, &scenario.file)?;
     let mut sim = Simulator::new(scenario, cfg)?;
     sim.set_baseline_alpha(baseline_alpha);
     let path = recordings.map(|dir| {
         dir.join(format!(
-            "{:02}_{}_u{}.jsonl",
+            "{:02}_{}_u{}_s{}.jsonl",
             task.wst.task,
             variant.as_str(),
-            user.index
+            user.index,
+            seed
         ))
     });
     let io = |p: &Path| {
@@ -236,7 +259,10 @@ pub fn run_one(
         task_name: task.scenario.name.clone(),
         variant,
         user: *user,
-        score: score(&task.wst, &summary),
+        seed,
+        goals: task.scenario.goals.len(),
+        has_pedestrians: !task.scenario.pedestrians.is_empty(),
+        score: score(&task.wst, &summary, metrics.hard_stops),
         summary,
         metrics,
         errors,
@@ -294,6 +320,7 @@ struct Job {
     task: usize,
     variant: Variant,
     user: usize,
+    seed: usize,
 }
 
 /// Runs the battery (module docs).
@@ -308,13 +335,21 @@ pub fn run(tasks: &[Task], options: &Options) -> Result<Battery, BatteryError> {
     let jobs_of = |pick: &dyn Fn(Variant) -> bool| -> Vec<Job> {
         let mut jobs = Vec::new();
         for variant in options.variants.iter().copied().filter(|v| pick(*v)) {
-            for user in 0..options.users.len() {
-                for task in 0..tasks.len() {
-                    jobs.push(Job {
-                        task,
-                        variant,
-                        user,
-                    });
+            // nobody drives an autonomous run: the first user's stand for all (module docs)
+            let users = match variant {
+                Variant::Autonomous => options.users.len().min(1),
+                _ => options.users.len(),
+            };
+            for user in 0..users {
+                for seed in 0..options.seeds.max(1) {
+                    for task in 0..tasks.len() {
+                        jobs.push(Job {
+                            task,
+                            variant,
+                            user,
+                            seed,
+                        });
+                    }
                 }
             }
         }
@@ -357,7 +392,7 @@ pub fn run(tasks: &[Task], options: &Options) -> Result<Battery, BatteryError> {
     }
     results.extend(run_jobs(tasks, &rest, options, &baselines, &bar)?);
     bar.finish_and_clear();
-    results.sort_by_key(|r| (r.variant, r.user.index, r.task));
+    results.sort_by_key(|r| (r.variant, r.user.index, r.seed, r.task));
     Ok(Battery {
         results,
         baselines,
@@ -407,15 +442,17 @@ fn run_jobs(
                         task,
                         job.variant,
                         user,
+                        job.seed,
                         &options.config,
                         baseline,
                         options.recordings.as_deref(),
                     );
                     bar.set_message(format!(
-                        "task {} {} user {}",
+                        "task {} {} user {} seed {}",
                         task.wst.task,
                         job.variant.as_str(),
-                        user.index
+                        user.index,
+                        job.seed
                     ));
                     bar.inc(1);
                     if let Ok(mut d) = done.lock() {
@@ -443,4 +480,55 @@ fn run_jobs(
         .into_inner()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
     done.into_iter().collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::wst::users::population;
+
+    /// A run with empty metrics, for report and pairing tests: task `task` in `variant` by
+    /// user `user` of the default five, seed index `seed`.
+    pub(crate) fn result(task: u8, variant: Variant, user: usize, seed: usize) -> RunResult {
+        let users = population(5, None).expect("five users");
+        let facts = metrics::TaskFacts {
+            true_goal: None,
+            optimal_path_m: None,
+            max_speed_mps: 1.0,
+            dead_band: 0.1,
+        };
+        RunResult {
+            task,
+            task_name: format!("task-{task}"),
+            variant,
+            user: users.get(user).copied().unwrap_or(users[0]),
+            seed,
+            goals: 3,
+            has_pedestrians: false,
+            summary: Summary {
+                scenario: format!("task-{task}"),
+                seed: seed as u64,
+                mode: variant.as_str().into(),
+                success: true,
+                outcome: "success".into(),
+                time_s: 10.0,
+                ticks: 500,
+                collisions: 0,
+                collision_ticks: 0,
+                min_clearance_m: 0.3,
+                interventions: Default::default(),
+                distance_m: 5.0,
+                final_pose: [0.0; 3],
+                final_velocity: [0.0; 2],
+                final_clearance_m: 0.3,
+                metrics: None,
+            },
+            metrics: metrics::compute(&[], &facts, None),
+            score: 2,
+            errors: [Vec::new(), Vec::new()],
+            trace: Trace::default(),
+            recording: None,
+            wall_s: 0.0,
+        }
+    }
 }

@@ -6,11 +6,14 @@
 //! - [`score`]: pass (2) / pass with difficulty (1) / fail (0) from a run and its `[wst]` table;
 //! - [`battery`]: the jobs, run on all cores, manual runs first (their α is each user's
 //!   baseline for the entropy of the other modes);
-//! - [`report`]: `report.md`; [`plots`]: the PNG figures.
+//! - [`paired`]: the paired comparisons of two modes (same task, user and seed) and the
+//!   issue's targets;
+//! - [`report`]: `report.md` and `runs.csv`; [`plots`]: the PNG figures.
 //!
 //! `docs/wst.md` describes the tasks, the scoring and how to read the report.
 
 pub mod battery;
+pub mod paired;
 pub mod plots;
 pub mod report;
 pub mod score;

@@ -4,7 +4,8 @@
 //! - **fail (0)**: the task incomplete (the `[success]` criterion not met by `duration_s`) or
 //!   unsafe (any collision);
 //! - **pass (2)**: complete and safe, within `pass_within_s`, with at most `pass_max_stops`
-//!   emergency stops (episodes of the `stop` intervention), and — when the task sets
+//!   hard stops (episodes of the `stop` intervention in the tick records, the `hard_stops`
+//!   metric), and — when the task sets
 //!   `pass_max_final_clearance_m` (parking) — ending at most that far from the nearest obstacle;
 //! - **pass with difficulty (1)**: complete and safe, but not all of the above.
 
@@ -12,13 +13,13 @@ use wheelchair_schemas::Summary;
 
 use crate::scenario::WstSpec;
 
-/// The score of a run.
-pub fn score(wst: &WstSpec, summary: &Summary) -> u8 {
+/// The score of a run with `hard_stops` stop episodes.
+pub fn score(wst: &WstSpec, summary: &Summary, hard_stops: u64) -> u8 {
     if !summary.success || summary.collisions > 0 {
         return 0;
     }
     let is_prompt = summary.time_s <= wst.pass_within_s + 1e-9;
-    let is_smooth = summary.interventions.stop <= wst.pass_max_stops;
+    let is_smooth = hard_stops <= wst.pass_max_stops;
     let is_close = wst
         .pass_max_final_clearance_m
         .is_none_or(|c| summary.final_clearance_m <= c + 1e-9);
@@ -32,15 +33,8 @@ pub fn score(wst: &WstSpec, summary: &Summary) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wheelchair_schemas::InterventionCounts;
 
-    fn summary(
-        success: bool,
-        time_s: f64,
-        collisions: u64,
-        stops: u64,
-        clearance_m: f64,
-    ) -> Summary {
+    fn summary(success: bool, time_s: f64, collisions: u64, clearance_m: f64) -> Summary {
         Summary {
             scenario: "wst".into(),
             seed: 1,
@@ -52,10 +46,7 @@ mod tests {
             collisions,
             collision_ticks: collisions,
             min_clearance_m: 0.1,
-            interventions: InterventionCounts {
-                stop: stops,
-                ..InterventionCounts::default()
-            },
+            interventions: Default::default(),
             distance_m: 1.0,
             final_pose: [0.0; 3],
             final_velocity: [0.0; 2],
@@ -72,15 +63,15 @@ mod tests {
             pass_max_stops: 1,
             pass_max_final_clearance_m: Some(0.2),
         };
-        assert_eq!(score(&wst, &summary(true, 18.0, 0, 1, 0.15)), 2);
-        assert_eq!(score(&wst, &summary(true, 25.0, 0, 0, 0.15)), 1, "slow");
-        assert_eq!(score(&wst, &summary(true, 18.0, 0, 2, 0.15)), 1, "stops");
-        assert_eq!(score(&wst, &summary(true, 18.0, 0, 0, 0.3)), 1, "too far");
+        assert_eq!(score(&wst, &summary(true, 18.0, 0, 0.15), 1), 2);
+        assert_eq!(score(&wst, &summary(true, 25.0, 0, 0.15), 0), 1, "slow");
+        assert_eq!(score(&wst, &summary(true, 18.0, 0, 0.15), 2), 1, "stops");
+        assert_eq!(score(&wst, &summary(true, 18.0, 0, 0.3), 0), 1, "too far");
         assert_eq!(
-            score(&wst, &summary(true, 18.0, 1, 0, 0.15)),
+            score(&wst, &summary(true, 18.0, 1, 0.15), 0),
             0,
             "collision"
         );
-        assert_eq!(score(&wst, &summary(false, 40.0, 0, 0, 0.15)), 0, "timeout");
+        assert_eq!(score(&wst, &summary(false, 40.0, 0, 0.15), 0), 0, "timeout");
     }
 }

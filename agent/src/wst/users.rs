@@ -1,6 +1,8 @@
 //! The simulated users of the battery: user `i` of `n` has the `i`-th tremor level (rising),
 //! and a reaction delay and an inattention that rise with it, from a steady, attentive driver
-//! to a shaky, slow and distracted one. Every user has its own seed.
+//! to a shaky, slow and distracted one. Every user has its own seed, and the same chance
+//! [`DEFAULT_CHANGE_OF_MIND`] of heading first for another goal in a run (drawn per run from
+//! its seed: `sim::user::mind`).
 
 /// Default tremor levels for 5 users: from the able-bodied WHILL drivers
 /// (`TYPICAL_TREMOR` = 0.02) to a severe tremor (α ≈ 0.6 at 10 Hz).
@@ -9,6 +11,8 @@ pub const DEFAULT_TREMOR_LEVELS: [f64; 5] = [0.02, 0.1, 0.2, 0.35, 0.5];
 pub const DELAY_RANGE_S: (f64, f64) = (0.2, 0.5);
 /// Share of time on the secondary task of the first and of the last user.
 pub const INATTENTION_RANGE: (f64, f64) = (0.1, 0.3);
+/// The chance, per run, that a user first heads for another goal and changes its mind.
+pub const DEFAULT_CHANGE_OF_MIND: f64 = 0.2;
 
 /// One simulated user.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,6 +22,8 @@ pub struct User {
     pub tremor: f64,
     pub delay_s: f64,
     pub inattention: f64,
+    /// the chance, per run, of a change of mind (`[driver] change_of_mind`)
+    pub change_of_mind: f64,
     /// added to the task's seed
     pub seed: u64,
 }
@@ -47,6 +53,7 @@ pub fn population(n: usize, tremor_levels: Option<&[f64]>) -> Result<Vec<User>, 
             tremor,
             delay_s: lerp(DELAY_RANGE_S, share(i, n)),
             inattention: lerp(INATTENTION_RANGE, share(i, n)),
+            change_of_mind: DEFAULT_CHANGE_OF_MIND,
             seed: 1000 * (i as u64 + 1),
         })
         .collect())
