@@ -24,9 +24,10 @@
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
 //! clearance at that pose, whether a contact happened during the tick and, with a simulated
 //! user, whether the user attended to driving, what it was doing (driving, backing off from a
-//! stall, fighting the chair, …) and the goal it was heading for. Beside it, the tick's [`TickScene`] carries what a
-//! drawing needs and the JSONL line leaves out: the emergency layer's forward-simulated poses,
-//! the scan, the pedestrians, and the goals when they changed.
+//! stall, fighting the chair, …) and the goal it was heading for. Beside it, the tick's
+//! [`TickScene`] carries what a drawing needs and the JSONL line leaves out: the emergency
+//! layer's forward-simulated poses, the scan, the pedestrians, and the goals when they
+//! changed.
 //!
 //! Metrics (SPEC §14): the start event carries the task facts the metrics need (the driver's
 //! goal, the shortest path to it — [`optimal_path_m`] — the top speed and the dead band); each

@@ -9,8 +9,8 @@
 //! A ratio of positive quantities (the time ratio of two runs) is compared on the log scale:
 //! `d_i = ln(b_i / a_i)`, the interval is taken on `d̄` and mapped back, so the relative
 //! difference is `exp(d̄) − 1` — the geometric mean of `b_i / a_i`, minus one — with the
-//! interval `[exp(lo) − 1, exp(hi) − 1]`. Unlike the mean of `b_i / a_i − 1` it treats a halving
-//! and a doubling alike.
+//! interval `[exp(lo) − 1, exp(hi) − 1]`. Unlike the mean of `b_i / a_i − 1` it treats a
+//! halving and a doubling alike.
 //!
 //! The quantile of Student's t comes from its distribution function, the regularised
 //! incomplete beta function (continued fraction, as in Numerical Recipes §6.4), inverted by
