@@ -40,6 +40,8 @@ pub fn tick_record(t: f64, pose: &Pose, velocity: Twist, out: &Outputs) -> TickR
         authority: out.assisted.map(|a| a.authority),
         unsteadiness: out.assisted.map(|a| a.unsteadiness),
         escaping: out.assisted.is_some_and(|a| a.escaping),
+        user_action: None,
+        user_goal: None,
     }
 }
 

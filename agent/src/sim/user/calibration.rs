@@ -430,7 +430,7 @@ mod tests {
             row(&format!("model tremor {level}"), &stats);
             stats
         };
-        for level in [0.0, 0.05, 0.1, 0.3] {
+        for level in [0.0, 0.02, 0.05, 0.1, 0.3] {
             model_at(level);
         }
         let model = model_at(typical);
