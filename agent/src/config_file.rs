@@ -16,6 +16,7 @@ use thiserror::Error;
 use wheelchair_core::config::{Config, ConfigError, RawConfig};
 
 use crate::bus::config::{AGENT_SECTIONS, AgentConfig, RawAgentSections};
+use crate::ros2::config::{Ros2Config, Ros2Overrides};
 
 /// The configuration file read when `--config` is not given, relative to the current directory.
 pub const DEFAULT_CONFIG_PATH: &str = "config/agent.toml";
@@ -38,6 +39,9 @@ pub enum ConfigFileError {
         key: String,
         message: String,
     },
+    /// a command-line flag that overrides a key, e.g. `--ros-namespace`
+    #[error("`{flag}`: {message}")]
+    Flag { flag: String, message: String },
 }
 
 /// Where the base configuration came from, with its TOML table (before validation).
@@ -117,14 +121,35 @@ impl ConfigSource {
             .unwrap_or_else(|| PathBuf::from("<built-in defaults>"))
     }
 
-    /// The validated agent-only sections for a loop at `control_rate_hz`.
-    pub fn agent_config(&self, control_rate_hz: f64) -> Result<AgentConfig, ConfigFileError> {
-        let raw: RawAgentSections = serde_path_to_error::deserialize(self.agent_table.clone())
-            .map_err(|e| ConfigFileError::Invalid {
+    fn raw_agent_sections(&self) -> Result<RawAgentSections, ConfigFileError> {
+        serde_path_to_error::deserialize(self.agent_table.clone()).map_err(|e| {
+            ConfigFileError::Invalid {
                 file: self.file_for_errors(),
                 key: e.path().to_string(),
                 message: e.into_inner().to_string().trim_end().to_string(),
-            })?;
+            }
+        })
+    }
+
+    /// The validated `[ros2]` with the command line's overrides.
+    pub fn ros2_config(&self, overrides: &Ros2Overrides) -> Result<Ros2Config, ConfigFileError> {
+        let raw = self.raw_agent_sections()?;
+        Ros2Config::from_raw(&raw.ros2, overrides).map_err(|(key, message)| {
+            if key.starts_with("--") {
+                ConfigFileError::Flag { flag: key, message }
+            } else {
+                ConfigFileError::Invalid {
+                    file: self.file_for_errors(),
+                    key,
+                    message,
+                }
+            }
+        })
+    }
+
+    /// The validated agent-only sections for a loop at `control_rate_hz`.
+    pub fn agent_config(&self, control_rate_hz: f64) -> Result<AgentConfig, ConfigFileError> {
+        let raw = self.raw_agent_sections()?;
         AgentConfig::from_raw(&raw, control_rate_hz).map_err(|(key, message)| {
             ConfigFileError::Invalid {
                 file: self.file_for_errors(),
@@ -282,6 +307,43 @@ mod tests {
         source
             .agent_config(config.control_rate_hz)
             .expect("valid agent sections");
+        source
+            .ros2_config(&Ros2Overrides::default())
+            .expect("valid [ros2]");
+    }
+
+    #[test]
+    fn ros2_keys_and_flags_are_named() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = write(&dir, "r.toml", "[ros2]\nscan_topics = \"scan\"\n");
+        let err = ConfigSource::read(&file)
+            .expect("reads")
+            .ros2_config(&Ros2Overrides::default())
+            .expect_err("unknown")
+            .to_string();
+        assert!(err.contains("r.toml: `ros2.scan_topics`: unknown field"), "{err}");
+        let file = write(&dir, "s.toml", "[ros2]\ncmd_vel_type = \"twisty\"\n");
+        let err = ConfigSource::read(&file)
+            .expect("reads")
+            .ros2_config(&Ros2Overrides::default())
+            .expect_err("bad variant")
+            .to_string();
+        assert!(err.contains("s.toml: `ros2.cmd_vel_type`: unknown variant `twisty`"), "{err}");
+        let file = write(&dir, "t.toml", "[ros2]\ndomain_id = -1\n");
+        let err = ConfigSource::read(&file)
+            .expect("reads")
+            .ros2_config(&Ros2Overrides::default())
+            .expect_err("negative")
+            .to_string();
+        assert!(err.contains("t.toml: `ros2.domain_id`"), "{err}");
+        let err = ConfigSource::built_in()
+            .ros2_config(&Ros2Overrides {
+                domain: Some(500),
+                namespace: None,
+            })
+            .expect_err("flag")
+            .to_string();
+        assert_eq!(err, "`--ros-domain`: 500: must be in [0, 232]");
     }
 
     #[test]

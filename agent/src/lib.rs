@@ -7,11 +7,14 @@
 //! - [`record`]: where the recording lines go (JSONL, memory), and the metrics of a recording;
 //! - [`wst`]: the Wheelchair Skills Test battery and its report;
 //! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
-//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests.
+//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests;
+//! - [`ros2`]: its ROS 2 side (rmw_zenoh on the same session), and the simulator as a ROS 2
+//!   base.
 
 pub mod bus;
 pub mod config_file;
 pub mod record;
+pub mod ros2;
 pub mod runtime;
 pub mod scenario;
 pub mod sim;

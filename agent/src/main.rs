@@ -14,11 +14,17 @@
 //! of `config/scenarios/wst/` on all cores and writes every run's JSONL and `report.md` with
 //! its plots into DIR (see `docs/wst.md`).
 //!
-//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml] [--chair-id ID] [--rrd OUT.rrd]
-//! [--rerun-connect URL] [Zenoh flags]` runs the onboard agent at `control.rate_hz` in real
-//! time, on the simulator or on inputs over Zenoh, publishing under `wheelchair/<chair-id>/`
-//! (SPEC §11), with a Rerun recording when asked. `wheelchair router [Zenoh flags]` runs
-//! a Zenoh router (a session in router mode), e.g. with `--zenoh-config deploy/router.json5`.
+//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml | --ros2 [--map MAP.yaml]] [--chair-id
+//! ID] [--rrd OUT.rrd] [--rerun-connect URL] [Zenoh flags]` runs the onboard agent at
+//! `control.rate_hz` in real time, on the simulator, on inputs over Zenoh, or as a ROS 2 node
+//! (`--ros2 [--ros-domain N] [--ros-namespace NS]`: inputs from the ROS topics, the command on
+//! `/cmd_vel`), publishing under `wheelchair/<chair-id>/` (SPEC §11), with a Rerun recording
+//! when asked. `wheelchair router [Zenoh flags]` runs a Zenoh router (a session in router
+//! mode), e.g. with `--zenoh-config deploy/router.json5`.
+//!
+//! `wheelchair sim-robot --ros2 --scenario FILE [--record OUT.jsonl] [Zenoh flags]` runs the
+//! simulated chair in real time as a ROS 2 base (`/scan`, `/odom`, `/tf`, `/tf_static`,
+//! `/map`, `/joy` out, `/cmd_vel` in) for an agent started with `--ros2`.
 //!
 //! Configuration: `--config FILE` when given; otherwise `config/agent.toml` under the current
 //! directory if it exists (running from the repository root); otherwise the built-in defaults,
@@ -34,6 +40,8 @@ use wheelchair_agent::bus::args::{NodeMode, ZenohArgs};
 use wheelchair_agent::config_file::ConfigSource;
 use wheelchair_agent::record::metrics::{Recording, run_metrics};
 use wheelchair_agent::record::{Fanout, JsonlWriter, RerunRecorder, RerunSinks};
+use wheelchair_agent::ros2::config::Ros2Overrides;
+use wheelchair_agent::ros2::sim_robot::{self, SimRobotOptions};
 use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
@@ -107,8 +115,11 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
-    /// Run the onboard agent in real time over Zenoh, on the simulator or external inputs.
+    /// Run the onboard agent in real time over Zenoh, on the simulator, external inputs or
+    /// ROS 2.
     Agent(AgentArgs),
+    /// Run the simulated chair in real time as a ROS 2 base (for an agent with --ros2).
+    SimRobot(SimRobotArgs),
     /// Run a Zenoh router (a Zenoh session in router mode) until Ctrl-C.
     Router {
         #[command(flatten)]
@@ -146,9 +157,12 @@ struct AgentArgs {
     #[arg(long, conflicts_with = "map")]
     sim: Option<PathBuf>,
     /// without --sim: the map (map_server YAML); inputs arrive on input/joystick,
-    /// input/scan and input/odometry
-    #[arg(long, required_unless_present = "sim")]
+    /// input/scan and input/odometry, or on ROS 2 topics with --ros2 (which reads the map
+    /// from the map topic when --map is not given)
+    #[arg(long, required_unless_present_any = ["sim", "ros2"])]
     map: Option<PathBuf>,
+    #[command(flatten)]
+    ros: RosArgs,
     /// the chair's id: its keys are wheelchair/<ID>/...
     #[arg(long, default_value = "chair-1")]
     chair_id: String,
@@ -157,6 +171,67 @@ struct AgentArgs {
     duration_s: Option<f64>,
     #[command(flatten)]
     rerun: RerunArgs,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// The ROS 2 flags of `agent`.
+#[derive(Debug, clap::Args)]
+struct RosArgs {
+    /// be a ROS 2 node (rmw_zenoh): /scan, /odom, /joy, /tf, /tf_static (and /map without
+    /// --map) in, /cmd_vel out; topics and frames in [ros2] of the configuration
+    #[arg(long, conflicts_with = "sim")]
+    ros2: bool,
+    #[command(flatten)]
+    names: RosNames,
+}
+
+/// `--ros-domain`, `--ros-namespace`.
+#[derive(Debug, clap::Args)]
+struct RosNames {
+    /// the ROS domain id [default: ros2.domain_id, 0]
+    #[arg(long, value_name = "N")]
+    ros_domain: Option<u32>,
+    /// the ROS namespace of the node and of relative topics [default: ros2.namespace, /]
+    #[arg(long, value_name = "NS")]
+    ros_namespace: Option<String>,
+}
+
+impl RosNames {
+    fn overrides(&self) -> Ros2Overrides {
+        Ros2Overrides {
+            domain: self.ros_domain,
+            namespace: self.ros_namespace.clone(),
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+struct SimRobotArgs {
+    /// appear as a ROS 2 base over rmw_zenoh (the only transport of the simulated base)
+    #[arg(long, required = true)]
+    ros2: bool,
+    /// the scenario (SPEC §16): its world, chair, driver, pedestrians and faults
+    #[arg(long)]
+    scenario: PathBuf,
+    /// the configuration: robot, laser and rate, and [ros2]'s names [default:
+    /// config/agent.toml if present, else built-in]
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[command(flatten)]
+    names: RosNames,
+    /// a /cmd_vel older than this stops the motors, s (ros2_control's default)
+    #[arg(long, default_value_t = 0.5, value_name = "S")]
+    cmd_vel_timeout_s: f64,
+    /// start the scenario's clock at the first /cmd_vel (when the agent is there)
+    #[arg(long)]
+    wait_for_cmd_vel: bool,
+    /// go on after the scenario's end (duration or success) until Ctrl-C
+    #[arg(long)]
+    keep_running: bool,
+    /// write the base's JSONL recording (summary last)
+    #[arg(long, value_name = "OUT.jsonl")]
+    record: Option<PathBuf>,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -180,6 +255,7 @@ fn run(cli: Cli) -> Result<()> {
             config,
         } => sim(scenario, record, rerun.sinks(), config),
         Command::Agent(args) => agent(args),
+        Command::SimRobot(args) => sim_robot(args),
         Command::Router { zenoh } => router(zenoh),
         Command::Metrics { file, baseline } => metrics(&file, baseline.as_deref()),
         Command::Wst {
@@ -293,7 +369,16 @@ fn agent(args: AgentArgs) -> Result<()> {
             let grid = wheelchair_core::map::map_server::load_map(map)?;
             (source.config()?, SourceSpec::External(Box::new(grid)))
         }
-        (None, None) => return Err(anyhow!("give --sim SCENARIO or --map MAP.yaml")),
+        (None, None) if args.ros.ros2 => (source.config()?, SourceSpec::MapFromRos2),
+        (None, None) => return Err(anyhow!("give --sim SCENARIO, --map MAP.yaml or --ros2")),
+    };
+    let ros2 = if args.ros.ros2 {
+        Some(source.ros2_config(&args.ros.names.overrides())?)
+    } else {
+        if args.ros.names.ros_domain.is_some() || args.ros.names.ros_namespace.is_some() {
+            return Err(anyhow!("--ros-domain and --ros-namespace need --ros2"));
+        }
+        None
     };
     let agent = source.agent_config(config.control_rate_hz)?;
     let duration = match args.duration_s {
@@ -316,11 +401,14 @@ fn agent(args: AgentArgs) -> Result<()> {
     };
     let runtime = tokio_runtime()?;
     let status = runtime.block_on(async move {
-        let handle = wheelchair_agent::runtime::start(options).await?;
+        let handle = wheelchair_agent::runtime::start_with_ros2(options, ros2).await?;
         eprintln!(
             "agent {chair} running ({}); keys wheelchair/{chair}/**; Ctrl-C to stop",
             source.describe()
         );
+        if let Some(line) = handle.ros2_description() {
+            eprintln!("{line}");
+        }
         handle.run_until_ctrl_c().await
     })?;
     println!(
@@ -332,6 +420,50 @@ fn agent(args: AgentArgs) -> Result<()> {
         status.dropped_publishes,
         status.collisions
     );
+    Ok(())
+}
+
+fn sim_robot(args: SimRobotArgs) -> Result<()> {
+    if !args.ros2 {
+        return Err(anyhow!("sim-robot needs --ros2 (its only transport)"));
+    }
+    let scenario = Scenario::load(&args.scenario)?;
+    let source = ConfigSource::locate(args.config.as_deref())?;
+    let config = source.config_with_overrides(&scenario.config_overrides, &scenario.file)?;
+    let ros2 = source.ros2_config(&args.names.overrides())?;
+    let timeout = args.cmd_vel_timeout_s;
+    if !(timeout.is_finite() && timeout > 0.0 && timeout <= 10.0) {
+        return Err(anyhow!("--cmd-vel-timeout-s {timeout}: must be in (0, 10] s"));
+    }
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let options = SimRobotOptions {
+        scenario,
+        config,
+        ros2,
+        zenoh: args.zenoh.config()?,
+        cmd_vel_timeout: Duration::from_secs_f64(timeout),
+        wait_for_cmd_vel: args.wait_for_cmd_vel,
+        keep_running: args.keep_running,
+        record: args.record,
+        stop: std::sync::Arc::clone(&stop),
+    };
+    let runtime = tokio_runtime()?;
+    let report = runtime.block_on(async move {
+        let ctrl_c = tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        });
+        eprintln!(
+            "simulated ROS 2 base {} running ({}); Ctrl-C to stop",
+            sim_robot::NODE_NAME,
+            source.describe()
+        );
+        let report = sim_robot::run(options).await;
+        ctrl_c.abort();
+        report
+    })?;
+    println!("{}", report.describe());
     Ok(())
 }
 

@@ -1,10 +1,12 @@
 //! Integration tests, one binary with a module per concern (STYLE 14): closed-loop scenarios
-//! through the simulator with the real controller, asserting the SPEC's numbers.
+//! through the simulator with the real controller, asserting the SPEC's numbers; the agent over
+//! Zenoh and as a ROS 2 node.
 
 mod assistance;
 mod emergency;
 mod failsafe;
 mod modes;
 mod prediction;
+mod ros2;
 mod wst;
 mod zenoh;

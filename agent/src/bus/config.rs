@@ -1,13 +1,16 @@
 //! The agent-only sections of `config/agent.toml`: `[telemetry]` (what is published over Zenoh
-//! and how often) and `[inputs]` (external inputs). They live here rather than in the core's
+//! and how often), `[inputs]` (external inputs) and `[ros2]` (the ROS 2 side, validated by
+//! [`crate::ros2::config`]). They live here rather than in the core's
 //! `RawConfig` because the core knows nothing about networks; `config_file` splits them off
 //! before the core sees the table. Same two steps as the core (STYLE 10): raw serde structs
 //! with `deny_unknown_fields`, then validated values.
 
 use serde::{Deserialize, Serialize};
 
+use crate::ros2::config::RawRos2;
+
 /// The agent-only top-level tables.
-pub const AGENT_SECTIONS: &[&str] = &["telemetry", "inputs"];
+pub const AGENT_SECTIONS: &[&str] = &["telemetry", "inputs", "ros2"];
 
 /// `[telemetry]` as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,6 +70,7 @@ impl Default for RawInputs {
 pub struct RawAgentSections {
     pub telemetry: RawTelemetry,
     pub inputs: RawInputs,
+    pub ros2: RawRos2,
 }
 
 /// Publish every this many ticks.

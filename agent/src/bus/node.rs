@@ -41,13 +41,31 @@ pub struct BusNode {
     pub tasks: Vec<tokio::task::JoinHandle<()>>,
 }
 
+/// Which `input/*` keys the agent subscribes (with ROS 2, the ROS topics replace them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ZenohInputs {
+    pub joystick: bool,
+    pub odometry: bool,
+    pub scan: bool,
+}
+
+impl ZenohInputs {
+    pub const ALL: ZenohInputs = ZenohInputs {
+        joystick: true,
+        odometry: true,
+        scan: true,
+    };
+}
+
 /// Declares everything under `wheelchair/<chair>/` and starts the tasks.
+#[allow(clippy::too_many_arguments)]
 pub async fn start(
     session: &Session,
     chair: &ChairId,
     outgoing: mpsc::Receiver<Outgoing>,
     control: mpsc::Sender<ControlMsg>,
     inputs: InputSenders,
+    zenoh_inputs: ZenohInputs,
     goals: watch::Receiver<Arc<Vec<u8>>>,
     map: Arc<Vec<u8>>,
 ) -> Result<BusNode> {
@@ -77,11 +95,14 @@ pub async fn start(
     tasks.push(tokio::spawn(publish_loop(publishers, outgoing)));
 
     // inputs
-    for (suffix, which) in [
-        (suffix::INPUT_JOYSTICK, 0),
-        (suffix::INPUT_ODOMETRY, 1),
-        (suffix::INPUT_SCAN, 2),
+    for (suffix, which, wanted) in [
+        (suffix::INPUT_JOYSTICK, 0, zenoh_inputs.joystick),
+        (suffix::INPUT_ODOMETRY, 1, zenoh_inputs.odometry),
+        (suffix::INPUT_SCAN, 2, zenoh_inputs.scan),
     ] {
+        if !wanted {
+            continue;
+        }
         let k = key(chair, suffix);
         let senders = inputs.clone();
         session
@@ -91,7 +112,7 @@ pub async fn start(
                 match which {
                     0 => senders.offer(&bytes, &senders.joystick),
                     1 => senders.offer(&bytes, &senders.odometry),
-                    _ => senders.offer(&bytes, &senders.scan),
+                    _ => senders.offer_scan(&bytes),
                 }
             })
             .background()

@@ -19,6 +19,7 @@ use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
 use super::AgentStatus;
 use super::health::TickTiming;
+use super::motor::MotorCommand;
 use super::recording::{Line, RecorderThread};
 use super::tick::AgentTick;
 use crate::bus::config::AgentConfig;
@@ -75,6 +76,9 @@ pub struct LoopParts {
     pub map: Arc<Vec<u8>>,
     /// the Rerun recording, when asked for
     pub recorder: Option<RecorderThread>,
+    /// where the motor command goes besides `cmd/safe` (ROS 2's `/cmd_vel`), when a robot
+    /// drive listens
+    pub motor: Option<watch::Sender<MotorCommand>>,
 }
 
 /// The bounded, never-waiting way out.
@@ -101,12 +105,6 @@ impl Outbox {
     }
 }
 
-/// The sensor's pose in the map frame for a chair at `pose` with the laser at `mount`.
-fn sensor_pose(pose: &Pose, mount: &Pose) -> Pose {
-    let p = pose.point_in_world(nalgebra::Point2::new(mount.x, mount.y));
-    Pose::new(p.x, p.y, pose.theta + mount.theta)
-}
-
 /// Runs the loop until `stop` is set or `duration` has passed; returns the final status.
 pub async fn run(parts: LoopParts) -> AgentStatus {
     let LoopParts {
@@ -120,6 +118,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         duration,
         map,
         mut recorder,
+        motor,
     } = parts;
     let config = source.tick().controller.config().clone();
     let period = Duration::from_secs_f64(config.tick_s());
@@ -219,7 +218,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 let scan = match odometry {
                     Some((pose, _)) => {
                         let mount = tick.controller.config().laser.mount;
-                        tick.inputs.new_scan(now_s, sensor_pose(&pose, &mount))
+                        tick.inputs.new_scan(now_s, &pose, &mount)
                     }
                     None => None,
                 };
@@ -259,6 +258,14 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         if let Some(last) = &tick.last {
             let out = &last.outputs;
             let n = out.tick;
+            // the robot's drive first
+            if let Some(motor) = &motor {
+                motor.send_replace(MotorCommand {
+                    tick: n,
+                    cmd: out.cmd_safe,
+                    is_final: false,
+                });
+            }
             // the motor command first: nothing else of this tick queues ahead of it
             if agent.commands.is_due(n) {
                 let j = last.joystick;
@@ -354,6 +361,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         current.missed_ticks = timing.missed_ticks;
         current.dropped_publishes = outbox.dropped;
         status.send_replace(current.clone());
+    }
+    // the drive stops with the loop, whatever the last tick commanded
+    if let Some(motor) = &motor {
+        motor.send_replace(MotorCommand::shutdown(current.tick));
     }
     if let Some(r) = recorder
         && let Err(e) = r.finish()

@@ -1,7 +1,8 @@
-//! The newest inputs that arrived over Zenoh, handed from the subscribers' callbacks to the
-//! tick through `watch` channels: the callback overwrites, the tick reads the newest without
-//! waiting. Each value is stamped with its arrival on the agent's monotonic clock; the tick
-//! turns that into an age, so a robot's clock never has to agree with the agent's.
+//! The newest inputs that arrived over Zenoh (`input/*`) or ROS 2 ([`crate::ros2`]), handed
+//! from the subscribers' callbacks to the tick through `watch` channels: the callback
+//! overwrites, the tick reads the newest without waiting. Each value is stamped with its
+//! arrival on the agent's monotonic clock; the tick turns that into an age, so a robot's clock
+//! never has to agree with the agent's.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -16,6 +17,40 @@ use wheelchair_schemas::bus::{JoystickMsg, OdometryMsg, ScanInputMsg};
 
 use crate::bus::telemetry::JoystickTrace;
 
+/// A laser scan as the tick takes it, from `input/scan` or `/scan`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanInput {
+    /// bearing of the first beam in the sensor frame, rad
+    pub angle_min_rad: f64,
+    /// angle between consecutive beams, rad
+    pub angle_increment_rad: f64,
+    /// beyond this a return is "no hit", m
+    pub range_max_m: f64,
+    /// one range per beam, m: `+∞` no hit (clears the costmap along the beam), NaN an invalid
+    /// reading (neither marks nor clears)
+    pub ranges_m: Vec<f64>,
+    /// the sensor's pose in the chair frame when the source knows it (ROS 2's TF); `None`
+    /// uses `[laser] mount`
+    pub mount: Option<Pose>,
+}
+
+impl From<ScanInputMsg> for ScanInput {
+    /// `null` ranges are "no hit".
+    fn from(m: ScanInputMsg) -> Self {
+        Self {
+            angle_min_rad: m.angle_min_rad,
+            angle_increment_rad: m.angle_increment_rad,
+            range_max_m: m.range_max_m,
+            ranges_m: m
+                .ranges_m
+                .iter()
+                .map(|r| r.unwrap_or(f64::INFINITY))
+                .collect(),
+            mount: None,
+        }
+    }
+}
+
 /// A message and when it arrived.
 #[derive(Debug, Clone)]
 pub struct Arrived<T> {
@@ -28,7 +63,7 @@ pub struct Arrived<T> {
 pub struct InputSenders {
     pub joystick: Arc<watch::Sender<Option<Arrived<JoystickMsg>>>>,
     pub odometry: Arc<watch::Sender<Option<Arrived<OdometryMsg>>>>,
-    pub scan: Arc<watch::Sender<Option<Arrived<ScanInputMsg>>>>,
+    pub scan: Arc<watch::Sender<Option<Arrived<ScanInput>>>>,
     /// messages that did not parse
     pub invalid: Arc<AtomicU64>,
 }
@@ -38,7 +73,7 @@ pub struct InputSenders {
 pub struct InputBoard {
     joystick: watch::Receiver<Option<Arrived<JoystickMsg>>>,
     odometry: watch::Receiver<Option<Arrived<OdometryMsg>>>,
-    scan: watch::Receiver<Option<Arrived<ScanInputMsg>>>,
+    scan: watch::Receiver<Option<Arrived<ScanInput>>>,
     pub invalid: Arc<AtomicU64>,
 }
 
@@ -84,6 +119,27 @@ impl InputSenders {
             }
         }
     }
+
+    /// As [`InputSenders::offer`] for `input/scan`.
+    pub fn offer_scan(&self, bytes: &[u8]) {
+        match serde_json::from_slice::<ScanInputMsg>(bytes) {
+            Ok(msg) => self.deliver(&self.scan, ScanInput::from(msg)),
+            Err(_) => self.reject(),
+        }
+    }
+
+    /// Hands a decoded message to the tick, stamped now.
+    pub fn deliver<T>(&self, to: &watch::Sender<Option<Arrived<T>>>, msg: T) {
+        to.send_replace(Some(Arrived {
+            msg,
+            at: Instant::now(),
+        }));
+    }
+
+    /// Counts a message that could not be used.
+    pub fn reject(&self) {
+        self.invalid.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 impl InputBoard {
@@ -118,25 +174,24 @@ impl InputBoard {
         Some((Pose::new(x, y, theta), Twist::new(v, w)))
     }
 
-    /// A scan that arrived since the previous call, placed at `sensor_pose`.
-    pub fn new_scan(&mut self, now_s: f64, sensor_pose: Pose) -> Option<LaserScan> {
+    /// A scan that arrived since the previous call, from the sensor at its own mount (or
+    /// `default_mount`, in the chair frame) on the chair at `pose`.
+    pub fn new_scan(&mut self, now_s: f64, pose: &Pose, default_mount: &Pose) -> Option<LaserScan> {
         if !self.scan.has_changed().unwrap_or(false) {
             return None;
         }
         let guard = self.scan.borrow_and_update();
         let arrived = guard.as_ref()?;
         let m = &arrived.msg;
+        let mount = m.mount.as_ref().unwrap_or(default_mount);
+        let sensor = pose.point_in_world(nalgebra::Point2::new(mount.x, mount.y));
         Some(LaserScan {
             stamp_s: now_s - arrived.at.elapsed().as_secs_f64(),
-            sensor_pose,
+            sensor_pose: Pose::new(sensor.x, sensor.y, pose.theta + mount.theta),
             angle_min_rad: m.angle_min_rad,
             angle_increment_rad: m.angle_increment_rad,
             range_max_m: m.range_max_m,
-            ranges: m
-                .ranges_m
-                .iter()
-                .map(|r| r.unwrap_or(f64::INFINITY))
-                .collect(),
+            ranges: m.ranges_m.clone(),
         })
     }
 }

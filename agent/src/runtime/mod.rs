@@ -1,6 +1,7 @@
 //! The onboard agent (`wheelchair agent`): the fixed-rate control loop around the core's
-//! controller, fed by the built-in simulator in real time or by inputs over Zenoh, with
-//! telemetry, control requests and a liveliness token under `wheelchair/<chair-id>/`.
+//! controller, fed by the built-in simulator in real time or by inputs over Zenoh or ROS 2
+//! ([`crate::ros2`]), with telemetry, control requests and a liveliness token under
+//! `wheelchair/<chair-id>/`, and with ROS 2 the motor command on `/cmd_vel`.
 //!
 //! Threads: `control-tick` runs the loop ([`control_loop`]) on its own single-threaded tokio
 //! runtime; `planner` computes cost-to-go fields ([`planner`]); the caller's tokio runtime
@@ -10,6 +11,7 @@
 pub mod control_loop;
 pub mod health;
 pub mod inputs;
+pub mod motor;
 pub mod planner;
 pub mod recording;
 pub mod tick;
@@ -27,12 +29,16 @@ use wheelchair_schemas::EventRecord;
 use wheelchair_schemas::keys::ChairId;
 
 use crate::bus::config::AgentConfig;
-use crate::bus::node::{self, BusNode};
+use crate::bus::node::{self, BusNode, ZenohInputs};
 use crate::bus::telemetry;
 use crate::record::{RerunSinks, WorldView};
+use crate::ros2::agent::Ros2Agent;
+use crate::ros2::config::Ros2Config;
+use crate::ros2::graph::Graph;
 use crate::scenario::Scenario;
 use crate::sim::{Simulator, scenario_controller, scenario_grid};
 use control_loop::{LoopParts, Source};
+use motor::MotorCommand;
 use planner::PlannerThread;
 use recording::RecorderThread;
 use tick::AgentTick;
@@ -88,8 +94,10 @@ pub enum SourceSpec {
     /// `--sim SCENARIO`: the simulator in real time (config already has the scenario's
     /// overrides)
     Sim(Box<Scenario>),
-    /// inputs over Zenoh, on this map
+    /// inputs over Zenoh or ROS 2, on this map
     External(Box<OccupancyGrid>),
+    /// inputs over ROS 2, on the map the ROS graph publishes (`ros2.map_topic`)
+    MapFromRos2,
 }
 
 /// Everything `wheelchair agent` was asked to do.
@@ -115,11 +123,22 @@ pub struct AgentHandle {
     done: oneshot::Receiver<AgentStatus>,
     session: zenoh::Session,
     node: BusNode,
+    ros2: Option<Ros2Agent>,
 }
 
 /// Opens the Zenoh session, declares the key space and starts the loop. Must be called
 /// inside a multi-threaded tokio runtime (it runs the bus tasks).
 pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
+    start_with_ros2(options, None).await
+}
+
+/// As [`start`], and with `ros2` the agent is also a ROS 2 node on the same session: inputs
+/// from the ROS topics instead of `input/scan` and `input/odometry` (and `input/joystick`
+/// unless the joystick is not on ROS), and the motor command on `/cmd_vel`.
+pub async fn start_with_ros2(
+    options: AgentOptions,
+    ros2: Option<Ros2Config>,
+) -> Result<AgentHandle> {
     let AgentOptions {
         chair,
         config,
@@ -129,9 +148,26 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         zenoh,
         rerun,
     } = options;
+    let session = crate::bus::args::open(zenoh).await?;
+    let zenoh_inputs = match &ros2 {
+        Some(config) => ZenohInputs {
+            joystick: config.topics.joy.is_none(),
+            odometry: false,
+            scan: false,
+        },
+        None => ZenohInputs::ALL,
+    };
+    let mut ros2 = match ros2 {
+        Some(config) => Some(Ros2Agent::declare(&session, config).await?),
+        None => None,
+    };
     let grid = match &source {
         SourceSpec::Sim(scenario) => scenario_grid(scenario)?,
         SourceSpec::External(grid) => grid.as_ref().clone(),
+        SourceSpec::MapFromRos2 => match ros2.as_mut() {
+            Some(ros2) => ros2.wait_for_map().await?,
+            None => return Err(anyhow!("the map from ROS 2 needs the agent's ROS 2 side")),
+        },
     };
     let map = Arc::new(serde_json::to_vec(&telemetry::map(&grid))?);
     let (input_senders, input_board) = inputs::input_channels();
@@ -149,7 +185,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
             recorder = start_recorder(&rerun, &chair, &sim.world_view(), Some(sim.start_event()))?;
             Source::Sim(Box::new(sim))
         }
-        SourceSpec::External(_) => {
+        SourceSpec::External(_) | SourceSpec::MapFromRos2 => {
             let controller = Controller::new(config, &grid);
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             let view = WorldView {
@@ -163,7 +199,6 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         }
     };
 
-    let session = crate::bus::args::open(zenoh).await?;
     let (publish_tx, publish_rx) = mpsc::channel(agent.publish_queue);
     let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE);
     // the goals queryable answers from the first moment with the initial set
@@ -173,11 +208,20 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         &chair,
         publish_rx,
         control_tx,
-        input_senders,
+        input_senders.clone(),
+        zenoh_inputs,
         goals_rx,
         Arc::clone(&map),
     )
     .await?;
+    let motor = match ros2.as_mut() {
+        Some(ros2) => {
+            let (motor_tx, motor_rx) = watch::channel(MotorCommand::IDLE);
+            ros2.start(input_senders, motor_rx).await?;
+            Some(motor_tx)
+        }
+        None => None,
+    };
 
     let (status_tx, status_rx) = watch::channel(AgentStatus::default());
     let stop = Arc::new(AtomicBool::new(false));
@@ -193,6 +237,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         duration,
         map,
         recorder,
+        motor,
     };
     std::thread::Builder::new()
         .name("control-tick".into())
@@ -217,6 +262,7 @@ pub async fn start(options: AgentOptions) -> Result<AgentHandle> {
         done: done_rx,
         session,
         node,
+        ros2,
     })
 }
 
@@ -245,6 +291,16 @@ impl AgentHandle {
         self.stop.store(true, Ordering::Relaxed);
     }
 
+    /// The ROS 2 graph as the agent's node sees it (with `--ros2`).
+    pub fn ros2_graph(&self) -> Option<Graph> {
+        self.ros2.as_ref().map(Ros2Agent::graph)
+    }
+
+    /// One line about the ROS 2 node (with `--ros2`).
+    pub fn ros2_description(&self) -> Option<String> {
+        self.ros2.as_ref().map(Ros2Agent::describe)
+    }
+
     /// Whether the loop has ended (by `duration` or [`AgentHandle::stop`]).
     pub fn is_finished(&mut self) -> bool {
         !matches!(
@@ -254,12 +310,16 @@ impl AgentHandle {
     }
 
     /// Waits for the loop to end (call [`AgentHandle::stop`] first, or give a duration), then
-    /// closes the Zenoh session. Returns the final status.
+    /// (with ROS 2, once the last zero is on `/cmd_vel`) closes the Zenoh session. Returns
+    /// the final status.
     pub async fn finished(self) -> Result<AgentStatus> {
         let status = self
             .done
             .await
             .map_err(|_| anyhow!("the control loop ended without a status"))?;
+        if let Some(ros2) = self.ros2 {
+            ros2.stop().await;
+        }
         for task in &self.node.tasks {
             task.abort();
         }

@@ -6,7 +6,7 @@
 //! to synchronise: it waits for the message, reply or tick it needs, or fails at a timeout.
 
 mod acl;
-mod harness;
+pub(crate) mod harness;
 mod interop;
 mod requests;
 mod router_loss;

@@ -7,7 +7,9 @@
 //! 2. marks older than `obstacle_decay_s` (`now_s − stamp > decay`) are removed;
 //! 3. every beam clears the cells it passes through, from the sensor to the return (the return's
 //!    own cell excluded), or to `obstacle_clearing_range_m` when the return is farther or there
-//!    is none; cells marked by this scan are never cleared by it.
+//!    is none; cells marked by this scan are never cleared by it. A NaN range is an invalid
+//!    reading (REP 117: a laser that could not measure, perhaps because something is too
+//!    close): it neither marks nor clears.
 //!
 //! The layer holds marks only: it never makes a cell of the map free. Cells outside the grid are
 //! ignored. The layer knows nothing about the map's own costs; [`super::layered`] combines them.
@@ -151,6 +153,9 @@ impl ObstacleLayer {
         // tracing every beam from the sensor, at a fraction of the cost.
         let start_m = self.clearing_starts(scan, sensor_gx, sensor_gy, heading_in_grid);
         for (i, &range_m) in scan.ranges.iter().enumerate() {
+            if range_m.is_nan() {
+                continue;
+            }
             let Some(&from_m) = start_m.get(i).filter(|d| d.is_finite()) else {
                 continue;
             };
@@ -417,8 +422,20 @@ mod tests {
         let mut layer = ObstacleLayer::new(geometry(), &config());
         layer.update(&beam(0.0, 0.0, -4.5, std::f64::consts::FRAC_PI_2, 4.0));
         let far = cell(&layer, 0.0, -0.5);
-        layer.update(&beam(0.1, 0.0, -8.6, std::f64::consts::FRAC_PI_2, f64::NAN));
+        layer.update(&beam(0.1, 0.0, -8.6, std::f64::consts::FRAC_PI_2, f64::INFINITY));
         assert!(layer.is_marked(far.0, far.1), "8.1 m away: beyond clearing");
+    }
+
+    #[test]
+    fn an_invalid_reading_neither_marks_nor_clears() {
+        // REP 117: NaN is a beam that could not measure; what it passes may still be there
+        let mut layer = ObstacleLayer::new(geometry(), &config());
+        layer.update(&beam(0.0, -4.0, 0.0, 0.0, 5.0)); // mark at x = 1.0
+        let near = cell(&layer, 1.0, 0.0);
+        let changed = layer.update(&beam(0.1, -4.0, 0.0, 0.0, f64::NAN));
+        assert!(layer.is_marked(near.0, near.1), "a NaN beam cleared a mark");
+        assert!(changed.is_empty());
+        assert_eq!(layer.mark_count(), 1);
     }
 
     #[test]

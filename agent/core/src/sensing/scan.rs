@@ -17,7 +17,8 @@ pub struct LaserScan {
     pub angle_increment_rad: f64,
     /// beyond this a return is "no hit"
     pub range_max_m: f64,
-    /// one range per beam, metres; `f64::INFINITY` (or anything > `range_max_m`, or NaN) = no hit
+    /// one range per beam, metres; `f64::INFINITY` (or anything > `range_max_m`) = no hit, the
+    /// beam saw free space; NaN = an invalid reading (REP 117), neither a hit nor free space
     pub ranges: Vec<f64>,
 }
 
