@@ -136,7 +136,8 @@ async fn run(cli: Cli) -> Result<()> {
     )
     .await?;
     // the robot's latched topics
-    let map: RosPublisher<msg::OccupancyGrid> = node.publisher(&topic("/map")?, Qos::LATCHED, false).await?;
+    let map: RosPublisher<msg::OccupancyGrid> =
+        node.publisher(&topic("/map")?, Qos::LATCHED, false).await?;
     let (w, h) = (200u32, 200u32);
     let mut data = vec![0i8; (w * h) as usize];
     for i in 0..w as usize {
@@ -155,12 +156,17 @@ async fn run(cli: Cli) -> Result<()> {
         },
         data,
     })?;
-    let tf_static: RosPublisher<msg::TfMessage> =
-        node.publisher(&topic("/tf_static")?, Qos::TF_STATIC, false).await?;
+    let tf_static: RosPublisher<msg::TfMessage> = node
+        .publisher(&topic("/tf_static")?, Qos::TF_STATIC, false)
+        .await?;
     tf_static.publish(&msg::TfMessage::default())?;
-    let odom = node.publisher(&topic("/odom")?, Qos::DEFAULT, false).await?;
+    let odom = node
+        .publisher(&topic("/odom")?, Qos::DEFAULT, false)
+        .await?;
     let tf = node.publisher(&topic("/tf")?, Qos::TF, false).await?;
-    let scan = node.publisher(&topic("/scan")?, Qos::SENSOR_DATA, false).await?;
+    let scan = node
+        .publisher(&topic("/scan")?, Qos::SENSOR_DATA, false)
+        .await?;
     let joy: RosPublisher<msg::Joy> = node.publisher(&topic("/joy")?, Qos::DEFAULT, true).await?;
     tokio::spawn(feed(odom, tf, scan));
 

@@ -321,14 +321,20 @@ mod tests {
             .ros2_config(&Ros2Overrides::default())
             .expect_err("unknown")
             .to_string();
-        assert!(err.contains("r.toml: `ros2.scan_topics`: unknown field"), "{err}");
+        assert!(
+            err.contains("r.toml: `ros2.scan_topics`: unknown field"),
+            "{err}"
+        );
         let file = write(&dir, "s.toml", "[ros2]\ncmd_vel_type = \"twisty\"\n");
         let err = ConfigSource::read(&file)
             .expect("reads")
             .ros2_config(&Ros2Overrides::default())
             .expect_err("bad variant")
             .to_string();
-        assert!(err.contains("s.toml: `ros2.cmd_vel_type`: unknown variant `twisty`"), "{err}");
+        assert!(
+            err.contains("s.toml: `ros2.cmd_vel_type`: unknown variant `twisty`"),
+            "{err}"
+        );
         let file = write(&dir, "t.toml", "[ros2]\ndomain_id = -1\n");
         let err = ConfigSource::read(&file)
             .expect("reads")

@@ -433,7 +433,9 @@ fn sim_robot(args: SimRobotArgs) -> Result<()> {
     let ros2 = source.ros2_config(&args.names.overrides())?;
     let timeout = args.cmd_vel_timeout_s;
     if !(timeout.is_finite() && timeout > 0.0 && timeout <= 10.0) {
-        return Err(anyhow!("--cmd-vel-timeout-s {timeout}: must be in (0, 10] s"));
+        return Err(anyhow!(
+            "--cmd-vel-timeout-s {timeout}: must be in (0, 10] s"
+        ));
     }
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let options = SimRobotOptions {

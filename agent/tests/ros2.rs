@@ -146,7 +146,7 @@ fn run(scenario: &str) -> BaseRun {
         "the agent failed: {agent_stderr}"
     );
     runtime
-        .block_on(router.close())
+        .block_on(async { router.close().await })
         .expect("the router closes");
 
     let text = std::fs::read_to_string(&record).expect("the base's recording");
@@ -191,6 +191,10 @@ fn two_processes_over_ros2_stop_before_the_wall_and_zero_a_stale_joystick() {
         s.final_velocity,
         diagnose()
     );
+    eprintln!(
+        "two processes, SPEC §9 case 1: gap {:.3} m, final velocity {:?}, {} collisions",
+        s.final_clearance_m, s.final_velocity, s.collisions
+    );
     // the chair really drove on the agent's commands: most of the 3.0 m
     assert!(s.final_pose[0] > 4.0, "{:?}: {}", s.final_pose, diagnose());
     assert!(
@@ -223,6 +227,10 @@ fn two_processes_over_ros2_stop_before_the_wall_and_zero_a_stale_joystick() {
         zeroed.t - last_sample_s,
         diagnose()
     );
+    eprintln!(
+        "two processes, SPEC §10: /cmd_vel zero {:.3} s after the last joystick sample",
+        zeroed.t - last_sample_s
+    );
     // not zeroed before the watchdog's 200 ms: the fail-safe, not something else, stopped it
     assert!(
         zeroed.t - last_sample_s > 0.2 - tick_s,
@@ -231,7 +239,11 @@ fn two_processes_over_ros2_stop_before_the_wall_and_zero_a_stale_joystick() {
         diagnose()
     );
     let resumed = dropout.ticks.iter().any(|t| t.t > 4.0 && moving(t));
-    assert!(resumed, "no driving after the stream came back: {}", diagnose());
+    assert!(
+        resumed,
+        "no driving after the stream came back: {}",
+        diagnose()
+    );
     assert_eq!(dropout.summary.collisions, 0, "{}", diagnose());
 }
 

@@ -107,7 +107,8 @@ impl Shared {
                 format!("{topic} repeats its previous stamp (a frozen driver?): ignored until it moves on")
             });
         } else {
-            self.conditions.end(what, || format!("{topic} moves on again"));
+            self.conditions
+                .end(what, || format!("{topic} moves on again"));
         }
         repeat
     }
@@ -115,7 +116,8 @@ impl Shared {
     /// A message that could not be used: counted, and named once.
     fn reject(&self, what: &'static str, error: impl std::fmt::Display) {
         self.inputs.reject();
-        self.conditions.start(what, || format!("{what}: {error} (ignored)"));
+        self.conditions
+            .start(what, || format!("{what}: {error} (ignored)"));
     }
 }
 
@@ -355,7 +357,11 @@ impl Ros2Agent {
     }
 }
 
-fn on_tf(shared: &Shared, decoded: Result<msg::TfMessage, wheelchair_ros2::cdr::CdrError>, is_static: bool) {
+fn on_tf(
+    shared: &Shared,
+    decoded: Result<msg::TfMessage, wheelchair_ros2::cdr::CdrError>,
+    is_static: bool,
+) {
     let what = if is_static { "/tf_static" } else { "/tf" };
     let message = match decoded {
         Ok(m) => m,
@@ -397,9 +403,9 @@ fn on_odometry(shared: &Shared, (decoded, _): Received<msg::Odometry>, topic: &s
         });
         return;
     };
-    shared
-        .conditions
-        .end("no map ← odom", || format!("{} ← {frame} found: odometry in use", shared.map_frame));
+    shared.conditions.end("no map ← odom", || {
+        format!("{} ← {frame} found: odometry in use", shared.map_frame)
+    });
     match convert::odometry(&odom, &map_from_frame) {
         Ok(msg) => shared.inputs.deliver(&shared.inputs.odometry, msg),
         Err(e) => shared.reject("/odom", e),

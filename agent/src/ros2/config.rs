@@ -144,13 +144,17 @@ impl Ros2Config {
             None => (raw.domain_id, "ros2.domain_id"),
         };
         if domain > MAX_DOMAIN_ID {
-            return Err(err(domain_key, format!("{domain}: must be in [0, {MAX_DOMAIN_ID}]")));
+            return Err(err(
+                domain_key,
+                format!("{domain}: must be in [0, {MAX_DOMAIN_ID}]"),
+            ));
         }
         let (namespace, namespace_key) = match &overrides.namespace {
             Some(ns) => (ns.as_str(), "--ros-namespace"),
             None => (raw.namespace.as_str(), "ros2.namespace"),
         };
-        let namespace = Namespace::parse(namespace).map_err(|e| err(namespace_key, e.to_string()))?;
+        let namespace =
+            Namespace::parse(namespace).map_err(|e| err(namespace_key, e.to_string()))?;
         let node_name =
             NodeName::parse(&raw.node_name).map_err(|e| err("ros2.node_name", e.to_string()))?;
         let topic = |key: &str, text: &str| {
@@ -216,12 +220,18 @@ impl Ros2Config {
         if joy.forward_axis == joy.turn_axis {
             return Err(err(
                 "ros2.joy_turn_axis",
-                format!("{}: the same axis as ros2.joy_forward_axis", raw.joy_turn_axis),
+                format!(
+                    "{}: the same axis as ros2.joy_forward_axis",
+                    raw.joy_turn_axis
+                ),
             ));
         }
         let wait = raw.map_wait_s;
         if !(wait.is_finite() && wait > 0.0 && wait <= 3600.0) {
-            return Err(err("ros2.map_wait_s", format!("{wait}: must be in (0, 3600] s")));
+            return Err(err(
+                "ros2.map_wait_s",
+                format!("{wait}: must be in (0, 3600] s"),
+            ));
         }
         Ok(Self {
             domain,

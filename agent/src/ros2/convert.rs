@@ -66,13 +66,10 @@ pub fn joystick(joy: &msg::Joy, mapping: &JoyMapping) -> Result<Joystick, InputE
     let forward = axis("forward", mapping.forward_axis)? * mapping.forward_scale;
     let turn = axis("turn", mapping.turn_axis)? * mapping.turn_scale;
     if let Some(button) = mapping.enable_button {
-        let held = joy
-            .buttons
-            .get(button)
-            .ok_or(InputError::MissingButton {
-                button,
-                len: joy.buttons.len(),
-            })?;
+        let held = joy.buttons.get(button).ok_or(InputError::MissingButton {
+            button,
+            len: joy.buttons.len(),
+        })?;
         if *held == 0 {
             return Ok(Joystick::CENTERED);
         }
@@ -175,10 +172,13 @@ pub fn scan(scan: &msg::LaserScan, mount: Option<Planar>) -> Result<ScanInput, I
 
 /// The pose in the map frame and the velocity of an odometry message, given the transform
 /// from its frame (`header.frame_id`, usually `odom`) to the map.
-pub fn odometry(odom: &msg::Odometry, map_from_frame: &Transform3) -> Result<OdometryMsg, InputError> {
+pub fn odometry(
+    odom: &msg::Odometry,
+    map_from_frame: &Transform3,
+) -> Result<OdometryMsg, InputError> {
     let pose = &odom.pose.pose;
-    let frame_from_base = Transform3::from_parts(pose.position, pose.orientation)
-        .ok_or(InputError::Odometry)?;
+    let frame_from_base =
+        Transform3::from_parts(pose.position, pose.orientation).ok_or(InputError::Odometry)?;
     let p = map_from_frame.then(&frame_from_base).planar();
     let twist = &odom.twist.twist;
     let out = OdometryMsg {
@@ -269,7 +269,13 @@ pub fn scan_msg(scan: &LaserScan, header: msg::Header, scan_time_s: f64) -> msg:
         ranges: scan
             .ranges
             .iter()
-            .map(|&r| if scan.is_hit(r) { r as f32 } else { f32::INFINITY })
+            .map(|&r| {
+                if scan.is_hit(r) {
+                    r as f32
+                } else {
+                    f32::INFINITY
+                }
+            })
             .collect(),
         intensities: Vec::new(),
     }
@@ -377,11 +383,17 @@ mod tests {
 
     #[test]
     fn rep117_ranges() {
-        let s = scan(&ros_scan(&[2.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 0.05, 11.0]), None)
-            .expect("ok");
+        let s = scan(
+            &ros_scan(&[2.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 0.05, 11.0]),
+            None,
+        )
+        .expect("ok");
         assert_eq!(s.ranges_m[0], 2.0);
         assert_eq!(s.ranges_m[1], f64::INFINITY, "no return: clears");
-        assert!((s.ranges_m[2] - 0.1).abs() < 1e-6, "too close: a return at range_min");
+        assert!(
+            (s.ranges_m[2] - 0.1).abs() < 1e-6,
+            "too close: a return at range_min"
+        );
         assert!(s.ranges_m[3].is_nan(), "invalid");
         assert!(s.ranges_m[4].is_nan(), "below range_min: invalid");
         assert!(s.ranges_m[5].is_nan(), "beyond range_max: invalid");
@@ -435,7 +447,10 @@ mod tests {
         s.range_max = f32::INFINITY;
         assert!(scan(&s, None).is_err());
         let big = vec![1.0; MAX_BEAMS + 1];
-        assert_eq!(scan(&ros_scan(&big), None), Err(InputError::BeamCount(MAX_BEAMS + 1)));
+        assert_eq!(
+            scan(&ros_scan(&big), None),
+            Err(InputError::BeamCount(MAX_BEAMS + 1))
+        );
     }
 
     #[test]

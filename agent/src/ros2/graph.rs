@@ -47,7 +47,10 @@ impl Graph {
 
     /// Endpoints of `kind` on `topic` (another node's or our own).
     pub fn endpoints(&self, kind: EntityKind, topic: &str) -> Vec<EntityToken> {
-        let tokens = self.tokens.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let tokens = self
+            .tokens
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         tokens
             .values()
             .filter(|t| t.kind == kind && t.topic.as_ref().is_some_and(|x| x.name == topic))
@@ -57,7 +60,10 @@ impl Graph {
 
     /// Fully qualified names of the nodes on the graph.
     pub fn nodes(&self) -> Vec<String> {
-        let tokens = self.tokens.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let tokens = self
+            .tokens
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         tokens
             .values()
             .filter(|t| t.kind == EntityKind::Node)
@@ -85,7 +91,9 @@ impl Graph {
             .history(true)
             .callback(move |sample| {
                 let key = sample.key_expr().as_str().to_string();
-                let mut tokens = tokens.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                let mut tokens = tokens
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
                 changes.send_modify(|n| *n += 1);
                 if sample.kind() == SampleKind::Delete {
                     if let Some(gone) = tokens.remove(&key)
@@ -125,7 +133,11 @@ fn describe(token: &EntityToken, expected: &[Expected], mode: TypeHashMode) -> O
     };
     let ours = (want.ty.dds_name(), mode.hash_of(&want.ty));
     if (topic.dds_type.as_str(), topic.hash.as_str()) == (ours.0.as_str(), ours.1) {
-        Some(format!("{role} of {} on node {}", topic.name, token.node_fqn()))
+        Some(format!(
+            "{role} of {} on node {}",
+            topic.name,
+            token.node_fqn()
+        ))
     } else {
         Some(format!(
             "warning: the {role} of {} on node {} has type {} {}; this agent uses {} {}, so they \
@@ -137,5 +149,92 @@ fn describe(token: &EntityToken, expected: &[Expected], mode: TypeHashMode) -> O
             ours.0,
             ours.1
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use wheelchair_ros2::msg::{LaserScan, Message};
+    use wheelchair_ros2::names::{Namespace, NodeName};
+    use wheelchair_ros2::rmw_zenoh::{Endpoint, NodeIdentity, Qos};
+
+    use super::*;
+
+    fn scan_publisher_token(mode: TypeHashMode) -> EntityToken {
+        let node = NodeIdentity {
+            domain: 0,
+            zid: "1234".into(),
+            node_id: 0,
+            enclave: "/".into(),
+            namespace: Namespace::root(),
+            name: NodeName::parse("laser_driver").expect("name"),
+        };
+        let endpoint = Endpoint {
+            entity_id: 3,
+            kind: EntityKind::Publisher,
+            topic: TopicName::parse("/scan").expect("topic"),
+            ty: LaserScan::TYPE,
+            qos: Qos::SENSOR_DATA,
+        };
+        EntityToken::parse(&node.endpoint_token(&endpoint, mode)).expect("parses")
+    }
+
+    fn expected() -> Vec<Expected> {
+        vec![Expected {
+            topic: TopicName::parse("/scan").expect("topic"),
+            ty: LaserScan::TYPE,
+            counterpart: EntityKind::Publisher,
+        }]
+    }
+
+    #[test]
+    fn a_matching_publisher_is_named() {
+        let line = describe(
+            &scan_publisher_token(TypeHashMode::Rihs01),
+            &expected(),
+            TypeHashMode::Rihs01,
+        );
+        assert_eq!(
+            line.as_deref(),
+            Some("publisher of /scan on node /laser_driver")
+        );
+    }
+
+    #[test]
+    fn a_humble_publisher_seen_by_a_jazzy_agent_is_a_warning() {
+        let line = describe(
+            &scan_publisher_token(TypeHashMode::NotSupported),
+            &expected(),
+            TypeHashMode::Rihs01,
+        )
+        .expect("concerns /scan");
+        assert!(
+            line.starts_with("warning: the publisher of /scan"),
+            "{line}"
+        );
+        assert!(line.contains("TypeHashNotSupported"), "{line}");
+        assert!(line.contains("ros2.type_hash = \"none\""), "{line}");
+        // and an agent set for Humble hears it
+        let line = describe(
+            &scan_publisher_token(TypeHashMode::NotSupported),
+            &expected(),
+            TypeHashMode::NotSupported,
+        );
+        assert_eq!(
+            line.as_deref(),
+            Some("publisher of /scan on node /laser_driver")
+        );
+    }
+
+    #[test]
+    fn other_topics_and_kinds_are_not_reported() {
+        let mut token = scan_publisher_token(TypeHashMode::Rihs01);
+        token.kind = EntityKind::Subscription;
+        assert_eq!(describe(&token, &expected(), TypeHashMode::Rihs01), None);
+        let mut token = scan_publisher_token(TypeHashMode::Rihs01);
+        if let Some(topic) = &mut token.topic {
+            topic.name = "/other".into();
+        }
+        assert_eq!(describe(&token, &expected(), TypeHashMode::Rihs01), None);
     }
 }

@@ -22,8 +22,7 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh_ext::{
     AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber,
-    AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig, MissDetectionConfig,
-    RecoveryConfig,
+    AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig, MissDetectionConfig, RecoveryConfig,
 };
 
 /// The period of the heartbeat a reliable transient-local publisher sends so that
@@ -82,16 +81,21 @@ pub struct RosSubscription {
     _token: LivelinessToken,
 }
 
+/// Held for its `Drop`, which undeclares the subscriber.
 enum SubscriptionKind {
-    Plain(zenoh::pubsub::Subscriber<()>),
-    Advanced(AdvancedSubscriber<()>),
+    Plain {
+        _subscriber: zenoh::pubsub::Subscriber<()>,
+    },
+    Advanced {
+        _subscriber: AdvancedSubscriber<()>,
+    },
 }
 
 impl std::fmt::Debug for SubscriptionKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
-            SubscriptionKind::Plain(_) => "Plain",
-            SubscriptionKind::Advanced(_) => "Advanced",
+            SubscriptionKind::Plain { .. } => "Plain",
+            SubscriptionKind::Advanced { .. } => "Advanced",
         })
     }
 }
@@ -148,7 +152,12 @@ impl RosNode {
         }
     }
 
-    fn endpoint<M: Message>(&self, kind: EntityKind, topic: &TopicName, qos: Qos) -> (Endpoint, String, String) {
+    fn endpoint<M: Message>(
+        &self,
+        kind: EntityKind,
+        topic: &TopicName,
+        qos: Qos,
+    ) -> (Endpoint, String, String) {
         let endpoint = Endpoint {
             entity_id: self.next_entity_id.fetch_add(1, Ordering::Relaxed),
             kind,
@@ -202,8 +211,9 @@ impl RosNode {
                     .cache(CacheConfig::default().max_samples(qos.depth.max(1) as usize))
                     .publisher_detection();
                 if qos.reliability == Reliability::Reliable {
-                    advanced = advanced
-                        .sample_miss_detection(MissDetectionConfig::default().sporadic_heartbeat(HEARTBEAT));
+                    advanced = advanced.sample_miss_detection(
+                        MissDetectionConfig::default().sporadic_heartbeat(HEARTBEAT),
+                    );
                 }
                 PublisherKind::Advanced(advanced.await.map_err(zerr)?)
             }
@@ -222,7 +232,12 @@ impl RosNode {
 
     /// Declares a subscription to `M` on `topic`; `callback` runs on Zenoh's threads for every
     /// sample, so it must be quick and must not block.
-    pub async fn subscribe<M, F>(&self, topic: &TopicName, qos: Qos, callback: F) -> Result<RosSubscription>
+    pub async fn subscribe<M, F>(
+        &self,
+        topic: &TopicName,
+        qos: Qos,
+        callback: F,
+    ) -> Result<RosSubscription>
     where
         M: Message + 'static,
         F: Fn(Received<M>) + Send + Sync + 'static,
@@ -238,9 +253,9 @@ impl RosNode {
         };
         let builder = self.session.declare_subscriber(key.clone());
         let inner = match qos.durability {
-            Durability::Volatile => {
-                SubscriptionKind::Plain(builder.callback(on_sample).await.map_err(zerr)?)
-            }
+            Durability::Volatile => SubscriptionKind::Plain {
+                _subscriber: builder.callback(on_sample).await.map_err(zerr)?,
+            },
             Durability::TransientLocal => {
                 let mut advanced = builder
                     .history(
@@ -253,7 +268,9 @@ impl RosNode {
                 if qos.reliability == Reliability::Reliable {
                     advanced = advanced.recovery(RecoveryConfig::default().heartbeat());
                 }
-                SubscriptionKind::Advanced(advanced.callback(on_sample).await.map_err(zerr)?)
+                SubscriptionKind::Advanced {
+                    _subscriber: advanced.callback(on_sample).await.map_err(zerr)?,
+                }
             }
         };
         let token = self.token(&token_key).await?;
@@ -268,8 +285,9 @@ impl RosNode {
 
 impl<M: Message> RosPublisher<M> {
     /// Publishes one message with rmw_zenoh's attachment. Never waits on the network
-    /// (congestion drops the sample, as rmw_zenoh's keep-last publishers do).
-    pub fn publish(&self, msg: &M) -> Result<(), zenoh::Error> {
+    /// (congestion drops the sample, as rmw_zenoh's keep-last publishers do); fails only when
+    /// the session is closed.
+    pub fn publish(&self, msg: &M) -> Result<()> {
         let attachment = Attachment {
             sequence_number: self.sequence.fetch_add(1, Ordering::Relaxed),
             source_timestamp_ns: now_ns(),
@@ -282,6 +300,7 @@ impl<M: Message> RosPublisher<M> {
             PublisherKind::Plain(p) => p.put(payload).attachment(attachment).wait(),
             PublisherKind::Advanced(p) => p.put(payload).attachment(attachment).wait(),
         }
+        .map_err(|e| anyhow!("Zenoh: cannot put on {}: {e}", self.key))
     }
 
     /// The data key samples go on.

@@ -143,15 +143,19 @@ impl RosBase {
         }
         if let Some(scan) = &inputs.scan {
             let header = self.header(scan.stamp_s, LASER_FRAME);
-            let _ = self
-                .publishers
-                .scan
-                .publish(&convert::scan_msg(scan, header, self.scan_time_s));
+            let _ =
+                self.publishers
+                    .scan
+                    .publish(&convert::scan_msg(scan, header, self.scan_time_s));
         }
         let odom_from_base = self
             .map_from_odom
             .inverse()
-            .then(&Transform3::from_planar(inputs.pose.x, inputs.pose.y, inputs.pose.theta))
+            .then(&Transform3::from_planar(
+                inputs.pose.x,
+                inputs.pose.y,
+                inputs.pose.theta,
+            ))
             .planar();
         let odom_pose = Pose::new(odom_from_base.x, odom_from_base.y, odom_from_base.yaw_rad);
         let odom = msg::Odometry {
@@ -252,43 +256,47 @@ pub async fn run(options: SimRobotOptions) -> Result<SimRobotReport> {
     let grid = scenario_grid(&scenario)?;
     let session = crate::bus::args::open(zenoh).await?;
     let name = NodeName::parse(NODE_NAME).context("the base's node name")?;
-    let node = RosNode::declare(&session, ros2.domain, ros2.namespace.clone(), name, ros2.type_hash)
-        .await?;
+    let node = RosNode::declare(
+        &session,
+        ros2.domain,
+        ros2.namespace.clone(),
+        name,
+        ros2.type_hash,
+    )
+    .await?;
     let t = &ros2.topics;
 
     // the latched topics first, so an agent that waits for the map finds it
-    let mut latched = Vec::new();
+    let mut latched_map = None;
     if let Some(map_topic) = &t.map {
-        let map: RosPublisher<msg::OccupancyGrid> = node.publisher(map_topic, Qos::LATCHED, false).await?;
+        let map: RosPublisher<msg::OccupancyGrid> =
+            node.publisher(map_topic, Qos::LATCHED, false).await?;
         let header = msg::Header {
             stamp: msg::Time::from_nanos(now_ns()),
             frame_id: ros2.map_frame.clone(),
         };
-        map.publish(&convert::grid_msg(&grid, header))
-            .map_err(|e| anyhow::anyhow!("Zenoh: cannot publish the map: {e}"))?;
-        latched.push(LatchedPublisher::Map(map));
+        map.publish(&convert::grid_msg(&grid, header))?;
+        latched_map = Some(map);
     }
-    let tf_static: RosPublisher<msg::TfMessage> = node.publisher(&t.tf_static, Qos::TF_STATIC, false).await?;
+    let tf_static: RosPublisher<msg::TfMessage> =
+        node.publisher(&t.tf_static, Qos::TF_STATIC, false).await?;
     let mount = config.laser.mount;
-    tf_static
-        .publish(&msg::TfMessage {
-            transforms: vec![msg::TransformStamped {
-                header: msg::Header {
-                    stamp: msg::Time::from_nanos(now_ns()),
-                    frame_id: ros2.base_frame.clone(),
-                },
-                child_frame_id: LASER_FRAME.into(),
-                transform: {
-                    let p = convert::planar_pose(&mount);
-                    msg::Transform {
-                        translation: p.position,
-                        rotation: p.orientation,
-                    }
-                },
-            }],
-        })
-        .map_err(|e| anyhow::anyhow!("Zenoh: cannot publish /tf_static: {e}"))?;
-    latched.push(LatchedPublisher::Tf(tf_static));
+    tf_static.publish(&msg::TfMessage {
+        transforms: vec![msg::TransformStamped {
+            header: msg::Header {
+                stamp: msg::Time::from_nanos(now_ns()),
+                frame_id: ros2.base_frame.clone(),
+            },
+            child_frame_id: LASER_FRAME.into(),
+            transform: {
+                let p = convert::planar_pose(&mount);
+                msg::Transform {
+                    translation: p.position,
+                    rotation: p.orientation,
+                }
+            },
+        }],
+    })?;
 
     let publishers = Publishers {
         odom: node.publisher(&t.odom, Qos::DEFAULT, false).await?,
@@ -352,20 +360,14 @@ pub async fn run(options: SimRobotOptions) -> Result<SimRobotReport> {
     })
     .await
     .context("the simulation thread failed")??;
-    drop(latched);
+    // the latched publishers (and their caches) lived until here
+    drop((latched_map, tf_static));
     drop(node);
     session
         .close()
         .await
         .map_err(|e| anyhow::anyhow!("cannot close the Zenoh session: {e}"))?;
     Ok(report)
-}
-
-/// Keeps the latched publishers (and so their caches) alive.
-#[derive(Debug)]
-enum LatchedPublisher {
-    Map(RosPublisher<msg::OccupancyGrid>),
-    Tf(RosPublisher<msg::TfMessage>),
 }
 
 /// Ticks the simulator at its rate on the wall clock (late ticks are skipped, never piled up)

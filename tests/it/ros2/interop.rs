@@ -60,8 +60,8 @@ async fn a_python_ros2_base_is_driven_to_rest_before_the_wall_and_stopped_when_i
     let base_pid = base.id();
     let base = tokio::task::spawn_blocking(move || base.wait_with_output());
 
-    let source =
-        ConfigSource::read(&repo_root().join("config/agent.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
     let config = source.config().unwrap_or_else(|e| panic!("{e}"));
     let agent_config = source
         .agent_config(config.control_rate_hz)
@@ -138,6 +138,7 @@ async fn a_python_ros2_base_is_driven_to_rest_before_the_wall_and_stopped_when_i
     );
 
     let report: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
+    eprintln!("the Python base's report: {report}");
     let number = |key: &str| {
         report[key]
             .as_f64()
@@ -156,9 +157,15 @@ async fn a_python_ros2_base_is_driven_to_rest_before_the_wall_and_stopped_when_i
         stale <= STALE_TO_ZERO_S,
         "/cmd_vel zero {stale} s after the last joystick sample, expected ≤ {STALE_TO_ZERO_S}: {report}"
     );
-    assert!(stale > 0.15, "zeroed before the joystick's timeout: {report}");
+    assert!(
+        stale > 0.15,
+        "zeroed before the joystick's timeout: {report}"
+    );
     assert_eq!(report["zero_tail"], true, "{report}");
-    assert!(number("cmd_vel_rate_hz") > 40.0, "a command every tick: {report}");
+    assert!(
+        number("cmd_vel_rate_hz") > 40.0,
+        "a command every tick: {report}"
+    );
     assert_eq!(report["agent_tokens"], 8, "{report}");
     assert_eq!(status.collisions, 0);
 }

@@ -422,7 +422,13 @@ mod tests {
         let mut layer = ObstacleLayer::new(geometry(), &config());
         layer.update(&beam(0.0, 0.0, -4.5, std::f64::consts::FRAC_PI_2, 4.0));
         let far = cell(&layer, 0.0, -0.5);
-        layer.update(&beam(0.1, 0.0, -8.6, std::f64::consts::FRAC_PI_2, f64::INFINITY));
+        layer.update(&beam(
+            0.1,
+            0.0,
+            -8.6,
+            std::f64::consts::FRAC_PI_2,
+            f64::INFINITY,
+        ));
         assert!(layer.is_marked(far.0, far.1), "8.1 m away: beyond clearing");
     }
 
