@@ -216,44 +216,66 @@ async fn run(cli: Cli) -> Result<()> {
         .context("no /cmd_vel from the agent within 60 s")?;
     let mut end_to_end = Vec::with_capacity(cli.samples);
     let mut pipeline = Vec::with_capacity(cli.samples);
+    let mut unanswered = 0usize;
+    // the sign of the turn rate the agent commands now (0: none)
+    let mut commanded = 0.0f64;
     let mut lcg: u64 = 0x2545_f491_4f6c_dd1d;
     for i in 0..cli.samples {
         lcg = lcg.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
         tokio::time::sleep(Duration::from_micros((lcg >> 33) % 20_000)).await;
-        let turn = if i % 2 == 0 { 0.5 } else { -0.5 };
-        // the sequence number this sample's attachment will carry (the publisher counts from 1)
+        while let Ok((_, w)) = cmd_rx.try_recv() {
+            commanded = w.signum() * f64::from(u8::from(w != 0.0));
+        }
+        // always the other way from what the agent commands now, so the answer is a change
+        let turn = if commanded > 0.0 { -0.5 } else { 0.5 };
+        // the sequence number this sample's attachment carries (the publisher counts from 1)
         let seq = i as u64 + 1;
-        while cmd_rx.try_recv().is_ok() {}
         let sent = Instant::now();
         joy.publish(&msg::Joy {
             header: header(""),
             axes: vec![turn as f32, 0.0],
             buttons: Vec::new(),
         })?;
-        loop {
-            let (at, w) = tokio::time::timeout(Duration::from_secs(1), cmd_rx.recv())
-                .await
-                .with_context(|| format!("no /cmd_vel answered sample {i} within 1 s"))?
-                .context("the /cmd_vel subscription ended")?;
-            if w * turn > 0.0 && at >= sent {
-                let e2e = (at - sent).as_secs_f64() * 1e3;
-                end_to_end.push(e2e);
-                // the cmd/safe of the same tick may arrive a little after /cmd_vel
-                let mut wait = None;
-                for _ in 0..50 {
-                    wait = waits.lock().ok().and_then(|m| m.get(&seq).copied());
-                    if wait.is_some() {
-                        break;
+        // an answer within a few ticks, or the sample counts as unanswered
+        let deadline = tokio::time::Instant::now() + Duration::from_millis(150);
+        let answered = loop {
+            match tokio::time::timeout_at(deadline, cmd_rx.recv()).await {
+                Ok(Some((at, w))) => {
+                    commanded = w.signum() * f64::from(u8::from(w != 0.0));
+                    if w * turn > 0.0 {
+                        break Some(at);
                     }
-                    tokio::time::sleep(Duration::from_millis(1)).await;
                 }
-                if let Some(wait) = wait {
-                    pipeline.push(e2e - wait * 1e3);
-                }
+                Ok(None) => return Err(anyhow!("the /cmd_vel subscription ended")),
+                Err(_) => break None,
+            }
+        };
+        let Some(at) = answered else {
+            unanswered += 1;
+            continue;
+        };
+        let e2e = (at - sent).as_secs_f64() * 1e3;
+        end_to_end.push(e2e);
+        // the cmd/safe of the same tick may arrive a little after /cmd_vel
+        let mut wait = None;
+        for _ in 0..50 {
+            wait = waits.lock().ok().and_then(|m| m.get(&seq).copied());
+            if wait.is_some() {
                 break;
             }
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+        if let Some(wait) = wait {
+            pipeline.push(e2e - wait * 1e3);
+        }
+        if (i + 1) % 1000 == 0 {
+            eprintln!("{} samples, {unanswered} unanswered", i + 1);
         }
     }
+    println!(
+        "{unanswered} of {} samples unanswered within 150 ms",
+        cli.samples
+    );
     report("/joy → /cmd_vel (end to end)", end_to_end);
     report("… minus the wait for a tick", pipeline);
     session.close().await.map_err(|e| anyhow!("{e}"))?;

@@ -258,7 +258,8 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         if let Some(last) = &tick.last {
             let out = &last.outputs;
             let n = out.tick;
-            // the robot's drive first
+            // the motor command first (the robot's drive, then `cmd/safe`): nothing else of
+            // this tick queues ahead of it
             if let Some(motor) = &motor {
                 motor.send_replace(MotorCommand {
                     tick: n,
@@ -266,7 +267,6 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     is_final: false,
                 });
             }
-            // the motor command first: nothing else of this tick queues ahead of it
             if agent.commands.is_due(n) {
                 let j = last.joystick;
                 outbox.send(Topic::CmdSafe, &telemetry::command(t, n, out.cmd_safe, j));
