@@ -113,11 +113,11 @@ impl Shared {
         repeat
     }
 
-    /// A message that could not be used: counted, and named once.
-    fn reject(&self, what: &'static str, error: impl std::fmt::Display) {
+    /// A message on `topic` that could not be used: counted, and named once per `what`.
+    fn reject(&self, what: &'static str, topic: &str, error: impl std::fmt::Display) {
         self.inputs.reject();
         self.conditions
-            .start(what, || format!("{what}: {error} (ignored)"));
+            .start(what, || format!("{topic}: {error} (ignored)"));
     }
 }
 
@@ -266,10 +266,11 @@ impl Ros2Agent {
             (&topics.tf, Qos::TF, false),
         ] {
             let s = Arc::clone(&shared);
+            let name = topic.to_string();
             let sub = self
                 .node
                 .subscribe::<msg::TfMessage, _>(topic, qos, move |(decoded, _)| {
-                    on_tf(&s, decoded, is_static);
+                    on_tf(&s, decoded, is_static, &name);
                 })
                 .await?;
             self.subscriptions.push(sub);
@@ -304,7 +305,7 @@ impl Ros2Agent {
                 .subscribe::<msg::Joy, _>(joy, Qos::DEFAULT, move |(decoded, attachment)| {
                     let joy = match decoded {
                         Ok(joy) => joy,
-                        Err(e) => return s.reject("/joy", e),
+                        Err(e) => return s.reject("joy", &name, e),
                     };
                     if s.is_repeat(JOY, &joy.header.stamp, &name) {
                         return;
@@ -318,7 +319,7 @@ impl Ros2Agent {
                             };
                             s.inputs.deliver(&s.inputs.joystick, msg);
                         }
-                        Err(e) => s.reject("/joy", e),
+                        Err(e) => s.reject("joy", &name, e),
                     }
                 })
                 .await?;
@@ -361,17 +362,18 @@ fn on_tf(
     shared: &Shared,
     decoded: Result<msg::TfMessage, wheelchair_ros2::cdr::CdrError>,
     is_static: bool,
+    topic: &str,
 ) {
-    let what = if is_static { "/tf_static" } else { "/tf" };
+    let what = if is_static { "tf_static" } else { "tf" };
     let message = match decoded {
         Ok(m) => m,
-        Err(e) => return shared.reject(what, e),
+        Err(e) => return shared.reject(what, topic, e),
     };
     let mut tf = shared.tf.lock().unwrap_or_else(PoisonError::into_inner);
     for t in &message.transforms {
         if let Err(e) = tf.insert(t, is_static) {
             drop(tf);
-            return shared.reject(what, e);
+            return shared.reject(what, topic, e);
         }
     }
 }
@@ -379,7 +381,7 @@ fn on_tf(
 fn on_odometry(shared: &Shared, (decoded, _): Received<msg::Odometry>, topic: &str) {
     let odom = match decoded {
         Ok(odom) => odom,
-        Err(e) => return shared.reject("/odom", e),
+        Err(e) => return shared.reject("odom", topic, e),
     };
     if shared.is_repeat(ODOM, &odom.header.stamp, topic) {
         return;
@@ -408,14 +410,14 @@ fn on_odometry(shared: &Shared, (decoded, _): Received<msg::Odometry>, topic: &s
     });
     match convert::odometry(&odom, &map_from_frame) {
         Ok(msg) => shared.inputs.deliver(&shared.inputs.odometry, msg),
-        Err(e) => shared.reject("/odom", e),
+        Err(e) => shared.reject("odom", topic, e),
     }
 }
 
 fn on_scan(shared: &Shared, (decoded, _): Received<msg::LaserScan>, topic: &str) {
     let scan = match decoded {
         Ok(scan) => scan,
-        Err(e) => return shared.reject("/scan", e),
+        Err(e) => return shared.reject("scan", topic, e),
     };
     if shared.is_repeat(SCAN, &scan.header.stamp, topic) {
         return;
@@ -442,7 +444,7 @@ fn on_scan(shared: &Shared, (decoded, _): Received<msg::LaserScan>, topic: &str)
     };
     match convert::scan(&scan, mount) {
         Ok(input) => shared.inputs.deliver(&shared.inputs.scan, input),
-        Err(e) => shared.reject("/scan", e),
+        Err(e) => shared.reject("scan", topic, e),
     }
 }
 

@@ -33,13 +33,13 @@ pub const MAX_MAP_CELLS: usize = 25_000_000;
 /// A message the agent cannot use.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum InputError {
-    #[error("/joy has {len} axes: axis {axis} is configured (ros2.joy_{which}_axis)")]
+    #[error("{len} axes, and ros2.joy_{which}_axis is {axis}")]
     MissingAxis {
         which: &'static str,
         axis: usize,
         len: usize,
     },
-    #[error("/joy has {len} buttons: button {button} is configured (ros2.joy_enable_button)")]
+    #[error("{len} buttons, and ros2.joy_enable_button is {button}")]
     MissingButton { button: usize, len: usize },
     #[error("scan with {0} beams: must have 1 to {MAX_BEAMS}")]
     BeamCount(usize),
@@ -336,10 +336,7 @@ mod tests {
     #[test]
     fn joy_problems_are_named() {
         let err = joystick(&joy(&[0.5], &[]), &mapping()).expect_err("one axis");
-        assert_eq!(
-            err.to_string(),
-            "/joy has 1 axes: axis 1 is configured (ros2.joy_forward_axis)"
-        );
+        assert_eq!(err.to_string(), "1 axes, and ros2.joy_forward_axis is 1");
         let guarded = JoyMapping {
             enable_button: Some(4),
             ..mapping()
