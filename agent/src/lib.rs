@@ -9,10 +9,13 @@
 //! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
 //! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests;
 //! - [`tls`]: the pilot CA and host certificates (`wheelchair certs`), certificate expiry.
+//! - [`ros2`]: its ROS 2 side (rmw_zenoh on the same session), and the simulator as a ROS 2
+//!   base.
 
 pub mod bus;
 pub mod config_file;
 pub mod record;
+pub mod ros2;
 pub mod runtime;
 pub mod scenario;
 pub mod sim;

@@ -137,7 +137,7 @@ fn bench_tick(c: &mut Criterion) {
     let mut lap = 0u64;
     let mut replay = |controller: &mut Controller, k: usize| {
         let mut inputs = sequence[k % sequence.len()].clone();
-        if k % sequence.len() == 0 {
+        if k.is_multiple_of(sequence.len()) {
             lap += 1;
         }
         let offset_s = lap as f64 * duration_s;

@@ -20,6 +20,7 @@ use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 use super::AgentStatus;
 use super::goals_store::{GoalsStore, SaveJob};
 use super::health::TickTiming;
+use super::motor::MotorCommand;
 use super::recording::{Line, RecorderThread};
 use super::tick::AgentTick;
 use crate::bus::config::AgentConfig;
@@ -82,6 +83,9 @@ pub struct LoopParts {
     pub start_events: Vec<EventKind>,
     /// the TLS certificates of the Zenoh configuration, for `health`
     pub certificates: Vec<crate::tls::Expiry>,
+    /// where the motor command goes besides `cmd/safe` (ROS 2's `/cmd_vel`), when a robot
+    /// drive listens
+    pub motor: Option<watch::Sender<MotorCommand>>,
 }
 
 /// The bounded, never-waiting way out.
@@ -123,12 +127,6 @@ fn certificates_msg(certificates: &[crate::tls::Expiry]) -> Vec<CertificateMsg> 
         .collect()
 }
 
-/// The sensor's pose in the map frame for a chair at `pose` with the laser at `mount`.
-fn sensor_pose(pose: &Pose, mount: &Pose) -> Pose {
-    let p = pose.point_in_world(nalgebra::Point2::new(mount.x, mount.y));
-    Pose::new(p.x, p.y, pose.theta + mount.theta)
-}
-
 /// Runs the loop until `stop` is set or `duration` has passed; returns the final status.
 pub async fn run(parts: LoopParts) -> AgentStatus {
     let LoopParts {
@@ -145,6 +143,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         goals_store,
         mut start_events,
         certificates,
+        motor,
     } = parts;
     let config = source.tick().controller.config().clone();
     let period = Duration::from_secs_f64(config.tick_s());
@@ -259,7 +258,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 let scan = match odometry {
                     Some((pose, _)) => {
                         let mount = tick.controller.config().laser.mount;
-                        tick.inputs.new_scan(now_s, sensor_pose(&pose, &mount))
+                        tick.inputs.new_scan(now_s, &pose, &mount)
                     }
                     None => None,
                 };
@@ -299,7 +298,15 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         if let Some(last) = &tick.last {
             let out = &last.outputs;
             let n = out.tick;
-            // the motor command first: nothing else of this tick queues ahead of it
+            // the motor command first (the robot's drive, then `cmd/safe`): nothing else of
+            // this tick queues ahead of it
+            if let Some(motor) = &motor {
+                motor.send_replace(MotorCommand {
+                    tick: n,
+                    cmd: out.cmd_safe,
+                    is_final: false,
+                });
+            }
             if agent.commands.is_due(n) {
                 let j = last.joystick;
                 outbox.send(Topic::CmdSafe, &telemetry::command(t, n, out.cmd_safe, j));
@@ -395,6 +402,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         current.missed_ticks = timing.missed_ticks;
         current.dropped_publishes = outbox.dropped;
         status.send_replace(current.clone());
+    }
+    // the drive stops with the loop, whatever the last tick commanded
+    if let Some(motor) = &motor {
+        motor.send_replace(MotorCommand::shutdown(current.tick));
     }
     if let Some(r) = recorder
         && let Err(e) = r.finish()

@@ -72,8 +72,9 @@ pub struct Weights {
 /// belief has concentrated).
 pub const MIN_GOAL_SHARE: f64 = 0.01;
 
-/// The cost of candidate `a`: `λ_v (v_u − v)² + λ_ω (ω_u − ω)² + μ·footprint_cost(T(x, a, t_c))/252
-/// + α·Σ_g b̂(g)·min_κ V_κ(T(x, a, Δt))`, with `b̂` the beliefs normalised over `goals` (goals
+/// The cost of candidate `a`:
+/// `λ_v (v_u − v)² + λ_ω (ω_u − ω)² + μ·footprint_cost(T(x, a, t_c))/252 +
+/// α·Σ_g b̂(g)·min_κ V_κ(T(x, a, Δt))`, with `b̂` the beliefs normalised over `goals` (goals
 /// under [`MIN_GOAL_SHARE`] left out). `footprint_cost` returns the Nav2 cost (0–255) of the
 /// footprint at a pose.
 pub fn cost_of<F: GoalField + ?Sized>(
@@ -459,8 +460,12 @@ fn speed_share(incoming: Twist, outgoing: Twist) -> f64 {
 struct ClearanceMemo<'a> {
     costmap: &'a Costmap,
     footprint: &'a Footprint,
-    memo: std::cell::RefCell<Vec<((i64, i64, i64), u8)>>,
+    /// (cell x, cell y, 2° heading step) → footprint cost
+    memo: std::cell::RefCell<Vec<(PoseKey, u8)>>,
 }
+
+/// A pose rounded to a cell and 2° of heading.
+type PoseKey = (i64, i64, i64);
 
 impl<'a> ClearanceMemo<'a> {
     fn new(costmap: &'a Costmap, footprint: &'a Footprint) -> Self {
