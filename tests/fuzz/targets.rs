@@ -412,7 +412,9 @@ fn input_target(
                 let odometry = tick.inputs.odometry(1.0);
                 let (pose, velocity) =
                     odometry.unwrap_or((Pose::new(f64::NAN, f64::NAN, f64::NAN), Twist::ZERO));
-                let scan = odometry.and_then(|(pose, _)| tick.inputs.new_scan(now_s, pose));
+                let mount = tick.controller.config().laser.mount;
+                let scan =
+                    odometry.and_then(|(pose, _)| tick.inputs.new_scan(now_s, &pose, &mount));
                 let inputs = Inputs {
                     now_s,
                     joystick: None,
@@ -456,7 +458,7 @@ pub fn input_scan() -> Target {
             r#"{"angle_min_rad": -1.57, "angle_increment_rad": 0.35, "range_max_m": 10.0, "ranges_m": [1.0, 2.5, null, 0.3, 4.0, 9.9, 10.5, 0.05, 3.0, 2.0]}"#,
             r#"{"angle_min_rad": 0.0, "angle_increment_rad": 0.0087, "range_max_m": 30.0, "ranges_m": []}"#,
         ],
-        |s, b| s.offer::<wheelchair_schemas::bus::ScanInputMsg>(b, &s.scan),
+        |s, b| s.offer_scan(b),
     )
 }
 
