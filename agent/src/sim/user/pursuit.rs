@@ -4,8 +4,12 @@
 //! configuration's costmap settings and the unpadded footprint, as the controller's) and the
 //! cost-to-go field of the user's goal on it. Each tick, from the pose the user perceives:
 //!
-//! 1. **Reached**: within [`STOP_RADIUS_M`] of the goal the stick is centred, and stays so
-//!    (the user is done) unless the chair is pushed more than [`RESUME_RADIUS_M`] away.
+//! 1. **Reached**: within [`STOP_RADIUS_M`] of the goal the user first turns on the spot to
+//!    face the way the goal faces (a desk, a door, a shelf: people park facing what they came
+//!    for), until within [`ALIGN_TOLERANCE_RAD`] of it, past it (one way only: the user does
+//!    not turn back for an overshoot) or for at most [`ALIGN_MAX_S`]; then the
+//!    stick is centred, and stays so (the user is done) unless the chair is pushed more than
+//!    [`RESUME_RADIUS_M`] away.
 //! 2. **Target**: the point [`LOOKAHEAD_M`] ahead along the goal's path
 //!    ([`CostField::lookahead_target`]), or the goal itself when the field has no path from
 //!    the pose (a pose inside the inflated band of a wall): straight at it. In the chair frame
@@ -37,7 +41,7 @@ use std::sync::Arc;
 use wheelchair_core::config::{Config, Limits};
 use wheelchair_core::costmap::Costmap;
 use wheelchair_core::costmap::layered::LayeredCostmap;
-use wheelchair_core::geometry::{Pose, Twist};
+use wheelchair_core::geometry::{Pose, Twist, angle_diff};
 use wheelchair_core::planner::field::CostField;
 
 /// How far ahead along the path the user looks, m.
@@ -56,6 +60,12 @@ pub const ROTATE_IN_PLACE_RAD: f64 = 75.0 * std::f64::consts::PI / 180.0;
 pub const CREEP_SPEED_MPS: f64 = 0.12;
 /// Least turn rate per radian of bearing, 1/s.
 pub const HEADING_GAIN_PER_S: f64 = 1.5;
+/// At the goal, the user faces the goal's heading within this, rad (15°).
+pub const ALIGN_TOLERANCE_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// The longest the user turns on the spot at the goal, s.
+pub const ALIGN_MAX_S: f64 = 5.0;
+/// The slowest turn rate the user aligns with, rad/s (a stick clearly out of its dead band).
+pub const ALIGN_MIN_RATE_RADPS: f64 = 0.3;
 
 /// What the user means to do: the axes `[forward, turn]`.
 pub type Intent = [f64; 2];
@@ -68,6 +78,11 @@ pub struct Pursuit {
     dead_band: f64,
     is_done: bool,
     is_reverse: bool,
+    tick_s: f64,
+    /// how long the user has been turning to the goal's heading on this arrival, s
+    aligning_s: f64,
+    /// the way it turns to the goal's heading (+1 left, −1 right) once it has started
+    aligning_sign: Option<f64>,
 }
 
 impl Pursuit {
@@ -93,6 +108,9 @@ impl Pursuit {
             dead_band: config.joystick_dead_band,
             is_done: false,
             is_reverse,
+            tick_s: config.tick_s(),
+            aligning_s: 0.0,
+            aligning_sign: None,
         }
     }
 
@@ -113,6 +131,8 @@ impl Pursuit {
     /// Forgets that the goal was reached (the user sets off for it again).
     pub fn restart(&mut self) {
         self.is_done = false;
+        self.aligning_s = 0.0;
+        self.aligning_sign = None;
     }
 
     /// The static costmap the user's way is planned on (what the user knows of the room).
@@ -131,10 +151,27 @@ impl Pursuit {
     pub fn wanted(&mut self, pose: &Pose, speed_mps: f64) -> Twist {
         let goal = self.field.goal();
         let to_goal_m = pose.distance_to(&goal);
-        if self.is_done && to_goal_m > RESUME_RADIUS_M {
-            self.is_done = false;
+        let is_at_goal = self.is_done || self.aligning_sign.is_some();
+        if is_at_goal && to_goal_m > RESUME_RADIUS_M {
+            self.restart();
         }
-        if self.is_done || to_goal_m <= STOP_RADIUS_M {
+        if self.is_done {
+            return Twist::ZERO;
+        }
+        // from the first tick within the stop radius the user is at the goal, and aligns there
+        // even if the chair rolls a little past it
+        if to_goal_m <= STOP_RADIUS_M || self.aligning_sign.is_some() {
+            let error = angle_diff(goal.theta, pose.theta);
+            let sign = *self.aligning_sign.get_or_insert(error.signum());
+            let is_past = error.signum() != sign;
+            if error.abs() > ALIGN_TOLERANCE_RAD && !is_past && self.aligning_s < ALIGN_MAX_S {
+                self.aligning_s += self.tick_s;
+                let rate = (HEADING_GAIN_PER_S * error.abs()).clamp(
+                    ALIGN_MIN_RATE_RADPS,
+                    ROTATE_STICK * self.limits.max_turn_rate_radps,
+                );
+                return Twist::new(0.0, rate.copysign(error));
+            }
             self.is_done = true;
             return Twist::ZERO;
         }
@@ -342,7 +379,14 @@ mod tests {
         let [f, _] = pursuit.intent(&close, 0.0);
         assert!(f > 0.1, "stopped short: forward {f}");
         assert!(!pursuit.is_done());
-        assert_eq!(pursuit.intent(&Pose::new(6.1, 5.9, 1.0), 0.0), [0.0, 0.0]);
+        // at the goal it first turns on the spot to face the goal's way (0 rad), then rests
+        let [f, t] = pursuit.intent(&Pose::new(6.1, 5.9, 1.0), 0.0);
+        assert!(
+            f == 0.0 && t < -0.1,
+            "facing 1 rad left of the goal: ({f}, {t})"
+        );
+        assert!(!pursuit.is_done());
+        assert_eq!(pursuit.intent(&Pose::new(6.1, 5.9, 0.1), 0.0), [0.0, 0.0]);
         assert!(pursuit.is_done());
         // it stays done nearby, and drives again when pushed away
         assert_eq!(pursuit.intent(&Pose::new(6.4, 6.0, 0.0), 0.0), [0.0, 0.0]);
