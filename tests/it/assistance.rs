@@ -102,8 +102,9 @@ fn spec7_4_drives_around_a_box_without_collision_or_stall() {
 
 /// §7 arbitration (revision 2): a user holding a steady line toward one of two goals is not
 /// swung toward the middle while the belief is spread — the heading never leaves the user's
-/// line by more than 10° — and the belief is no slower to concentrate than in manual mode on
-/// the same input (+ 0.5 s).
+/// line by more than 10°, and while no goal holds 0.7 of the belief the assisted turn is the
+/// user's — and the belief is no slower to concentrate than in manual mode on the same input
+/// (+ 0.5 s).
 #[test]
 fn spec7_a_clear_user_is_not_swung_toward_the_middle() {
     let path = scenario_path("assistance_5_clear_user_two_goals.toml");
@@ -123,6 +124,24 @@ fn spec7_a_clear_user_is_not_swung_toward_the_middle() {
         "heading {:.1}° off the user's line at {worst_t:.2} s",
         worst.to_degrees()
     );
+    // while the belief is spread the assistance has no authority over the goals: the assisted
+    // command is the user's (full authority there swings the chair 9° toward the middle)
+    let spread: Vec<_> = collaborative
+        .ticks
+        .iter()
+        .filter(|t| t.belief.values().flatten().all(|&b| b < 0.7))
+        .collect();
+    assert!(spread.len() >= 25, "the belief concentrated within 0.5 s");
+    for t in spread {
+        assert!(
+            (t.cmd_assisted[1] - t.cmd_user[1]).abs() <= 0.05,
+            "t = {:.2} s, belief {:?}: assisted turn {:.3} rad/s, the user's {:.3}",
+            t.t,
+            t.belief,
+            t.cmd_assisted[1],
+            t.cmd_user[1]
+        );
+    }
     let mut scenario = Scenario::load(&path).expect("scenario");
     scenario.mode = Mode::Manual;
     let manual = Run::scenario(scenario);
