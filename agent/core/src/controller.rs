@@ -290,15 +290,7 @@ impl Controller {
         }
         self.track_reach(pose);
 
-        let ids: Vec<&str> = self.goals.goals().iter().map(|g| g.id.as_str()).collect();
-        let unreachable: Vec<bool> = (0..ids.len())
-            .map(|i| self.tracker.is_unreachable(i))
-            .collect();
-        let view = GoalsView {
-            ids: &ids,
-            unreachable: &unreachable,
-            most_probable: self.tracker.belief().most_probable(),
-        };
+        let view = goals_view(&self.goals, &self.tracker);
         let (decision, took_over) = self.supervisor.decide(now_s, informative, &view);
         if let Some(i) = took_over {
             let p = self.supervisor.config().takeover_belief;
@@ -354,6 +346,18 @@ impl Controller {
             self.last_watchdogs = Some(watchdogs);
         }
         events
+    }
+}
+
+/// What the supervisor is told of the goals: their ids, which are known to be unreachable, and
+/// the most probable.
+fn goals_view<'a>(goals: &'a GoalSet, tracker: &GoalTracker) -> GoalsView<'a> {
+    GoalsView {
+        ids: goals.goals().iter().map(|g| g.id.as_str()).collect(),
+        unreachable: (0..goals.goals().len())
+            .map(|i| tracker.is_unreachable(i))
+            .collect(),
+        most_probable: tracker.belief().most_probable(),
     }
 }
 

@@ -149,12 +149,12 @@ pub enum Decision {
 }
 
 /// What the supervisor needs to know of the goals.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct GoalsView<'a> {
     /// the goal ids in goal-set order
-    pub ids: &'a [&'a str],
+    pub ids: Vec<&'a str>,
     /// whether each goal is known to be unreachable
-    pub unreachable: &'a [bool],
+    pub unreachable: Vec<bool>,
     /// the most probable reachable goal, if any
     pub most_probable: Option<usize>,
 }

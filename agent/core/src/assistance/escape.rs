@@ -3,7 +3,11 @@
 //! would stop, as against a table 6 cm ahead — the chair turns in place or backs off along the
 //! goal's field instead of sitting there while the user keeps pushing.
 //!
-//! After [`AssistanceConfig::escape_after_s`] of such a stall, the escape manoeuvres — turning
+//! A stall begins when the argmin finds no clear way on and the chair does not make way
+//! ([`makes_way`]: it stands still, or creeps as it does when the layer stops it tick after tick
+//! against a wall it is turning into); only making way ends it, not a few clear ticks between
+//! stops. After [`AssistanceConfig::escape_after_s`] of such a stall,
+//! the escape manoeuvres — turning
 //! in place either way, backing off straight or turning either way — are each checked against
 //! the emergency layer and compared by the belief-weighted goal value where they take the chair
 //! after [`AssistanceConfig::escape_horizon_s`]; the best one that the layer lets move the
@@ -25,6 +29,17 @@ pub const MOVING_TURN_RADPS: f64 = 0.04;
 /// Whether a command (or a velocity) moves the chair.
 pub fn is_moving(t: Twist) -> bool {
     t.v_mps.abs() >= MOVING_SPEED_MPS || t.w_radps.abs() >= MOVING_TURN_RADPS
+}
+
+/// A chair slower than these creeps (it may be stopped and let go again every few ticks), m/s
+/// and rad/s.
+pub const MAKING_WAY_SPEED_MPS: f64 = 0.1;
+pub const MAKING_WAY_TURN_RADPS: f64 = 0.2;
+
+/// Whether a chair at `velocity` makes way, faster than a creep: a chair that does is not
+/// stalled, even when its next command is blocked (it is being braked, not stuck).
+pub fn makes_way(velocity: Twist) -> bool {
+    velocity.v_mps.abs() >= MAKING_WAY_SPEED_MPS || velocity.w_radps.abs() >= MAKING_WAY_TURN_RADPS
 }
 
 /// The manoeuvres an escape chooses from: turn in place left and right, back off straight,
@@ -92,14 +107,14 @@ impl Escape {
     /// One tick: `way_on_is_clear` says whether the ordinary argmin found a command the
     /// emergency layer passes unchanged and that moves the chair, `manoeuvre_is_free` whether
     /// the manoeuvre under way (if any) is still one the layer lets move the chair, and
-    /// `chair_moves` whether the chair is moving now.
+    /// `chair_makes_way` whether the chair is faster than a creep now ([`makes_way`]).
     pub fn step(
         &mut self,
         config: &AssistanceConfig,
         now_s: f64,
         way_on_is_clear: bool,
         manoeuvre_is_free: bool,
-        chair_moves: bool,
+        chair_makes_way: bool,
     ) -> EscapeStep {
         if let Some(m) = self.active {
             let elapsed_s = now_s - m.since_s;
@@ -122,15 +137,18 @@ impl Escape {
             self.active = None;
             return EscapeStep::Choose;
         }
-        if way_on_is_clear || chair_moves {
+        // Only making way ends a stall: a chair let go by the layer after a stop moves off
+        // clear for a few ticks, then is stopped again — it never makes way.
+        if chair_makes_way {
             self.stalled_since_s = None;
             return EscapeStep::None;
         }
-        let since = *self.stalled_since_s.get_or_insert(now_s);
-        if now_s - since >= config.escape_after_s {
-            EscapeStep::Choose
-        } else {
-            EscapeStep::None
+        if !way_on_is_clear {
+            self.stalled_since_s.get_or_insert(now_s);
+        }
+        match self.stalled_since_s {
+            Some(since) if now_s - since >= config.escape_after_s => EscapeStep::Choose,
+            _ => EscapeStep::None,
         }
     }
 }
@@ -177,5 +195,32 @@ mod tests {
             let t = 0.02 * f64::from(k);
             assert_eq!(e.step(&c, t, false, true, true), EscapeStep::None);
         }
+    }
+
+    #[test]
+    fn a_creeping_chair_does_not_make_way() {
+        // stopped and let go again against a wall: 0.09 rad/s on the spot, 0.04 m/s forward
+        assert!(!makes_way(Twist::new(0.0, 0.09)));
+        assert!(!makes_way(Twist::new(0.04, 0.0)));
+        assert!(makes_way(Twist::new(0.0, 0.3)));
+        assert!(makes_way(Twist::new(-0.15, 0.0)));
+    }
+
+    #[test]
+    fn clear_ticks_between_stops_do_not_end_a_stall() {
+        // the layer lets a creeping chair off for three ticks, then stops it again
+        let c = AssistanceConfig::default();
+        let mut e = Escape::default();
+        let mut chosen_at = None;
+        for k in 0..100 {
+            let t = 0.02 * f64::from(k);
+            let is_clear = k % 5 != 0;
+            if e.step(&c, t, is_clear, true, false) == EscapeStep::Choose {
+                chosen_at = Some(t);
+                break;
+            }
+        }
+        let at = chosen_at.expect("a stall");
+        assert!((at - c.escape_after_s).abs() < 0.021, "chosen at {at} s");
     }
 }

@@ -265,7 +265,7 @@ impl Assistance {
                 s.now_s,
                 way_on_is_clear,
                 manoeuvre_is_free,
-                is_moving(s.velocity),
+                escape::makes_way(s.velocity),
             )
         } else {
             // pushing against a wall with the goals behind, or with every goal reached (a user

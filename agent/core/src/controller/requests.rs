@@ -5,7 +5,7 @@ use super::{Controller, ControllerEvent};
 use crate::costmap::{INSCRIBED, LETHAL, NO_INFORMATION};
 use crate::geometry::Pose;
 use crate::goals::{GoalChange, GoalError};
-use crate::supervisor::{GoalsView, Mode, ModeError, ModeName, ReachTracker};
+use crate::supervisor::{Mode, ModeError, ModeName, ReachTracker};
 
 impl Controller {
     fn reject<T, E: std::fmt::Display>(&mut self, request: String, error: E) -> Result<T, E> {
@@ -104,15 +104,7 @@ impl Controller {
     /// Switches mode by name. Autonomous needs a goal: `goal`, or the most probable one; the
     /// other modes ignore `goal`.
     pub fn set_mode(&mut self, name: ModeName, goal: Option<&str>) -> Result<Mode, ModeError> {
-        let ids: Vec<&str> = self.goals.goals().iter().map(|g| g.id.as_str()).collect();
-        let unreachable: Vec<bool> = (0..ids.len())
-            .map(|i| self.tracker.is_unreachable(i))
-            .collect();
-        let view = GoalsView {
-            ids: &ids,
-            unreachable: &unreachable,
-            most_probable: self.tracker.belief().most_probable(),
-        };
+        let view = super::goals_view(&self.goals, &self.tracker);
         let result = self.supervisor.request(name, goal, &view);
         let mode = match result {
             Ok(mode) => mode,
