@@ -6,7 +6,8 @@
 //! a 10 Hz scan of the room's walls arrives every fifth tick (obstacle layer, inflation window
 //! and laser points included). The cost-to-go fields are installed beforehand (they are
 //! computed off the tick). `tick/collaborative_8_goals` is the mean over the sequence; the
-//! p50, p99 and worst tick of one replay are printed beside it.
+//! p50, p99 and worst tick of five replays are printed beside it, for all ticks and for the
+//! ticks with and without a scan.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -150,21 +151,36 @@ fn bench_tick(c: &mut Criterion) {
         }
         black_box(controller.step(black_box(&inputs)))
     };
-    let mut timings: Vec<f64> = (0..sequence.len())
-        .map(|k| {
-            let started = std::time::Instant::now();
-            replay(&mut controller, k);
-            started.elapsed().as_secs_f64() * 1e6
-        })
-        .collect();
-    timings.sort_by(f64::total_cmp);
-    let at = |q: f64| timings[((timings.len() - 1) as f64 * q).round() as usize];
-    println!(
-        "tick/collaborative_8_goals over the recorded 10 s (scans every 5th tick): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-        at(0.5),
-        at(0.99),
-        at(1.0)
-    );
+    // five replays, the ticks with a scan apart from the others
+    let laps = 5;
+    let mut with_scan = Vec::new();
+    let mut without = Vec::new();
+    for k in 0..laps * sequence.len() {
+        let started = std::time::Instant::now();
+        replay(&mut controller, k);
+        let us = started.elapsed().as_secs_f64() * 1e6;
+        if sequence[k % sequence.len()].scan.is_some() {
+            with_scan.push(us);
+        } else {
+            without.push(us);
+        }
+    }
+    let mut all: Vec<f64> = with_scan.iter().chain(&without).copied().collect();
+    for (name, timings) in [
+        ("all ticks", &mut all),
+        ("ticks with a scan", &mut with_scan),
+        ("ticks without", &mut without),
+    ] {
+        timings.sort_by(f64::total_cmp);
+        let at = |q: f64| timings[((timings.len() - 1) as f64 * q).round() as usize];
+        println!(
+            "tick/collaborative_8_goals, {name} ({} over {laps} replays of the recorded 10 s): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+            timings.len(),
+            at(0.5),
+            at(0.99),
+            at(1.0)
+        );
+    }
     let mut k = 0usize;
     c.bench_function("tick/collaborative_8_goals", |b| {
         b.iter(|| {
