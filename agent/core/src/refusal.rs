@@ -19,13 +19,14 @@ pub fn number(x: f64) -> String {
     }
 }
 
-/// At most [`MAX_EXCERPT`] characters of `text`, quoted (`"…"` marks a cut).
+/// At most [`MAX_EXCERPT`] characters of `text`, quoted (`"…"` marks a cut), its runs of
+/// digits cut as [`shorten`] cuts them.
 pub fn quote(text: &str) -> String {
     let mut cut: String = text.chars().take(MAX_EXCERPT).collect();
     if text.chars().nth(MAX_EXCERPT).is_some() {
         cut.push('…');
     }
-    format!("{cut:?}")
+    shorten(&format!("{cut:?}"))
 }
 
 /// `message` with every quoted part (between `"`, `` ` `` or `'`) longer than
@@ -106,6 +107,14 @@ pub fn is_short(message: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_quoted_id_of_many_digits_is_cut() {
+        // found by the goals-file fuzz target: a chair id of 17 digits came back whole
+        let q = quote("chair-11111111111111111");
+        assert!(is_short(&q), "{q}");
+        assert!(q.starts_with("\"chair-111111…(17 digits)"), "{q}");
+    }
 
     #[test]
     fn huge_numbers_and_long_quotes_are_cut() {

@@ -94,9 +94,10 @@ pub fn averages<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Averages {
                 .filter_map(|r| r.metrics.neglect_rate.map(|x| 100.0 * x)),
         ),
         score_mean: mean(runs.iter().map(|r| f64::from(r.score))).unwrap_or(0.0),
+        // nobody drives an autonomous run: there is no intention to predict
         prediction_accuracy_pct: mean(
             runs.iter()
-                .filter(|r| r.goals >= 2)
+                .filter(|r| r.goals >= 2 && r.variant != Variant::Autonomous)
                 .filter_map(|r| r.metrics.prediction_accuracy.map(|x| 100.0 * x)),
         ),
         hard_stops_per_run: mean(runs.iter().map(|r| r.metrics.hard_stops as f64)).unwrap_or(0.0),
@@ -441,7 +442,7 @@ pub fn markdown(battery: &Battery, plot_note: &str) -> String {
         "| mode | all | 0–10 | 10–20 | 20–30 | 30–40 | 40–50 | 50–60 | 60–70 | 70–80 | 80–90 | 90–100 |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for v in &vs {
+    for v in vs.iter().filter(|v| **v != Variant::Autonomous) {
         let multi = || battery.of(*v).filter(|r| r.goals >= 2);
         let _ = write!(
             md,

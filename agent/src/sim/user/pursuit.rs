@@ -166,10 +166,11 @@ impl Pursuit {
             let is_past = error.signum() != sign;
             if error.abs() > ALIGN_TOLERANCE_RAD && !is_past && self.aligning_s < ALIGN_MAX_S {
                 self.aligning_s += self.tick_s;
-                let rate = (HEADING_GAIN_PER_S * error.abs()).clamp(
-                    ALIGN_MIN_RATE_RADPS,
-                    ROTATE_STICK * self.limits.max_turn_rate_radps,
-                );
+                // a chair whose top turn rate is slow turns at that (clamp would panic)
+                let fastest = ROTATE_STICK * self.limits.max_turn_rate_radps;
+                let rate = (HEADING_GAIN_PER_S * error.abs())
+                    .max(ALIGN_MIN_RATE_RADPS)
+                    .min(fastest);
                 return Twist::new(0.0, rate.copysign(error));
             }
             self.is_done = true;
