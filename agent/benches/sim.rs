@@ -1,7 +1,11 @@
-//! Simulator speed: one chair at 50 Hz with a 10 Hz, 720-beam laser, on the demo office world,
-//! recording to memory-free sinks. Reports the real-time factor (simulated seconds per wall
-//! second; target ≥ 200×). The controller in this branch may be a stub: re-measure after
-//! integrating the real one.
+//! Simulator speed (budget: ≥ 200× real time on one core): `demo_collaborative.toml` — a user
+//! with tremor in collaborative mode touring four goals past a walking person, 50 Hz control, a
+//! 10 Hz 720-beam laser — with its JSONL recording encoded (into `io::sink`). The factor is the
+//! simulated time the runs reached (`Simulator::time_s`, not the scenario's duration: a run may
+//! end early) over the wall time they took, planning included (the simulator plans in line).
+//!
+//! `cargo bench -p wheelchair-agent --bench sim`: besides criterion's report, prints a `BENCH`
+//! line for `scripts/bench`.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -9,12 +13,13 @@ use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use wheelchair_agent::config_file::ConfigSource;
-use wheelchair_agent::record::{JsonlWriter, NullRecorder};
+use wheelchair_agent::record::JsonlWriter;
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
 
 fn demo() -> (Scenario, wheelchair_core::config::Config) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/demo.toml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/demo_collaborative.toml");
     let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let config = ConfigSource::built_in()
         .config_with_overrides(&scenario.config_overrides, &scenario.file)
@@ -22,42 +27,35 @@ fn demo() -> (Scenario, wheelchair_core::config::Config) {
     (scenario, config)
 }
 
+/// One run with its JSONL encoded; the simulated time it reached, s.
+fn run(scenario: &Scenario, config: &wheelchair_core::config::Config) -> f64 {
+    let mut sim =
+        Simulator::new(scenario.clone(), config.clone()).unwrap_or_else(|e| panic!("{e}"));
+    let mut sink = JsonlWriter::new(std::io::sink());
+    black_box(sim.run(&mut sink).unwrap_or_else(|e| panic!("{e}")));
+    sim.time_s()
+}
+
 fn real_time_factor(c: &mut Criterion) {
     let (scenario, config) = demo();
-    let duration_s = scenario.duration_s;
-
-    // one explicit measurement, printed as a factor
-    let runs = 10;
-    let start = Instant::now();
+    run(&scenario, &config);
+    let runs = 5;
+    let mut simulated_s = 0.0;
+    let started = Instant::now();
     for _ in 0..runs {
-        let mut sim =
-            Simulator::new(scenario.clone(), config.clone()).unwrap_or_else(|e| panic!("{e}"));
-        let mut sink = JsonlWriter::new(std::io::sink());
-        black_box(sim.run(&mut sink).unwrap_or_else(|e| panic!("{e}")));
+        simulated_s += run(&scenario, &config);
     }
-    let wall_s = start.elapsed().as_secs_f64();
+    let wall_s = started.elapsed().as_secs_f64();
     println!(
-        "demo: {duration_s} s simulated per run, {:.2} ms wall per run: real-time factor {:.0}× (with JSONL encoding)",
-        1e3 * wall_s / runs as f64,
-        duration_s * runs as f64 / wall_s
+        "BENCH sim_demo_collaborative factor={:.0} simulated_s={simulated_s:.1} wall_ms={:.1}",
+        simulated_s / wall_s,
+        wall_s * 1e3
     );
 
     let mut group = c.benchmark_group("sim");
     group.sample_size(10);
-    group.bench_function("demo_12s_run_with_jsonl", |b| {
-        b.iter(|| {
-            let mut sim =
-                Simulator::new(scenario.clone(), config.clone()).unwrap_or_else(|e| panic!("{e}"));
-            let mut sink = JsonlWriter::new(std::io::sink());
-            black_box(sim.run(&mut sink).unwrap_or_else(|e| panic!("{e}")))
-        })
-    });
-    group.bench_function("demo_12s_run_no_recording", |b| {
-        b.iter(|| {
-            let mut sim =
-                Simulator::new(scenario.clone(), config.clone()).unwrap_or_else(|e| panic!("{e}"));
-            black_box(sim.run(&mut NullRecorder).unwrap_or_else(|e| panic!("{e}")))
-        })
+    group.bench_function("demo_collaborative_run_with_jsonl", |b| {
+        b.iter(|| run(&scenario, &config))
     });
     group.finish();
 }

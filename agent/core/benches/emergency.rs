@@ -1,23 +1,37 @@
-//! Emergency check cost (issue target: ≤ 100 µs with a 4 s horizon, 3 cm pose spacing and
-//! 720 laser points).
+//! Emergency check cost (budget: ≤ 100 µs with a 4 s horizon, 3 cm pose spacing and 720 laser
+//! points).
 //!
-//! The worst case is a check that finds nothing: every pose of the horizon is tested. The chair
-//! drives at 1 m/s down a 1.8 m corridor 12 m long, so the 4 s horizon (4 m, 134 poses) stays
-//! clear, with 720 laser returns on the corridor walls around it.
+//! A check that finds nothing tests every pose of the horizon (4 m at 1 m/s, 134 poses). Two
+//! corridors:
+//!
+//! - `straight_4s_720pts_clear` and `curved_4s_720pts`, a best case: a 1.8 m corridor whose walls
+//!   lie beyond the inflation radius of the footprint, so the clear-margin shortcut reads the map
+//!   only every ~0.48 m, and no laser point is within reach, so no point test runs;
+//! - `worst_4s_720pts`, the budget's case: a 1.0 m corridor, its walls inside the inflation
+//!   radius along the whole arc (every pose reads the footprint's edges on the map) and 720
+//!   returns on them within reach of the footprint at every pose (every pose runs the point
+//!   test). The bench asserts both before timing.
+//!
+//! Besides criterion's report, each case prints a `BENCH` line (median of its own timing loop)
+//! for `scripts/bench`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Point2;
 use std::hint::black_box;
+use std::time::Instant;
 use wheelchair_core::config::Config;
+use wheelchair_core::costmap::FREE;
 use wheelchair_core::costmap::LayeredCostmap;
+use wheelchair_core::costmap::footprint_cost::footprint_edge_cost_with_outside;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::world::{WorldSpec, rasterize};
 use wheelchair_core::safety::collision::{LaserPoints, Obstacles};
 use wheelchair_core::safety::emergency::EmergencyLayer;
 
-fn corridor() -> WorldSpec {
+/// A corridor of `width_m` between two 0.1 m walls, 14 m long.
+fn corridor(width_m: f64) -> WorldSpec {
     WorldSpec {
-        size_m: [14.0, 1.8 + 0.2],
+        size_m: [14.0, width_m + 0.2],
         resolution_m: 0.05,
         walls: vec![],
         boxes: vec![],
@@ -26,9 +40,30 @@ fn corridor() -> WorldSpec {
     }
 }
 
+/// The median of `f`'s time over a timing loop, µs.
+fn median_us(mut f: impl FnMut()) -> f64 {
+    for _ in 0..200 {
+        f();
+    }
+    let mut samples: Vec<f64> = (0..2000)
+        .map(|_| {
+            let started = Instant::now();
+            f();
+            started.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
 fn bench_emergency(c: &mut Criterion) {
+    bench_best_case(c);
+    bench_worst_case(c);
+}
+
+fn bench_best_case(c: &mut Criterion) {
     let config = Config::default();
-    let map = rasterize(&corridor()).expect("corridor world");
+    let map = rasterize(&corridor(1.8)).expect("corridor world");
     let costmap = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
     // 720 returns on the two corridor walls (y = 0.1 and y = 1.9), spread over x ∈ [0, 12]
     let laser_points = LaserPoints::new((0..720).map(|i| {
@@ -50,6 +85,16 @@ fn bench_emergency(c: &mut Criterion) {
         "the benchmark corridor must be clear"
     );
 
+    let us = median_us(|| {
+        black_box(layer.check(
+            black_box(&obstacles),
+            &pose,
+            velocity,
+            Twist::new(1.0, 0.0),
+            0.02,
+        ));
+    });
+    println!("BENCH emergency_best_case median_us={us:.1}");
     c.bench_function("emergency_check/straight_4s_720pts_clear", |b| {
         b.iter(|| {
             layer.check(
@@ -68,6 +113,67 @@ fn bench_emergency(c: &mut Criterion) {
                 black_box(&pose),
                 velocity,
                 Twist::new(1.0, 0.1),
+                0.02,
+            )
+        })
+    });
+}
+
+fn bench_worst_case(c: &mut Criterion) {
+    let config = Config::default();
+    let map = rasterize(&corridor(1.0)).expect("corridor world");
+    let costmap = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+    // 720 returns on the two walls (y = 0.1 and y = 1.1) over the 4 m ahead and a little more
+    let laser_points = LaserPoints::new((0..720).map(|i| {
+        let x = 0.5 + 5.0 * (i / 2) as f64 / 360.0;
+        Point2::new(x, if i % 2 == 0 { 0.1 } else { 1.1 })
+    }));
+    let obstacles = Obstacles {
+        costmap: costmap.master(),
+        laser_points: &laser_points,
+        unknown_is_lethal: true,
+        inflation_radius_m: config.costmap.inflation_radius_m,
+    };
+    let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
+    let pose = Pose::new(1.0, 0.6, 0.0);
+    let velocity = Twist::new(1.0, 0.0);
+    let command = Twist::new(1.0, 0.0);
+    let decision = layer.check(&obstacles, &pose, velocity, command, 0.02);
+    assert!(
+        decision.collision_pose.is_none(),
+        "the worst case must be clear: every pose of the horizon is then tested"
+    );
+    // every pose of the horizon is fully checked: no clear margin (its edges are on inflated
+    // cells), and laser points within reach of the footprint
+    let footprint = config.padded_footprint();
+    let reach_m = footprint.circumscribed_radius_m() + 0.05;
+    let poses = (4.0 / config.emergency.pose_spacing_m).ceil() as usize;
+    for i in 0..=poses {
+        let p =
+            wheelchair_core::kinematics::transition(pose, command, 4.0 * i as f64 / poses as f64);
+        let edges = footprint_edge_cost_with_outside(costmap.master(), &footprint, &p, 254);
+        assert_ne!(
+            edges, FREE,
+            "pose {i}: its edges must lie on inflated cells"
+        );
+        let near = (0..720).any(|k| {
+            let x = 0.5 + 5.0 * (k / 2) as f64 / 360.0;
+            let y = if k % 2 == 0 { 0.1 } else { 1.1 };
+            (Point2::new(x, y) - p.position()).norm() < reach_m
+        });
+        assert!(near, "pose {i}: laser points must be within reach");
+    }
+    let us = median_us(|| {
+        black_box(layer.check(black_box(&obstacles), &pose, velocity, command, 0.02));
+    });
+    println!("BENCH emergency_worst_case median_us={us:.1}");
+    c.bench_function("emergency_check/worst_4s_720pts", |b| {
+        b.iter(|| {
+            layer.check(
+                black_box(&obstacles),
+                black_box(&pose),
+                velocity,
+                command,
                 0.02,
             )
         })

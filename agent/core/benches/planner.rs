@@ -2,11 +2,14 @@
 //! than the `pathfinding` crate's `dijkstra_all` on the same grid and step costs).
 //!
 //! `cargo bench -p wheelchair-core --bench planner`. Besides criterion's own report, the run
-//! prints one line per map with both medians and their ratio, and the largest difference
-//! between the two fields (the `pathfinding` run uses integer micro-units, so they agree to
-//! the accumulated rounding).
+//! prints one line per map and costmap with both medians and their ratio, and the largest
+//! difference between the two fields (the `pathfinding` run uses integer micro-units, so they
+//! agree to the accumulated rounding), and a `BENCH` line for `scripts/bench`.
 //!
-//! Maps come through `map_server::load_map` and the static layer; see [`costmap`].
+//! Each map is planned on two costmaps: the static layer alone (two cost values: free and
+//! lethal; see [`costmap`]) and the master costmap the controller plans on — static and
+//! inflation layers through `LayeredCostmap`, with the default costmap configuration and
+//! footprint — where every cell near a wall has its own cost and so its own step weight.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -17,8 +20,9 @@ use criterion::Criterion;
 use pathfinding::directed::dijkstra::dijkstra_all;
 
 use wheelchair_core::Pose;
+use wheelchair_core::config::Config;
 use wheelchair_core::costmap::static_layer::static_costs;
-use wheelchair_core::costmap::{Costmap, FREE, LETHAL};
+use wheelchair_core::costmap::{Costmap, FREE, LETHAL, LayeredCostmap};
 use wheelchair_core::map::OCCUPANCY_FREE;
 use wheelchair_core::map::map_server::load_map;
 use wheelchair_core::planner::search::SearchGrid;
@@ -138,8 +142,37 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     times[runs / 2]
 }
 
+/// The master costmap the controller plans on: static + inflation, default configuration.
+fn master_costmap(yaml_path: &Path) -> Costmap {
+    let grid = load_map(yaml_path).expect("map loads");
+    let config = Config::default();
+    LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint)
+        .master()
+        .clone()
+}
+
 fn bench_map(c: &mut Criterion, name: &str, yaml: &str) {
     let (map, source) = costmap(&maps_dir().join(yaml));
+    bench_field(c, name, map, source);
+    let master = master_costmap(&maps_dir().join(yaml));
+    let inflated = master
+        .cells
+        .iter()
+        .filter(|&&c| c > FREE && c < 253)
+        .count();
+    assert!(
+        inflated > 0,
+        "{name}: the master costmap must have inflated cells"
+    );
+    bench_field(
+        c,
+        &format!("{name}_master"),
+        master,
+        "master costmap: static + inflation",
+    );
+}
+
+fn bench_field(c: &mut Criterion, name: &str, map: Costmap, source: &str) {
     let map = Arc::new(map);
     let config = PlannerConfig::default();
     let weights = CostWeights::new(&config);
@@ -173,6 +206,10 @@ fn bench_map(c: &mut Criterion, name: &str, yaml: &str) {
         g.width,
         g.height,
         g.resolution_m,
+        theirs_ms / ours_ms
+    );
+    println!(
+        "BENCH field_{name} ours_ms={ours_ms:.2} pathfinding_ms={theirs_ms:.2} ratio={:.1} max_diff_m={max_diff:.1e}",
         theirs_ms / ours_ms
     );
 

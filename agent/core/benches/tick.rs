@@ -166,10 +166,10 @@ fn bench_tick(c: &mut Criterion) {
         }
     }
     let mut all: Vec<f64> = with_scan.iter().chain(&without).copied().collect();
-    for (name, timings) in [
-        ("all ticks", &mut all),
-        ("ticks with a scan", &mut with_scan),
-        ("ticks without", &mut without),
+    for (name, key, timings) in [
+        ("all ticks", "all", &mut all),
+        ("ticks with a scan", "scan", &mut with_scan),
+        ("ticks without", "no_scan", &mut without),
     ] {
         timings.sort_by(f64::total_cmp);
         let at = |q: f64| timings[((timings.len() - 1) as f64 * q).round() as usize];
@@ -179,6 +179,13 @@ fn bench_tick(c: &mut Criterion) {
             at(0.5),
             at(0.99),
             at(1.0)
+        );
+        println!(
+            "BENCH tick_8_goals_{key} p50_us={:.1} p99_us={:.1} max_us={:.1} ticks={}",
+            at(0.5),
+            at(0.99),
+            at(1.0),
+            timings.len()
         );
     }
     let mut k = 0usize;
