@@ -25,8 +25,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow};
 use clap::Parser;
 use tokio::sync::mpsc;
-use wheelchair_agent::bus::args::ZenohArgs;
 use wheelchair_agent::ros2::node::{RosNode, RosPublisher, now_ns};
+use wheelchair_link::args::ZenohArgs;
 use wheelchair_ros2::msg;
 use wheelchair_ros2::names::{Namespace, NodeName, TopicName};
 use wheelchair_ros2::rmw_zenoh::{Qos, TypeHashMode};
@@ -126,7 +126,7 @@ async fn feed(
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let session = wheelchair_agent::bus::args::open(cli.zenoh.config()?).await?;
+    let session = wheelchair_link::args::open(cli.zenoh.config()?).await?;
     let node = RosNode::declare(
         &session,
         0,

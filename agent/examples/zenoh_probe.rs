@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
-use wheelchair_agent::bus::args::ZenohArgs;
+use wheelchair_link::args::ZenohArgs;
 use wheelchair_schemas::bus::{CommandMsg, JoystickMsg};
 
 #[derive(Debug, Parser)]
@@ -75,7 +75,7 @@ fn report(name: &str, mut v: Vec<f64>) {
 }
 
 async fn latency(cli: &Cli, samples: usize) -> Result<()> {
-    let session = wheelchair_agent::bus::args::open(cli.zenoh.config()?).await?;
+    let session = wheelchair_link::args::open(cli.zenoh.config()?).await?;
     let joystick_key = format!("wheelchair/{}/input/joystick", cli.chair_id);
     let cmd_key = format!("wheelchair/{}/cmd/safe", cli.chair_id);
     let publisher = session

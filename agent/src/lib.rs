@@ -7,8 +7,8 @@
 //! - [`record`]: where the recording lines go (JSONL, memory), and the metrics of a recording;
 //! - [`wst`]: the Wheelchair Skills Test battery and its report;
 //! - [`runtime`]: `wheelchair agent`, the fixed-rate loop on the simulator or external inputs;
-//! - [`bus`]: its Zenoh side: flags, key space, telemetry, control requests;
-//! - [`tls`]: the pilot CA and host certificates (`wheelchair certs`), certificate expiry.
+//! - [`bus`]: its Zenoh side: key space, telemetry, control requests (the flags and the
+//!   certificates are `wheelchair-link`'s);
 //! - [`ros2`]: its ROS 2 side (rmw_zenoh on the same session), and the simulator as a ROS 2
 //!   base.
 
@@ -19,5 +19,4 @@ pub mod ros2;
 pub mod runtime;
 pub mod scenario;
 pub mod sim;
-pub mod tls;
 pub mod wst;

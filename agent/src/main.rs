@@ -40,7 +40,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
-use wheelchair_agent::bus::args::{NodeMode, ZenohArgs};
 use wheelchair_agent::config_file::ConfigSource;
 use wheelchair_agent::record::metrics::{Recording, run_metrics};
 use wheelchair_agent::record::{Fanout, JsonlWriter, RerunRecorder, RerunSinks};
@@ -49,8 +48,9 @@ use wheelchair_agent::ros2::sim_robot::{self, SimRobotOptions};
 use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
 use wheelchair_agent::scenario::Scenario;
 use wheelchair_agent::sim::Simulator;
-use wheelchair_agent::tls;
 use wheelchair_agent::wst::{self, Variant};
+use wheelchair_link::args::{NodeMode, ZenohArgs};
+use wheelchair_link::tls;
 use wheelchair_schemas::keys::ChairId;
 
 #[derive(Debug, Parser)]
@@ -572,7 +572,7 @@ fn router(mut zenoh: ZenohArgs) -> Result<()> {
                 }
             }
         });
-        let session = wheelchair_agent::bus::args::open(config).await?;
+        let session = wheelchair_link::args::open(config).await?;
         eprintln!("zenoh router {} running; Ctrl-C to stop", session.zid());
         tokio::signal::ctrl_c()
             .await

@@ -10,10 +10,10 @@ use std::time::Duration;
 
 use anyhow::{Result, anyhow};
 use clap::{Parser, Subcommand};
-use wheelchair_agent::bus::args::ZenohArgs;
 use wheelchair_dashboard::bus::Bus;
 use wheelchair_dashboard::config::{Config, hash_password};
 use wheelchair_dashboard::{tls, web};
+use wheelchair_link::args::ZenohArgs;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -81,16 +81,16 @@ fn main() -> Result<()> {
             ));
         }
     };
-    let mut certificate_files = wheelchair_agent::tls::zenoh_certificate_files(&zenoh);
+    let mut certificate_files = wheelchair_link::tls::zenoh_certificate_files(&zenoh);
     if let Some((cert, _)) = &config.tls
         && !certificate_files.contains(cert)
     {
         certificate_files.push(cert.clone());
     }
-    let certificates = wheelchair_agent::tls::expiries(&certificate_files)?;
+    let certificates = wheelchair_link::tls::expiries(&certificate_files)?;
     runtime.block_on(async move {
         tokio::spawn(warn_of_expiry(certificates));
-        let session = wheelchair_agent::bus::args::open(zenoh).await?;
+        let session = wheelchair_link::args::open(zenoh).await?;
         let timeout = Duration::from_secs_f64(config.request_timeout_s);
         let bus = Bus::start(session, timeout).await?;
         let listener = tokio::net::TcpListener::bind(cli.bind)
@@ -128,12 +128,12 @@ fn main() -> Result<()> {
 }
 
 /// Warns on stderr, at start and then daily, of every certificate within 30 days of expiry.
-async fn warn_of_expiry(certificates: Vec<wheelchair_agent::tls::Expiry>) {
+async fn warn_of_expiry(certificates: Vec<wheelchair_link::tls::Expiry>) {
     let mut daily = tokio::time::interval(Duration::from_secs(86_400));
     loop {
         daily.tick().await;
-        let now = wheelchair_agent::tls::now_unix();
-        for w in wheelchair_agent::tls::warnings(&certificates, now) {
+        let now = wheelchair_link::tls::now_unix();
+        for w in wheelchair_link::tls::warnings(&certificates, now) {
             eprintln!("warning: {w}");
         }
     }

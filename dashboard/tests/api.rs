@@ -901,7 +901,7 @@ async fn an_idle_session_expires_its_websockets_close_and_an_audit_line_says_so(
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn over_https_replies_carry_hsts_and_the_cookie_is_secure() {
     let dir = tempfile::tempdir().expect("tempdir");
-    wheelchair_agent::tls::make_certificates(
+    wheelchair_link::tls::make_certificates(
         dir.path(),
         "Test CA",
         &["dashboard=localhost,127.0.0.1".into()],

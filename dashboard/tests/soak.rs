@@ -172,7 +172,7 @@ fn soak_on_tls() {
     );
     let dir = tempfile::tempdir().expect("tempdir");
     let tls = dir.path().join("tls");
-    let made = wheelchair_agent::tls::make_certificates(
+    let made = wheelchair_link::tls::make_certificates(
         &tls,
         "Soak CA",
         &[

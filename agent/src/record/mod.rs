@@ -3,9 +3,13 @@
 pub mod events;
 pub mod jsonl;
 pub mod metrics;
+#[cfg(feature = "rerun")]
 pub mod rerun;
+#[cfg(not(feature = "rerun"))]
+mod without_rerun;
 
 use std::io;
+use std::path::PathBuf;
 
 use nalgebra::Point2;
 use wheelchair_core::geometry::Pose;
@@ -16,8 +20,43 @@ use wheelchair_schemas::{EventRecord, RecordLine, SummaryRecord, TickRecord};
 
 use crate::sim::pedestrians::Disc;
 
-pub use self::rerun::{RerunRecorder, RerunSinks};
+#[cfg(feature = "rerun")]
+pub use self::rerun::RerunRecorder;
+#[cfg(not(feature = "rerun"))]
+pub use self::without_rerun::RerunRecorder;
 pub use jsonl::JsonlWriter;
+
+/// Where a Rerun recording goes.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RerunSinks {
+    /// an `.rrd` file to write
+    pub rrd: Option<PathBuf>,
+    /// a viewer to stream to, as `rerun+http://HOST:PORT/proxy` (what `rerun` prints when it
+    /// starts; the default viewer listens on `rerun+http://127.0.0.1:9876/proxy`)
+    pub connect_url: Option<String>,
+}
+
+impl RerunSinks {
+    pub fn is_empty(&self) -> bool {
+        self.rrd.is_none() && self.connect_url.is_none()
+    }
+
+    /// Why a build without the `rerun` feature refuses these sinks, naming the flag asked.
+    pub fn unsupported(&self) -> io::Error {
+        let asked = match (&self.rrd, &self.connect_url) {
+            (Some(path), _) => format!("--rrd {}", path.display()),
+            (None, Some(url)) => format!("--rerun-connect {url}"),
+            (None, None) => "a Rerun recording".to_owned(),
+        };
+        io::Error::new(
+            io::ErrorKind::Unsupported,
+            format!(
+                "{asked}: this build of `wheelchair` has no Rerun recording (built without the \
+                 `rerun` cargo feature); rebuild it with default features, or record JSONL only"
+            ),
+        )
+    }
+}
 
 /// A destination for the lines of a run, in order.
 ///
@@ -180,5 +219,35 @@ impl Recorder for NullRecorder {
 
     fn summary(&mut self, _: &SummaryRecord) -> io::Result<()> {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_build_without_rerun_names_the_flag_it_refuses() {
+        let rrd = RerunSinks {
+            rrd: Some(PathBuf::from("out/run.rrd")),
+            connect_url: None,
+        };
+        let e = rrd.unsupported();
+        assert_eq!(e.kind(), io::ErrorKind::Unsupported);
+        let text = e.to_string();
+        assert!(
+            text.starts_with("--rrd out/run.rrd:") && text.contains("`rerun` cargo feature"),
+            "{text}"
+        );
+        let viewer = RerunSinks {
+            rrd: None,
+            connect_url: Some("rerun+http://127.0.0.1:9876/proxy".into()),
+        };
+        assert!(
+            viewer
+                .unsupported()
+                .to_string()
+                .starts_with("--rerun-connect rerun+http://127.0.0.1:9876/proxy:")
+        );
     }
 }

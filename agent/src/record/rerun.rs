@@ -35,7 +35,6 @@
 
 use std::io;
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
-use std::path::PathBuf;
 use std::time::Duration;
 
 use nalgebra::Point2;
@@ -55,7 +54,7 @@ use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{EventRecord, InterventionKind, SummaryRecord, TickRecord};
 
-use super::{Recorder, TickScene, WorldView};
+use super::{Recorder, RerunSinks, TickScene, WorldView};
 
 /// The application id the viewer groups our recordings under.
 pub const APPLICATION_ID: &str = "wheelchair";
@@ -87,22 +86,6 @@ const FOOTPRINT_LINE_RADIUS_M: f32 = 0.01;
 const LASER_POINT_RADIUS_M: f32 = 0.02;
 /// Size of a goal marker, m.
 const GOAL_POINT_RADIUS_M: f32 = 0.08;
-
-/// Where a Rerun recording goes.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct RerunSinks {
-    /// an `.rrd` file to write
-    pub rrd: Option<PathBuf>,
-    /// a viewer to stream to, as `rerun+http://HOST:PORT/proxy` (what `rerun` prints when it
-    /// starts; the default viewer listens on `rerun+http://127.0.0.1:9876/proxy`)
-    pub connect_url: Option<String>,
-}
-
-impl RerunSinks {
-    pub fn is_empty(&self) -> bool {
-        self.rrd.is_none() && self.connect_url.is_none()
-    }
-}
 
 /// Draws a run into a Rerun recording stream (see the module docs for what goes where).
 #[derive(Debug)]

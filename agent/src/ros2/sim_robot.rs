@@ -256,7 +256,7 @@ pub async fn run(options: SimRobotOptions) -> Result<SimRobotReport> {
         stop,
     } = options;
     let grid = scenario_grid(&scenario)?;
-    let session = crate::bus::args::open(zenoh).await?;
+    let session = wheelchair_link::args::open(zenoh).await?;
     let name = NodeName::parse(NODE_NAME).context("the base's node name")?;
     let node = RosNode::declare(
         &session,

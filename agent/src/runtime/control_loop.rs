@@ -82,7 +82,7 @@ pub struct LoopParts {
     /// events of the start (the goals restored, or a goals file set aside), on the first tick
     pub start_events: Vec<EventKind>,
     /// the TLS certificates of the Zenoh configuration, for `health`
-    pub certificates: Vec<crate::tls::Expiry>,
+    pub certificates: Vec<wheelchair_link::tls::Expiry>,
     /// where the motor command goes besides `cmd/safe` (ROS 2's `/cmd_vel`), when a robot
     /// drive listens
     pub motor: Option<watch::Sender<MotorCommand>>,
@@ -113,8 +113,8 @@ impl Outbox {
 }
 
 /// The certificates' expiry as `health` reports it, now.
-fn certificates_msg(certificates: &[crate::tls::Expiry]) -> Vec<CertificateMsg> {
-    let now = crate::tls::now_unix();
+fn certificates_msg(certificates: &[wheelchair_link::tls::Expiry]) -> Vec<CertificateMsg> {
+    let now = wheelchair_link::tls::now_unix();
     certificates
         .iter()
         .map(|c| CertificateMsg {

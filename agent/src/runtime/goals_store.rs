@@ -149,7 +149,7 @@ fn read_bounded(file: &Path) -> Result<Option<Vec<u8>>, String> {
 
 fn set_aside(file: &Path, error: String) -> Restored {
     let mut name = file.as_os_str().to_owned();
-    name.push(format!(".corrupt-{}", crate::tls::now_unix()));
+    name.push(format!(".corrupt-{}", wheelchair_link::tls::now_unix()));
     let kept_as = PathBuf::from(name);
     match std::fs::rename(file, &kept_as) {
         Ok(()) => Restored::Unusable { error, kept_as },

@@ -152,8 +152,9 @@ pub async fn start_with_ros2(
         rerun,
         goals_file,
     } = options;
-    let certificates = crate::tls::expiries(&crate::tls::zenoh_certificate_files(&zenoh))?;
-    for w in crate::tls::warnings(&certificates, crate::tls::now_unix()) {
+    let certificates =
+        wheelchair_link::tls::expiries(&wheelchair_link::tls::zenoh_certificate_files(&zenoh))?;
+    for w in wheelchair_link::tls::warnings(&certificates, wheelchair_link::tls::now_unix()) {
         eprintln!("warning: {w}");
     }
     let mut start_events = Vec::new();
@@ -167,7 +168,7 @@ pub async fn start_with_ros2(
             }
         }
     };
-    let session = crate::bus::args::open(zenoh).await?;
+    let session = wheelchair_link::args::open(zenoh).await?;
     let zenoh_inputs = match &ros2 {
         Some(config) => ZenohInputs {
             joystick: config.topics.joy.is_none(),

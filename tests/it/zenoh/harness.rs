@@ -67,7 +67,7 @@ pub fn clinic_pki() -> &'static Path {
         .iter()
         .map(|h| h.to_string())
         .collect();
-        wheelchair_agent::tls::make_certificates(dir.path(), "Test clinic CA", &hosts, 10)
+        wheelchair_link::tls::make_certificates(dir.path(), "Test clinic CA", &hosts, 10)
             .expect("certificates");
         dir
     })

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use ::zenoh::Config;
-use wheelchair_agent::tls::{Authority, Validity};
+use wheelchair_link::tls::{Authority, Validity};
 use wheelchair_schemas::bus::HealthMsg;
 use wheelchair_tests::repo_root;
 
