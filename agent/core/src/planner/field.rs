@@ -8,6 +8,7 @@ use nalgebra::Point2;
 
 use super::config::PlannerConfig;
 use super::path::{self, GridPath};
+use super::repair::{RepairStats, repair_cost_to_go};
 use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
@@ -72,11 +73,7 @@ impl CostField {
     pub fn compute(costmap: Arc<Costmap>, goal: Pose, config: &PlannerConfig) -> Self {
         let weights = CostWeights::new(config);
         let grid = search_grid(&costmap);
-        let goal_index = costmap
-            .geometry
-            .cell_of(goal.position())
-            .map(|(ix, iy)| costmap.geometry.index(ix, iy));
-        let values_m = match goal_index {
+        let values_m = match goal_index(&costmap, &goal) {
             Some(g) => cost_to_go(grid, g, cell_weight(&costmap, &weights)),
             None => vec![f64::INFINITY; grid.cell_count()],
         };
@@ -87,6 +84,54 @@ impl CostField {
             goal,
             values_m,
         }
+    }
+
+    /// This field on a newer `costmap`, repaired incrementally from these values rather than
+    /// recomputed ([`super::repair`]): exactly equal to [`CostField::compute`] on `costmap`
+    /// with this field's goal and config. `changed` lists the cells whose weight may differ
+    /// between this field's costmap and `costmap` — every one of them, a superset is fine (see
+    /// [`CostField::changed_cells`]). A costmap of another geometry is computed from scratch.
+    pub fn repaired(&self, costmap: Arc<Costmap>, changed: &[usize]) -> (Self, RepairStats) {
+        if costmap.geometry != self.costmap.geometry {
+            let stats = RepairStats {
+                changed: changed.len(),
+                recomputed: true,
+                ..RepairStats::default()
+            };
+            return (Self::compute(costmap, self.goal, &self.config), stats);
+        }
+        let grid = search_grid(&costmap);
+        let mut values_m = self.values_m.clone();
+        let stats = match goal_index(&costmap, &self.goal) {
+            Some(g) => repair_cost_to_go(
+                grid,
+                g,
+                &mut values_m,
+                changed,
+                cell_weight(&costmap, &self.weights),
+            ),
+            // outside the grid: all infinite before and after
+            None => RepairStats::default(),
+        };
+        let field = Self {
+            costmap,
+            weights: self.weights,
+            config: self.config,
+            goal: self.goal,
+            values_m,
+        };
+        (field, stats)
+    }
+
+    /// The cells whose weight differs between this field's costmap and `costmap`, ascending:
+    /// what [`CostField::repaired`] needs. `None` when the geometry differs.
+    pub fn changed_cells(&self, costmap: &Costmap) -> Option<Vec<usize>> {
+        changed_weights(&self.costmap, costmap, &self.weights)
+    }
+
+    /// The costmap snapshot the field was computed on, shared with the other fields of its set.
+    pub fn costmap_snapshot(&self) -> &Arc<Costmap> {
+        &self.costmap
     }
 
     pub fn goal(&self) -> Pose {
@@ -330,6 +375,28 @@ fn search_grid(costmap: &Costmap) -> SearchGrid {
         height: costmap.geometry.height,
         cell_size_m: costmap.geometry.resolution_m,
     }
+}
+
+/// The cells whose weight under `weights` differs between `old` and `new`, ascending; `None`
+/// when the geometry differs.
+pub(crate) fn changed_weights(
+    old: &Costmap,
+    new: &Costmap,
+    weights: &CostWeights,
+) -> Option<Vec<usize>> {
+    let mut cells = old.differing_cells(new)?;
+    cells.retain(|&i| {
+        let weight = |map: &Costmap| map.cells.get(i).and_then(|&c| weights.of_cost(c));
+        weight(old) != weight(new)
+    });
+    Some(cells)
+}
+
+fn goal_index(costmap: &Costmap, goal: &Pose) -> Option<usize> {
+    let geometry = &costmap.geometry;
+    geometry
+        .cell_of(goal.position())
+        .map(|(ix, iy)| geometry.index(ix, iy))
 }
 
 fn cell_weight<'a>(

@@ -1,15 +1,28 @@
-//! The fields of a set of goals over one costmap snapshot. Recomputation is the caller's
-//! decision (SPEC §5: when the goals or the costmap change, throttled to the laser rate, never
-//! on the tick): [`FieldSet::recompute`] is pure and synchronous, and the set is plain data
+//! The fields of a set of goals over one costmap snapshot. Updating them is the caller's
+//! decision (SPEC §5: when the goals or the costmap change, at the laser rate, never on the
+//! tick): [`FieldSet::recompute`] is pure and synchronous, and the set is plain data
 //! (`Send + Sync`), so the runtime can build the next set on another thread and swap it in.
+//!
+//! **Repair or recompute.** A goal's field is kept when its pose, the config and the costmap
+//! version are unchanged; *repaired* ([`CostField::repaired`], exact) when only the costmap
+//! changed; computed from scratch when the goal is new or moved, the config changed, the grid's
+//! geometry changed (a new map), or more than [`MAX_REPAIR_CHANGED_FRACTION`] of the cells
+//! changed weight, where a repair would not be faster. What changed is found by comparing the
+//! previous snapshot with the new one ([`Costmap::differing_cells`]), once per set: that holds
+//! however many scans the planner missed while it was busy.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use super::config::PlannerConfig;
-use super::field::CostField;
+use super::field::{CostField, CostWeights, changed_weights};
 use crate::costmap::Costmap;
 use crate::geometry::Pose;
+
+/// Above this fraction of the grid's cells changing weight at once, fields are recomputed
+/// rather than repaired: a repair costs at least its changed cells' neighbourhoods, and a
+/// change that large (a new costmap, the first scan's marks) moves most of the field anyway.
+pub const MAX_REPAIR_CHANGED_FRACTION: f64 = 0.1;
 
 /// A goal's identity, stable while the user moves or renames it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -22,48 +35,79 @@ pub struct Goal {
     pub pose: Pose,
 }
 
+/// How the fields of a set were obtained from the previous set, one count per goal.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FieldSetWork {
+    /// kept as they were (same goal, config and costmap version)
+    pub reused: usize,
+    /// repaired incrementally (only the costmap changed)
+    pub repaired: usize,
+    /// computed from scratch
+    pub computed: usize,
+}
+
 /// Fields for a set of goals, all computed on one costmap version.
 #[derive(Debug, Clone, Default)]
 pub struct FieldSet {
     costmap_version: Option<u64>,
     config: Option<PlannerConfig>,
     fields: BTreeMap<GoalId, Arc<CostField>>,
+    work: FieldSetWork,
 }
 
 impl FieldSet {
     /// The fields of `goals` over `costmap`, which the caller numbers `costmap_version`.
     pub fn compute(
         goals: &[Goal],
-        costmap: &Costmap,
+        costmap: &Arc<Costmap>,
         costmap_version: u64,
         config: &PlannerConfig,
     ) -> Self {
         Self::default().recompute(goals, costmap, costmap_version, config)
     }
 
-    /// The fields of `goals` over `costmap`, reusing the fields of `self` whose goal pose,
-    /// costmap version and config are unchanged; goals no longer listed are dropped.
+    /// The fields of `goals` over `costmap`, from the fields of `self`: kept when goal pose,
+    /// costmap version and config are unchanged, repaired when only the costmap changed,
+    /// computed otherwise (see the [module docs](self)); goals no longer listed are dropped.
+    /// The result is the same as [`FieldSet::compute`] in every case.
     pub fn recompute(
         &self,
         goals: &[Goal],
-        costmap: &Costmap,
+        costmap: &Arc<Costmap>,
         costmap_version: u64,
         config: &PlannerConfig,
     ) -> Self {
-        let same_snapshot =
-            self.costmap_version == Some(costmap_version) && self.config.as_ref() == Some(config);
-        let mut shared: Option<Arc<Costmap>> = None;
+        let same_config = self.config.as_ref() == Some(config);
+        let same_snapshot = same_config && self.costmap_version == Some(costmap_version);
+        let mut changes = Changes::new(costmap, config);
+        let mut work = FieldSetWork::default();
         let mut fields = BTreeMap::new();
         for goal in goals {
-            let reusable = self
+            let previous = self
                 .fields
                 .get(&goal.id)
-                .filter(|f| same_snapshot && f.goal() == goal.pose);
-            let field = match reusable {
-                Some(f) => Arc::clone(f),
-                None => {
-                    let map = shared.get_or_insert_with(|| Arc::new(costmap.clone()));
-                    Arc::new(CostField::compute(Arc::clone(map), goal.pose, config))
+                .filter(|f| same_config && f.goal() == goal.pose);
+            let changed = match previous {
+                Some(f) if !same_snapshot => changes.since(f.costmap_snapshot()),
+                _ => None,
+            };
+            let field = match (previous, changed) {
+                (Some(f), _) if same_snapshot => {
+                    work.reused += 1;
+                    Arc::clone(f)
+                }
+                (Some(f), Some(changed)) => {
+                    let (field, stats) = f.repaired(Arc::clone(costmap), changed);
+                    if stats.recomputed {
+                        work.computed += 1;
+                    } else {
+                        work.repaired += 1;
+                    }
+                    Arc::new(field)
+                }
+                _ => {
+                    work.computed += 1;
+                    Arc::new(CostField::compute(Arc::clone(costmap), goal.pose, config))
                 }
             };
             fields.insert(goal.id, field);
@@ -72,7 +116,13 @@ impl FieldSet {
             costmap_version: Some(costmap_version),
             config: Some(*config),
             fields,
+            work,
         }
+    }
+
+    /// How this set was obtained from the one it was recomputed from.
+    pub fn work(&self) -> FieldSetWork {
+        self.work
     }
 
     /// Whether this set already holds exactly `goals` computed on `costmap_version` with
@@ -117,6 +167,43 @@ impl FieldSet {
     }
 }
 
+/// The cells whose weight changed between earlier snapshots and the new costmap, each
+/// comparison made once; `None` for a snapshot of another geometry or too large a change.
+struct Changes<'a> {
+    costmap: &'a Costmap,
+    weights: CostWeights,
+    limit: usize,
+    known: Vec<(Arc<Costmap>, Option<Vec<usize>>)>,
+}
+
+impl<'a> Changes<'a> {
+    fn new(costmap: &'a Costmap, config: &PlannerConfig) -> Self {
+        Self {
+            costmap,
+            weights: CostWeights::new(config),
+            limit: (costmap.cells.len() as f64 * MAX_REPAIR_CHANGED_FRACTION) as usize,
+            known: Vec::new(),
+        }
+    }
+
+    fn since(&mut self, snapshot: &Arc<Costmap>) -> Option<&[usize]> {
+        let index = match self
+            .known
+            .iter()
+            .position(|(m, _)| Arc::ptr_eq(m, snapshot))
+        {
+            Some(i) => i,
+            None => {
+                let changed = changed_weights(snapshot, self.costmap, &self.weights)
+                    .filter(|c| c.len() <= self.limit);
+                self.known.push((Arc::clone(snapshot), changed));
+                self.known.len() - 1
+            }
+        };
+        self.known.get(index).and_then(|(_, c)| c.as_deref())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,7 +242,7 @@ mod tests {
     #[test]
     fn recompute_reuses_unchanged_fields_and_follows_changes() {
         let config = PlannerConfig::default();
-        let map = open_map();
+        let map = Arc::new(open_map());
         let set = FieldSet::compute(&goals(), &map, 3, &config);
         assert_eq!(set.len(), 2);
         assert!(set.is_current(&goals(), 3, &config));
@@ -167,10 +254,11 @@ mod tests {
         assert!(matches!((a, b), (Some(a), Some(b)) if Arc::ptr_eq(a, b)));
 
         // a wall closes goal 7 in: a new version recomputes both
-        let mut walled = map.clone();
+        let mut walled = open_map();
         for i in 0..10 {
             walled.cells[walled.geometry.index(6, i)] = LETHAL;
         }
+        let walled = Arc::new(walled);
         let next = set.recompute(&goals(), &walled, 4, &config);
         assert_eq!(next.costmap_version(), Some(4));
         assert_eq!(

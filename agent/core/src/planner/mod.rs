@@ -7,9 +7,13 @@
 //! - [`field`]: a goal's field over a [`Costmap`](crate::costmap::Costmap), the value at a
 //!   point (`d_trans`), reachability, paths, targets and the look-ahead target;
 //! - [`path`]: the grid descent and its cost-aware smoothing; [`targets`]: poses along a path;
-//! - [`field_set`]: the fields of a set of goals on one costmap version;
-//! - [`schedule`]: when to recompute them (goal changes at once, costmap changes at most every
-//!   `replan_period_s`), as requests the caller runs off the tick;
+//! - [`repair`]: the incremental repair of a field when a few cells' weights changed (raise
+//!   and lower waves), exactly equal to a full search;
+//! - [`field_set`]: the fields of a set of goals on one costmap version, repaired when only
+//!   the costmap changed, recomputed when the goals or the config did;
+//! - [`schedule`]: when to update them (goal changes at once, costmap changes with every scan,
+//!   or at most every `replan_period_s` when that is set), as requests the caller runs off the
+//!   tick;
 //! - [`octile`] and [`movingai`]: the plain octile grid and the MovingAI benchmark format,
 //!   which check the search against published optimal lengths;
 //! - [`config`]: the `[planner]` settings.
@@ -23,6 +27,7 @@ pub mod field_set;
 pub mod movingai;
 pub mod octile;
 pub mod path;
+pub mod repair;
 pub mod schedule;
 pub mod search;
 pub mod targets;

@@ -85,6 +85,24 @@ impl SearchGrid {
     }
 }
 
+/// The costs of an orthogonal and of a diagonal step into a cell of weight `weight`, for cells
+/// of `cell_size_m`. The one place these products are formed: the search and the incremental
+/// repair ([`super::repair`]) add exactly these numbers to a neighbour's value, so their fields
+/// agree to the bit.
+#[inline]
+pub(crate) fn step_costs(cell_size_m: f64, weight: f64) -> (f64, f64) {
+    (
+        cell_size_m * weight,
+        std::f64::consts::SQRT_2 * cell_size_m * weight,
+    )
+}
+
+/// A weight as the search reads it: `None` (impassable) unless finite and `> 0`.
+#[inline]
+pub(crate) fn usable(weight: Option<f64>) -> Option<f64> {
+    weight.filter(|w| w.is_finite() && *w > 0.0)
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Entry {
     index: usize,
@@ -129,7 +147,7 @@ where
 {
     let cell_count = grid.cell_count();
     let mut values = vec![f64::INFINITY; cell_count];
-    let weight = |i: usize| weight(i).filter(|w| w.is_finite() && *w > 0.0);
+    let weight = |i: usize| usable(weight(i));
     if !(grid.cell_size_m.is_finite() && grid.cell_size_m > 0.0) || goal >= cell_count {
         return values;
     }
@@ -179,8 +197,8 @@ where
             if w <= 0.0 {
                 continue;
             }
-            let orth = entry.value + grid.cell_size_m * w;
-            let diag = entry.value + std::f64::consts::SQRT_2 * grid.cell_size_m * w;
+            let (orth_step, diag_step) = step_costs(grid.cell_size_m, w);
+            let (orth, diag) = (entry.value + orth_step, entry.value + diag_step);
             let (x, y) = (n % width, n / width);
 
             let east = (x + 1 < width).then(|| n + 1).filter(|&c| is_passable(c));

@@ -1,0 +1,631 @@
+//! Incremental repair of a cost-to-go field when the weights of a few cells changed (a person
+//! walking, a door closing): the raise and lower waves of dynamic Dijkstra (Lau, Sprunk &
+//! Burgard 2010; Koenig & Likhachev's D* Lite without a start), so the fields follow every scan
+//! at a fraction of a full [`cost_to_go`].
+//!
+//! **Exactness.** The result is equal, bit for bit and infinities included, to [`cost_to_go`]
+//! on the new weights. Both produce the unique fixed point of
+//!
+//! ```text
+//! v(goal) = 0,   v(c) = min over the moves c → n of  v(n) + step(n),   ∞ if impassable,
+//! ```
+//!
+//! where `step(n)` is [`step_costs`] of `n`'s weight (the one expression the search adds) and
+//! the moves are the search's (8-connected, no corner cutting). The fixed point is unique in
+//! floating point too, because every step strictly increases a value (`v + step > v` whenever
+//! `step` exceeds `v`'s rounding unit — on a 5 cm grid up to values of about 10⁹ m). The
+//! repair keeps two invariants and stops when no edge can be improved, which is that fixed
+//! point:
+//!
+//! - *supported*: every finite cell but the goal has a move `c → n` with
+//!   `v(n) + step(n) ≤ v(c)`;
+//! - *no improvable edge outside the queue*: `v(c) ≤ v(n) + step(n)` for every move whose
+//!   target `n` is not waiting in the queue.
+//!
+//! **Raise wave.** Starting from the changed cells and their 8 neighbours (a changed cell is
+//! entered from its neighbours, and as the side cell of a diagonal it allows or forbids the
+//! diagonal moves between its orthogonal neighbours), every finite cell that is no longer
+//! supported — its weight rose, it became impassable, a side cell closed, or the cell it
+//! descended to was cleared — is cleared to infinity, and its neighbours of higher value
+//! (only those can have descended to it) are checked in turn.
+//!
+//! **Re-seed and lower wave.** Every changed, neighbouring or cleared cell then takes the best
+//! of its neighbours' values plus the step (valid neighbours re-seed the cleared region; cells
+//! whose weight fell, or next to a cell whose weight fell, improve), and the improved cells
+//! propagate their decreases as Dijkstra does, in one priority queue ordered by value. The
+//! queue is a binary heap of the values' bit patterns (non-negative `f64`s order as their
+//! bits), with lazy deletion of outdated entries.
+//!
+//! A repair whose raise wave clears more than [`MAX_RAISED_FRACTION`] of the grid stops and
+//! recomputes the field from scratch, which is then faster.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use super::search::{SearchGrid, cost_to_go, step_costs, usable};
+
+/// The raise wave gives up and the field is recomputed once more than this fraction of the
+/// grid's cells has been cleared: re-filling a cleared cell through the heap costs about
+/// twice what the full search spends on it (`benches/repair.rs`).
+pub const MAX_RAISED_FRACTION: f64 = 0.4;
+
+/// What one repair did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RepairStats {
+    /// cells whose weight changed (as given)
+    pub changed: usize,
+    /// cells cleared to infinity by the raise wave
+    pub raised: usize,
+    /// cells expanded by the lower wave
+    pub expanded: usize,
+    /// whether the field was recomputed from scratch instead (see the [module docs](self))
+    pub recomputed: bool,
+}
+
+/// Repairs `values`, the exact [`cost_to_go`] field of `goal` under weights that differ from
+/// `weight` only in the cells listed in `changed`, into the exact field under `weight` (see the
+/// [module docs](self)). `changed` may hold repeats and cells whose weight did not change;
+/// cells outside the grid are ignored. A cell whose weight changed but is not listed breaks the
+/// result: list every one (a superset is fine).
+///
+/// Impassable goal now: all infinite. Goal impassable before (its value is not 0) or `values`
+/// of the wrong length: recomputed from scratch.
+///
+/// Cost: about the number of cells whose value changes, times a heap operation; no allocation
+/// proportional to the grid.
+pub fn repair_cost_to_go<W>(
+    grid: SearchGrid,
+    goal: usize,
+    values: &mut Vec<f64>,
+    changed: &[usize],
+    weight: W,
+) -> RepairStats
+where
+    W: Fn(usize) -> Option<f64>,
+{
+    let cell_count = grid.cell_count();
+    let weight = |i: usize| usable(weight(i));
+    let passable = |i: usize| i < cell_count && weight(i).is_some();
+    let mut stats = RepairStats {
+        changed: changed.len(),
+        ..RepairStats::default()
+    };
+    let grid_is_valid = grid.cell_size_m.is_finite() && grid.cell_size_m > 0.0;
+    if !grid_is_valid || goal >= cell_count || !passable(goal) {
+        // cost_to_go's answer in every one of these cases
+        values.clear();
+        values.resize(cell_count, f64::INFINITY);
+        return stats;
+    }
+    if values.len() != cell_count || values.get(goal) != Some(&0.0) {
+        *values = cost_to_go(grid, goal, weight);
+        stats.recomputed = true;
+        return stats;
+    }
+    let cell_size_m = grid.cell_size_m;
+    // `v(n) + step(n)` for the move into `n`, exactly as the search adds it
+    let through = |values: &[f64], n: usize, diagonal: bool| -> f64 {
+        let (orth, diag) = step_costs(cell_size_m, weight(n).unwrap_or(f64::INFINITY));
+        values[n] + if diagonal { diag } else { orth }
+    };
+
+    // The cells whose right-hand side may have changed: the changed cells and their neighbours.
+    let mut affected: Vec<usize> = Vec::with_capacity(changed.len() * 9);
+    for &c in changed.iter().filter(|&&c| c < cell_count) {
+        affected.push(c);
+        affected.extend(neighbours(grid, c));
+    }
+    affected.sort_unstable();
+    affected.dedup();
+
+    // Raise wave: clear every cell that lost its support, and check the cells above it.
+    let raise_limit = (cell_count as f64 * MAX_RAISED_FRACTION) as usize;
+    let mut raised: Vec<usize> = Vec::new();
+    let mut pending: Vec<usize> = affected.clone();
+    while let Some(c) = pending.pop() {
+        let value = values[c];
+        if c == goal || value == f64::INFINITY {
+            continue;
+        }
+        let supported =
+            passable(c) && moves(grid, c, &passable).any(|(n, d)| through(values, n, d) <= value);
+        if supported {
+            continue;
+        }
+        values[c] = f64::INFINITY;
+        raised.push(c);
+        if raised.len() > raise_limit {
+            *values = cost_to_go(grid, goal, weight);
+            stats.raised = raised.len();
+            stats.recomputed = true;
+            return stats;
+        }
+        pending.extend(neighbours(grid, c).filter(|&p| values[p] > value && values[p].is_finite()));
+    }
+    stats.raised = raised.len();
+
+    // Re-seed from the valid neighbours, take the decreases at the changed cells, ...
+    let mut queue: BinaryHeap<(Reverse<u64>, usize)> = BinaryHeap::new();
+    for &c in affected.iter().chain(&raised) {
+        if c == goal || !passable(c) {
+            continue;
+        }
+        let best = moves(grid, c, &passable)
+            .map(|(n, d)| through(values, n, d))
+            .fold(f64::INFINITY, f64::min);
+        if best < values[c] {
+            values[c] = best;
+            queue.push((Reverse(best.to_bits()), c));
+        }
+    }
+    // ... and propagate them (lower wave), as the search relaxes.
+    while let Some((Reverse(bits), c)) = queue.pop() {
+        let value = f64::from_bits(bits);
+        if value > values[c] {
+            continue; // outdated: lowered again since
+        }
+        stats.expanded += 1;
+        let (orth, diag) = step_costs(cell_size_m, weight(c).unwrap_or(f64::INFINITY));
+        for (p, diagonal) in moves(grid, c, &passable) {
+            let candidate = value + if diagonal { diag } else { orth };
+            if candidate < values[p] {
+                values[p] = candidate;
+                queue.push((Reverse(candidate.to_bits()), p));
+            }
+        }
+    }
+    stats
+}
+
+/// The up to 8 cells around `c` inside the grid.
+fn neighbours(grid: SearchGrid, c: usize) -> impl Iterator<Item = usize> {
+    let (w, h) = (grid.width, grid.height);
+    let (x, y) = (c % w.max(1), c / w.max(1));
+    [
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+        (-1, 0),
+        (1, 0),
+        (-1, 1),
+        (0, 1),
+        (1, 1),
+    ]
+    .into_iter()
+    .filter_map(move |(dx, dy)| {
+        let nx = x.checked_add_signed(dx).filter(|&nx| nx < w)?;
+        let ny = y.checked_add_signed(dy).filter(|&ny| ny < h)?;
+        Some(ny * w + nx)
+    })
+}
+
+/// The search's moves out of the passable cell `c`, as `(neighbour, diagonal)`: to the passable
+/// orthogonal neighbours, and to the passable diagonal ones whose two side cells are passable.
+fn moves<P>(grid: SearchGrid, c: usize, passable: &P) -> impl Iterator<Item = (usize, bool)>
+where
+    P: Fn(usize) -> bool,
+{
+    let (w, h) = (grid.width, grid.height);
+    let (x, y) = (c % w, c / w);
+    let east = (x + 1 < w).then(|| c + 1).filter(|&n| passable(n));
+    let west = (x > 0).then(|| c - 1).filter(|&n| passable(n));
+    let north = (y + 1 < h).then(|| c + w).filter(|&n| passable(n));
+    let south = (y > 0).then(|| c - w).filter(|&n| passable(n));
+    let diagonal = |a: Option<usize>, b: Option<usize>, n: usize| {
+        (a.is_some() && b.is_some() && passable(n)).then_some((n, true))
+    };
+    let orthogonal = [east, west, north, south].map(|n| n.map(|n| (n, false)));
+    let diagonals = [
+        diagonal(east, north, c + w + 1),
+        diagonal(west, north, (c + w).wrapping_sub(1)),
+        diagonal(east, south, (c + 1).wrapping_sub(w)),
+        diagonal(west, south, c.wrapping_sub(w + 1)),
+    ];
+    orthogonal.into_iter().chain(diagonals).flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::costmap::{FREE, INSCRIBED, LETHAL, NO_INFORMATION};
+    use crate::planner::PlannerConfig;
+    use crate::planner::field::CostWeights;
+    use proptest::prelude::*;
+
+    /// A grid of Nav2 costs and the weights the planner gives them.
+    #[derive(Debug, Clone)]
+    struct Case {
+        grid: SearchGrid,
+        cells: Vec<u8>,
+        weights: CostWeights,
+    }
+
+    impl Case {
+        fn new(width: usize, height: usize, cells: Vec<u8>, config: &PlannerConfig) -> Self {
+            let grid = SearchGrid {
+                width,
+                height,
+                cell_size_m: 0.05,
+            };
+            Self {
+                grid,
+                cells,
+                weights: CostWeights::new(config),
+            }
+        }
+
+        /// From rows written top row first: `.` free, `#` lethal, `i` inscribed, `?` unknown,
+        /// digits 1–9 the inflated cost `digit × 28`.
+        fn from_rows(rows: &[&str]) -> Self {
+            let (width, height) = (rows[0].len(), rows.len());
+            let mut cells = vec![FREE; width * height];
+            for (row, text) in rows.iter().enumerate() {
+                for (x, ch) in text.chars().enumerate() {
+                    cells[(height - 1 - row) * width + x] = cost_of(ch);
+                }
+            }
+            Self::new(width, height, cells, &PlannerConfig::default())
+        }
+
+        fn weight(&self) -> impl Fn(usize) -> Option<f64> + '_ {
+            |i| self.cells.get(i).and_then(|&c| self.weights.of_cost(c))
+        }
+
+        fn full(&self, goal: usize) -> Vec<f64> {
+            cost_to_go(self.grid, goal, self.weight())
+        }
+
+        fn index(&self, x: usize, y: usize) -> usize {
+            y * self.grid.width + x
+        }
+
+        /// Sets cells and returns those whose weight changed.
+        fn set(&mut self, cells: &[(usize, usize)], cost: u8) -> Vec<usize> {
+            let before = self.clone();
+            for &(x, y) in cells {
+                let i = self.index(x, y);
+                self.cells[i] = cost;
+            }
+            self.changed_since(&before)
+        }
+
+        fn changed_since(&self, before: &Case) -> Vec<usize> {
+            (0..self.cells.len())
+                .filter(|&i| before.weight()(i) != self.weight()(i))
+                .collect()
+        }
+
+        /// Repairs `values` for the current cells and checks it against a full search.
+        fn repair_and_check(
+            &self,
+            goal: usize,
+            values: &mut Vec<f64>,
+            changed: &[usize],
+        ) -> RepairStats {
+            let stats = repair_cost_to_go(self.grid, goal, values, changed, self.weight());
+            assert_same(values, &self.full(goal));
+            stats
+        }
+    }
+
+    fn cost_of(ch: char) -> u8 {
+        match ch {
+            '#' => LETHAL,
+            'i' => INSCRIBED,
+            '?' => NO_INFORMATION,
+            d @ '1'..='9' => (d as u8 - b'0') * 28,
+            _ => FREE,
+        }
+    }
+
+    /// Bitwise equality on every cell (infinities included), naming the first difference.
+    fn first_difference(repaired: &[f64], full: &[f64]) -> Option<String> {
+        if repaired.len() != full.len() {
+            return Some(format!("{} vs {} cells", repaired.len(), full.len()));
+        }
+        let (i, (a, b)) = repaired
+            .iter()
+            .zip(full)
+            .enumerate()
+            .find(|(_, (a, b))| a.to_bits() != b.to_bits())?;
+        Some(format!("cell {i}: repaired {a:?}, full {b:?}"))
+    }
+
+    fn assert_same(repaired: &[f64], full: &[f64]) {
+        if let Some(d) = first_difference(repaired, full) {
+            panic!("{d}");
+        }
+    }
+
+    #[test]
+    fn a_wall_across_the_corridor_raises_the_far_side_and_reopening_restores_it() {
+        let mut case = Case::from_rows(&["##########", "G.........", "##########"]);
+        let goal = case.index(0, 1);
+        let original = case.full(goal);
+        let mut values = original.clone();
+        let changed = case.set(&[(4, 1)], LETHAL);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert!(values[case.index(9, 1)].is_infinite());
+        assert_eq!(values[case.index(3, 1)], original[case.index(3, 1)]);
+        // (4,1) itself and the 5 cells beyond it
+        assert_eq!(stats.raised, 6);
+        assert!(!stats.recomputed);
+        let changed = case.set(&[(4, 1)], FREE);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert_same(&values, &original);
+        assert_eq!((stats.raised, stats.expanded), (0, 6));
+    }
+
+    #[test]
+    fn a_cleared_obstacle_lowers_the_values_behind_it() {
+        let mut case = Case::from_rows(&["......", ".####.", "G#..#.", ".####.", "......"]);
+        let goal = case.index(0, 2);
+        let mut values = case.full(goal);
+        assert!(values[case.index(2, 2)].is_infinite(), "the box is closed");
+        let before = values[case.index(5, 2)];
+        let changed = case.set(&[(1, 2)], FREE);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert!(values[case.index(2, 2)].is_finite());
+        assert!(values[case.index(5, 2)] == before, "still round the box");
+        assert_eq!(stats.raised, 0);
+        // a weight that falls lowers the cells whose path enters it
+        let changed = case.set(&[(0, 3)], FREE);
+        assert!(changed.is_empty(), "it was free already");
+        let mut heavy = Case::from_rows(&[".....", "G9999", "....."]);
+        let goal = heavy.index(0, 1);
+        let mut values = heavy.full(goal);
+        let changed = heavy.set(&[(1, 1), (2, 1), (3, 1)], FREE);
+        let stats = heavy.repair_and_check(goal, &mut values, &changed);
+        assert!(stats.expanded > 0 && stats.raised == 0);
+    }
+
+    #[test]
+    fn a_side_cell_closing_forbids_the_diagonal_past_it() {
+        // G .      the goal bottom-left; (1,1) reaches it by the diagonal, past (1,0) and (0,1)
+        // . .
+        let mut case = Case::from_rows(&["..", "G."]);
+        let goal = case.index(0, 0);
+        let mut values = case.full(goal);
+        assert_eq!(values[case.index(1, 1)], std::f64::consts::SQRT_2 * 0.05);
+        // only the side cell (1,0) closes: (1,1) must go round by (0,1), two straight steps
+        let changed = case.set(&[(1, 0)], LETHAL);
+        assert_eq!(changed, vec![case.index(1, 0)]);
+        case.repair_and_check(goal, &mut values, &changed);
+        assert_eq!(values[case.index(1, 1)], 0.05 + 0.05);
+        // and reopening it allows the diagonal again
+        let changed = case.set(&[(1, 0)], FREE);
+        case.repair_and_check(goal, &mut values, &changed);
+        assert_eq!(values[case.index(1, 1)], std::f64::consts::SQRT_2 * 0.05);
+    }
+
+    #[test]
+    fn a_blocked_goal_empties_the_field_and_reopening_refills_it() {
+        let mut case = Case::from_rows(&["....", ".G..", "...."]);
+        let goal = case.index(1, 1);
+        let original = case.full(goal);
+        let mut values = original.clone();
+        let changed = case.set(&[(1, 1)], INSCRIBED);
+        case.repair_and_check(goal, &mut values, &changed);
+        assert!(values.iter().all(|v| v.is_infinite()));
+        let changed = case.set(&[(1, 1)], FREE);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert!(
+            stats.recomputed,
+            "an empty field has nothing to repair from"
+        );
+        assert_same(&values, &original);
+    }
+
+    #[test]
+    fn changes_at_the_border_and_odd_change_lists() {
+        let mut case = Case::from_rows(&["G....", ".....", "....."]);
+        let goal = case.index(0, 2);
+        let mut values = case.full(goal);
+        let corners = [(4, 0), (4, 2), (0, 0)];
+        let changed = case.set(&corners, LETHAL);
+        case.repair_and_check(goal, &mut values, &changed);
+        // repeats, cells whose weight did not change and cells outside the grid are harmless
+        let changed = case.set(&[(4, 0)], FREE);
+        let noisy: Vec<usize> = changed
+            .iter()
+            .copied()
+            .chain(changed.iter().copied())
+            .chain([1, 2, 3, 10_000])
+            .collect();
+        case.repair_and_check(goal, &mut values, &noisy);
+    }
+
+    #[test]
+    fn a_field_of_the_wrong_length_is_recomputed() {
+        let case = Case::from_rows(&["G..", "..."]);
+        let mut values = vec![0.0; 2];
+        let stats = case.repair_and_check(0, &mut values, &[]);
+        assert!(stats.recomputed);
+    }
+
+    #[test]
+    fn a_raise_over_most_of_the_grid_falls_back_to_the_search() {
+        // the goal in a corner, then a wall right beside it cuts off almost every cell
+        let rows: Vec<String> = (0..20).map(|_| ".".repeat(20)).collect();
+        let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let mut case = Case::from_rows(&rows);
+        let goal = case.index(0, 0);
+        let mut values = case.full(goal);
+        let wall: Vec<(usize, usize)> = (0..20).map(|y| (2, y)).collect();
+        let changed = case.set(&wall, LETHAL);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert!(stats.recomputed, "{stats:?}");
+        // a small raise does not
+        let mut values = case.full(goal);
+        let changed = case.set(&[(0, 5)], LETHAL);
+        let stats = case.repair_and_check(goal, &mut values, &changed);
+        assert!(!stats.recomputed && stats.raised > 0, "{stats:?}");
+    }
+
+    /// A random Nav2 cost: mostly free, some inflated, some inscribed, lethal or unknown.
+    fn cost() -> impl Strategy<Value = u8> {
+        prop_oneof![
+            6 => Just(FREE),
+            3 => 1u8..=252,
+            1 => Just(INSCRIBED),
+            2 => Just(LETHAL),
+            1 => Just(NO_INFORMATION),
+        ]
+    }
+
+    /// One costmap change.
+    #[derive(Debug, Clone)]
+    enum Change {
+        /// a window set to one cost (raise or lower, depending on what was there)
+        Fill {
+            x: usize,
+            y: usize,
+            w: usize,
+            h: usize,
+            cost: u8,
+        },
+        /// a window of random costs (mixed)
+        Mixed {
+            x: usize,
+            y: usize,
+            w: usize,
+            costs: Vec<u8>,
+        },
+        /// the goal cell blocked (`true`) or freed
+        Goal(bool),
+        /// a full row or column wall (closes regions off) or its removal
+        Wall { column: bool, at: usize, cost: u8 },
+        /// a window against the grid's edge (which edge by `side`)
+        Border {
+            side: u8,
+            along: usize,
+            depth: usize,
+            cost: u8,
+        },
+    }
+
+    fn change() -> impl Strategy<Value = Change> {
+        let n = 0usize..40;
+        prop_oneof![
+            4 => (n.clone(), n.clone(), 1usize..6, 1usize..6, cost())
+                .prop_map(|(x, y, w, h, cost)| Change::Fill { x, y, w, h, cost }),
+            3 => (n.clone(), n.clone(), 1usize..6, proptest::collection::vec(cost(), 1..30))
+                .prop_map(|(x, y, w, costs)| Change::Mixed { x, y, w, costs }),
+            1 => any::<bool>().prop_map(Change::Goal),
+            2 => (any::<bool>(), n.clone(), prop_oneof![Just(LETHAL), Just(FREE), cost()])
+                .prop_map(|(column, at, cost)| Change::Wall { column, at, cost }),
+            2 => (0u8..4, n, 1usize..3, cost())
+                .prop_map(|(side, along, depth, cost)| Change::Border { side, along, depth, cost }),
+        ]
+    }
+
+    impl Case {
+        /// Applies a change; returns the cells it wrote (a superset of those whose weight
+        /// changed).
+        fn apply(&mut self, change: &Change, goal: usize) -> Vec<usize> {
+            let (width, height) = (self.grid.width, self.grid.height);
+            let mut written = Vec::new();
+            let mut put = |case: &mut Case, x: usize, y: usize, cost: u8| {
+                if x < width && y < height {
+                    let i = case.index(x, y);
+                    case.cells[i] = cost;
+                    written.push(i);
+                }
+            };
+            match *change {
+                Change::Fill { x, y, w, h, cost } => {
+                    let (x, y) = (x % width, y % height);
+                    for yy in y..y + h {
+                        for xx in x..x + w {
+                            put(self, xx, yy, cost);
+                        }
+                    }
+                }
+                Change::Mixed { x, y, w, ref costs } => {
+                    let (x, y) = (x % width, y % height);
+                    for (k, &cost) in costs.iter().enumerate() {
+                        put(self, x + k % w, y + k / w, cost);
+                    }
+                }
+                Change::Goal(blocked) => {
+                    let cost = if blocked { LETHAL } else { FREE };
+                    put(self, goal % width, goal / width, cost);
+                }
+                Change::Wall { column, at, cost } => {
+                    if column {
+                        for y in 0..height {
+                            put(self, at % width, y, cost);
+                        }
+                    } else {
+                        for x in 0..width {
+                            put(self, x, at % height, cost);
+                        }
+                    }
+                }
+                Change::Border {
+                    side,
+                    along,
+                    depth,
+                    cost,
+                } => {
+                    for d in 0..depth {
+                        for k in 0..3 {
+                            let (x, y) = match side {
+                                0 => (d, along + k),
+                                1 => (width.saturating_sub(1 + d), along + k),
+                                2 => (along + k, d),
+                                _ => (along + k, height.saturating_sub(1 + d)),
+                            };
+                            put(self, x % width, y % height, cost);
+                        }
+                    }
+                }
+            }
+            written
+        }
+    }
+
+    fn scenario() -> impl Strategy<Value = (Case, usize, Vec<Change>, bool)> {
+        (1usize..24, 1usize..24, 0.0f64..5.0, any::<bool>()).prop_flat_map(
+            |(w, h, w_cost, unknown_passable)| {
+                let config = PlannerConfig {
+                    w_cost,
+                    unknown_factor: unknown_passable.then_some(2.5),
+                    ..PlannerConfig::default()
+                };
+                (
+                    proptest::collection::vec(cost(), w * h)
+                        .prop_map(move |cells| Case::new(w, h, cells, &config)),
+                    0..w * h,
+                    proptest::collection::vec(change(), 1..8),
+                    any::<bool>(),
+                )
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// After every change of a random sequence (raise, lower, mixed, goal blocked and
+        /// freed, walls closing regions off and opening them, changes at the border), the
+        /// field repaired from the previous repaired field equals the full search on the new
+        /// costs, bit for bit on every cell. `exact_lists` tells the repair only the cells whose
+        /// weight changed; otherwise every cell the change wrote (a superset).
+        #[test]
+        fn repaired_field_equals_the_full_search(
+            (mut case, goal, changes, exact_lists) in scenario()
+        ) {
+            let mut values = case.full(goal);
+            for (step, change) in changes.iter().enumerate() {
+                let before = case.clone();
+                let written = case.apply(change, goal);
+                let changed = if exact_lists { case.changed_since(&before) } else { written };
+                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight());
+                let full = case.full(goal);
+                let difference = first_difference(&values, &full);
+                prop_assert!(difference.is_none(), "step {} ({:?}): {:?}", step, change, difference);
+            }
+        }
+    }
+}
