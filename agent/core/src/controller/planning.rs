@@ -21,15 +21,11 @@ impl Controller {
     }
 
     /// The fields to compute next ([`crate::planner::schedule`]): when the goals changed since
-    /// the last request, or the costmap did and `planner.replan_period_s` (at least a laser
-    /// period) has passed. Run it off the tick and hand the result to
-    /// [`Controller::install_fields`].
+    /// the last request, or the costmap did (with a scan) and `planner.replan_period_s` has
+    /// passed — by default at once, so the fields, repaired rather than recomputed, follow
+    /// every scan. Run it off the tick and hand the result to [`Controller::install_fields`].
     pub fn planning_request(&mut self, now_s: f64) -> Option<PlanningRequest> {
-        let period_s = self
-            .config
-            .planner
-            .replan_period_s
-            .max(1.0 / self.config.laser.rate_hz);
+        let period_s = self.config.planner.replan_period_s;
         let goals = self
             .goals
             .goals()

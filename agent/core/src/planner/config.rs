@@ -26,8 +26,10 @@ pub struct RawPlannerConfig {
     pub lookahead_m: f64,
     /// whether grid paths are shortened by cost-aware line-of-sight smoothing; default true
     pub smooth_paths: bool,
-    /// when only the costmap changed (people moving), fields are recomputed at most this
-    /// often, s; default 1.0. Goal changes are planned at once. Never faster than the laser.
+    /// when only the costmap changed (people moving, a door), the fields are repaired
+    /// incrementally after each scan that changed it, but at most this often, s; default 0.0:
+    /// every such scan, so the fields follow the laser (the costmap changes only with a scan).
+    /// Goal and config changes are planned at once.
     pub replan_period_s: f64,
 }
 
@@ -40,7 +42,7 @@ impl Default for RawPlannerConfig {
             target_spacing_m: 0.9,
             lookahead_m: 0.9,
             smooth_paths: true,
-            replan_period_s: 1.0,
+            replan_period_s: 0.0,
         }
     }
 }
@@ -116,6 +118,7 @@ mod tests {
         assert!((c.w_cost - 1.0).abs() < 1e-12);
         assert_eq!(c.unknown_factor, Some(3.0));
         assert!((c.target_spacing_m - 0.9).abs() < 1e-12);
+        assert_eq!(c.replan_period_s, 0.0, "the fields follow every scan");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use nalgebra::Point2;
 
 use super::config::PlannerConfig;
 use super::path::{self, GridPath};
-use super::repair::{RepairStats, repair_cost_to_go};
+use super::repair::{RepairStats, repair_with_weights};
 use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
@@ -23,6 +23,8 @@ pub struct CostWeights {
     table: [Option<f64>; 256],
     /// the largest passable weight (read on every `value_at`, so kept, not recomputed)
     max_weight: f64,
+    /// the smallest passable weight
+    min_weight: f64,
 }
 
 impl CostWeights {
@@ -36,7 +38,15 @@ impl CostWeights {
             };
         }
         let max_weight = table.iter().flatten().fold(1.0, |a: f64, &b| a.max(b));
-        Self { table, max_weight }
+        let min_weight = table
+            .iter()
+            .flatten()
+            .fold(max_weight, |a: f64, &b| a.min(b));
+        Self {
+            table,
+            max_weight,
+            min_weight,
+        }
     }
 
     /// The weight of a Nav2 cost, `None` if a cell of that cost is impassable.
@@ -47,6 +57,16 @@ impl CostWeights {
     /// The largest weight of a passable cost.
     pub fn max_weight(&self) -> f64 {
         self.max_weight
+    }
+
+    /// The weight of each cost as a plain number, 0 for an impassable cost.
+    pub(crate) fn numbers(&self) -> [f64; 256] {
+        self.table.map(|w| super::search::usable(w).unwrap_or(0.0))
+    }
+
+    /// The smallest weight of a passable cost.
+    pub fn min_weight(&self) -> f64 {
+        self.min_weight
     }
 }
 
@@ -103,13 +123,18 @@ impl CostField {
         let grid = search_grid(&costmap);
         let mut values_m = self.values_m.clone();
         let stats = match goal_index(&costmap, &self.goal) {
-            Some(g) => repair_cost_to_go(
-                grid,
-                g,
-                &mut values_m,
-                changed,
-                cell_weight(&costmap, &self.weights),
-            ),
+            Some(g) => {
+                let table = self.weights.numbers();
+                let cells = &costmap.cells;
+                repair_with_weights(
+                    grid,
+                    g,
+                    &mut values_m,
+                    changed,
+                    |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
+                    (self.weights.min_weight(), self.weights.max_weight()),
+                )
+            }
             // outside the grid: all infinite before and after
             None => RepairStats::default(),
         };

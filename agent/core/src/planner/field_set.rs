@@ -205,7 +205,7 @@ impl<'a> Changes<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::costmap::{FREE, LETHAL};
     use crate::map::GridGeometry;
@@ -269,5 +269,172 @@ mod tests {
         // a dropped goal disappears
         let fewer = next.recompute(&goals()[..1], &walled, 4, &config);
         assert!(fewer.get(GoalId(7)).is_none() && fewer.get(GoalId(1)).is_some());
+    }
+
+    /// A 8 m × 6 m room on a 10 cm grid with a wall across it that has a 1 m door, through the
+    /// costmap stack the controller uses (inflation included).
+    pub(crate) fn room_costmap() -> crate::costmap::LayeredCostmap {
+        use crate::map::{OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
+        let geometry = GridGeometry {
+            width: 80,
+            height: 60,
+            resolution_m: 0.1,
+            origin: Pose::new(0.0, 0.0, 0.0),
+        };
+        let mut grid = OccupancyGrid::filled(geometry, OCCUPANCY_FREE);
+        for i in 0..80 {
+            for (x, y) in [(i, 0), (i, 59), (0, i.min(59)), (79, i.min(59))] {
+                grid.data[geometry.index(x, y)] = OCCUPANCY_OCCUPIED;
+            }
+        }
+        for y in (0..60).filter(|y| !(25..35).contains(y)) {
+            grid.data[geometry.index(40, y)] = OCCUPANCY_OCCUPIED;
+        }
+        let config = crate::config::Config::default();
+        crate::costmap::LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint)
+    }
+
+    /// A scan from `(1, 3)` facing +x that sees a 0.4 m wide person at `person_x` m ahead
+    /// (no return otherwise), taken at `stamp_s`.
+    pub(crate) fn person_scan(person_x: f64, stamp_s: f64) -> crate::sensing::scan::LaserScan {
+        let beams = 360;
+        let increment = std::f64::consts::TAU / beams as f64;
+        let ranges = (0..beams)
+            .map(|k| {
+                let bearing = -std::f64::consts::PI + increment * k as f64;
+                let lateral = person_x * bearing.tan();
+                let ahead = bearing.abs() < std::f64::consts::FRAC_PI_2;
+                if ahead && lateral.abs() <= 0.2 {
+                    person_x / bearing.cos()
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        crate::sensing::scan::LaserScan {
+            stamp_s,
+            sensor_pose: Pose::new(1.0, 3.0, 0.0),
+            angle_min_rad: -std::f64::consts::PI,
+            angle_increment_rad: increment,
+            range_max_m: 8.0,
+            ranges,
+        }
+    }
+
+    pub(crate) fn room_goals() -> Vec<Goal> {
+        [(0.5, 0.5), (7.5, 5.5), (7.0, 1.0), (2.0, 5.0)]
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y))| Goal {
+                id: GoalId(k as u32),
+                pose: Pose::new(x, y, 0.0),
+            })
+            .collect()
+    }
+
+    pub(crate) fn assert_same_fields(a: &FieldSet, b: &FieldSet) {
+        assert_eq!(a.len(), b.len());
+        for ((ia, fa), (ib, fb)) in a.iter().zip(b.iter()) {
+            assert_eq!(ia, ib);
+            assert_eq!(fa.goal(), fb.goal());
+            assert_eq!(fa.costmap(), fb.costmap());
+            let same = fa
+                .values_m()
+                .iter()
+                .zip(fb.values_m())
+                .all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same, "goal {ia:?}: the repaired field differs");
+        }
+    }
+
+    #[test]
+    fn repaired_sets_equal_recomputed_sets_while_a_person_walks_through_the_door() {
+        let config = PlannerConfig::default();
+        let goals = room_goals();
+        let mut costmap = room_costmap();
+        let snapshot = |c: &crate::costmap::LayeredCostmap| Arc::new(c.master().clone());
+        let mut set = FieldSet::compute(&goals, &snapshot(&costmap), costmap.version(), &config);
+        let mut repaired = 0;
+        // the person walks up to the door and through it, then out of sight
+        let walk: Vec<f64> = (0..30).map(|k| 1.0 + 0.12 * k as f64).collect();
+        for (k, &x) in walk.iter().enumerate() {
+            let before = costmap.version();
+            costmap.update_scan(&person_scan(x, 0.1 * k as f64));
+            if costmap.version() == before {
+                continue;
+            }
+            let map = snapshot(&costmap);
+            let next = set.recompute(&goals, &map, costmap.version(), &config);
+            let full = FieldSet::compute(&goals, &map, costmap.version(), &config);
+            assert_same_fields(&next, &full);
+            repaired += next.work().repaired;
+            assert_eq!(next.work().repaired + next.work().computed, goals.len());
+            set = next;
+        }
+        // the person closing the door off cuts half the room off: those fields are recomputed
+        assert!(
+            repaired >= walk.len() * goals.len() / 2,
+            "{repaired} fields repaired"
+        );
+
+        // several scans later (the planner was busy): one repair covers them all
+        let old = set.clone();
+        for k in 0..3 {
+            costmap.update_scan(&person_scan(4.6 + 0.2 * k as f64, 4.0 + 0.1 * k as f64));
+        }
+        let map = snapshot(&costmap);
+        let next = old.recompute(&goals, &map, costmap.version(), &config);
+        assert_eq!(next.work().repaired, goals.len());
+        assert_same_fields(
+            &next,
+            &FieldSet::compute(&goals, &map, costmap.version(), &config),
+        );
+    }
+
+    #[test]
+    fn what_is_repaired_what_is_recomputed() {
+        let config = PlannerConfig::default();
+        let goals = room_goals();
+        let mut costmap = room_costmap();
+        let map = Arc::new(costmap.master().clone());
+        let set = FieldSet::compute(&goals, &map, costmap.version(), &config);
+        assert_eq!(set.work().computed, goals.len());
+        // the same version: kept as they are
+        let same = set.recompute(&goals, &map, costmap.version(), &config);
+        assert_eq!(same.work().reused, goals.len());
+
+        costmap.update_scan(&person_scan(1.2, 0.0));
+        let map = Arc::new(costmap.master().clone());
+        let version = costmap.version();
+        // one goal moved: that one from scratch, the others repaired
+        let mut moved = goals.clone();
+        moved[1].pose = Pose::new(6.5, 4.5, 0.0);
+        let next = set.recompute(&moved, &map, version, &config);
+        assert_eq!((next.work().repaired, next.work().computed), (3, 1));
+        assert_same_fields(&next, &FieldSet::compute(&moved, &map, version, &config));
+        // another config: all from scratch
+        let heavier = PlannerConfig {
+            w_cost: 2.0,
+            ..config
+        };
+        let next = set.recompute(&goals, &map, version, &heavier);
+        assert_eq!(next.work().computed, goals.len());
+        // more than a tenth of the cells changed (a costmap reset): from scratch
+        let mut reset = (*map).clone();
+        let tenth = reset.cells.len() / 10 + 1;
+        for cost in reset.cells.iter_mut().filter(|c| **c == FREE).take(tenth) {
+            *cost = 100;
+        }
+        let reset = Arc::new(reset);
+        let next = set.recompute(&goals, &reset, version + 1, &config);
+        assert_eq!(next.work().computed, goals.len());
+        assert_same_fields(
+            &next,
+            &FieldSet::compute(&goals, &reset, version + 1, &config),
+        );
+        // another map: from scratch
+        let other = Arc::new(open_map());
+        let next = set.recompute(&goals, &other, version + 2, &config);
+        assert_eq!(next.work().computed, goals.len());
     }
 }

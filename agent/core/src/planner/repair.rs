@@ -32,22 +32,19 @@
 //! **Re-seed and lower wave.** Every changed, neighbouring or cleared cell then takes the best
 //! of its neighbours' values plus the step (valid neighbours re-seed the cleared region; cells
 //! whose weight fell, or next to a cell whose weight fell, improve), and the improved cells
-//! propagate their decreases as Dijkstra does, in one priority queue ordered by value. The
-//! queue is a binary heap of the values' bit patterns (non-negative `f64`s order as their
-//! bits), with lazy deletion of outdated entries.
+//! propagate their decreases as Dijkstra does, in one priority queue ordered by value: the
+//! search's circular bucket queue, with lazy deletion of outdated entries, fed the seeds in
+//! order of value as its buckets come up.
 //!
 //! A repair whose raise wave clears more than [`MAX_RAISED_FRACTION`] of the grid stops and
 //! recomputes the field from scratch, which is then faster.
-
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 use super::search::{SearchGrid, cost_to_go, step_costs, usable};
 
 /// The raise wave gives up and the field is recomputed once more than this fraction of the
 /// grid's cells has been cleared: re-filling a cleared cell through the heap costs about
 /// twice what the full search spends on it (`benches/repair.rs`).
-pub const MAX_RAISED_FRACTION: f64 = 0.4;
+pub const MAX_RAISED_FRACTION: f64 = 0.25;
 
 /// What one repair did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -68,6 +65,9 @@ pub struct RepairStats {
 /// cells outside the grid are ignored. A cell whose weight changed but is not listed breaks the
 /// result: list every one (a superset is fine).
 ///
+/// `weight_range` is the least and the greatest weight a passable cell may have: it sizes the
+/// queue's buckets, so only the speed depends on it (a wrong range still gives the exact field).
+///
 /// Impassable goal now: all infinite. Goal impassable before (its value is not 0) or `values`
 /// of the wrong length: recomputed from scratch.
 ///
@@ -79,19 +79,37 @@ pub fn repair_cost_to_go<W>(
     values: &mut Vec<f64>,
     changed: &[usize],
     weight: W,
+    weight_range: (f64, f64),
 ) -> RepairStats
 where
     W: Fn(usize) -> Option<f64>,
 {
+    let weight_of = |i: usize| usable(weight(i)).unwrap_or(0.0);
+    repair_with_weights(grid, goal, values, changed, weight_of, weight_range)
+}
+
+/// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` is the finite
+/// weight `> 0` of a passable cell, `0.0` for an impassable one (a table lookup for the
+/// costmap, where the `Option` and its checks would cost a fifth of the time).
+pub(crate) fn repair_with_weights<F>(
+    grid: SearchGrid,
+    goal: usize,
+    values: &mut Vec<f64>,
+    changed: &[usize],
+    weight_of: F,
+    weight_range: (f64, f64),
+) -> RepairStats
+where
+    F: Fn(usize) -> f64,
+{
     let cell_count = grid.cell_count();
-    let weight = |i: usize| usable(weight(i));
-    let passable = |i: usize| i < cell_count && weight(i).is_some();
+    let weight = |i: usize| Some(weight_of(i)).filter(|&w| w > 0.0);
     let mut stats = RepairStats {
         changed: changed.len(),
         ..RepairStats::default()
     };
     let grid_is_valid = grid.cell_size_m.is_finite() && grid.cell_size_m > 0.0;
-    if !grid_is_valid || goal >= cell_count || !passable(goal) {
+    if !grid_is_valid || goal >= cell_count || weight(goal).is_none() {
         // cost_to_go's answer in every one of these cases
         values.clear();
         values.resize(cell_count, f64::INFINITY);
@@ -103,12 +121,6 @@ where
         return stats;
     }
     let cell_size_m = grid.cell_size_m;
-    // `v(n) + step(n)` for the move into `n`, exactly as the search adds it
-    let through = |values: &[f64], n: usize, diagonal: bool| -> f64 {
-        let (orth, diag) = step_costs(cell_size_m, weight(n).unwrap_or(f64::INFINITY));
-        values[n] + if diagonal { diag } else { orth }
-    };
-
     // The cells whose right-hand side may have changed: the changed cells and their neighbours.
     let mut affected: Vec<usize> = Vec::with_capacity(changed.len() * 9);
     for &c in changed.iter().filter(|&&c| c < cell_count) {
@@ -118,7 +130,7 @@ where
     affected.sort_unstable();
     affected.dedup();
 
-    // Raise wave: clear every cell that lost its support, and check the cells above it.
+    // Raise wave: clear every cell that lost its support, and check the cells it supported.
     let raise_limit = (cell_count as f64 * MAX_RAISED_FRACTION) as usize;
     let mut raised: Vec<usize> = Vec::new();
     let mut pending: Vec<usize> = affected.clone();
@@ -127,9 +139,8 @@ where
         if c == goal || value == f64::INFINITY {
             continue;
         }
-        let supported =
-            passable(c) && moves(grid, c, &passable).any(|(n, d)| through(values, n, d) <= value);
-        if supported {
+        let w = weight_of(c);
+        if w > 0.0 && best_through(grid, c, value, values, &weight_of) <= value {
             continue;
         }
         values[c] = f64::INFINITY;
@@ -140,88 +151,229 @@ where
             stats.recomputed = true;
             return stats;
         }
-        pending.extend(neighbours(grid, c).filter(|&p| values[p] > value && values[p].is_finite()));
+        // An impassable cell supports nothing (the checks above never count it), and the
+        // cells it supported before are its neighbours, checked as affected cells. A passable
+        // one may have supported a neighbour `p` iff `v(c) + step(c) ≤ v(p)`.
+        if w > 0.0 {
+            let (orth, diag) = step_costs(cell_size_m, w);
+            let (orthogonal, diagonals) = around(grid, c);
+            let corners = diagonals.map(|(p, _, _)| p);
+            for (cells, step) in [(orthogonal, orth), (corners, diag)] {
+                for p in cells {
+                    if p != OUTSIDE && values[p] != f64::INFINITY && value + step <= values[p] {
+                        pending.push(p);
+                    }
+                }
+            }
+        }
     }
     stats.raised = raised.len();
 
-    // Re-seed from the valid neighbours, take the decreases at the changed cells, ...
-    let mut queue: BinaryHeap<(Reverse<u64>, usize)> = BinaryHeap::new();
+    // Re-seed from the valid neighbours, take the decreases at the changed cells (all read
+    // before any is written, so the seeds are the boundary's, not a sweep's), ...
+    let mut seeds: Vec<(f64, usize)> = Vec::new();
     for &c in affected.iter().chain(&raised) {
-        if c == goal || !passable(c) {
+        if c == goal || weight_of(c) <= 0.0 {
             continue;
         }
-        let best = moves(grid, c, &passable)
-            .map(|(n, d)| through(values, n, d))
-            .fold(f64::INFINITY, f64::min);
+        let best = best_through(grid, c, values[c], values, &weight_of);
         if best < values[c] {
-            values[c] = best;
-            queue.push((Reverse(best.to_bits()), c));
+            seeds.push((best, c));
         }
     }
-    // ... and propagate them (lower wave), as the search relaxes.
-    while let Some((Reverse(bits), c)) = queue.pop() {
-        let value = f64::from_bits(bits);
-        if value > values[c] {
-            continue; // outdated: lowered again since
-        }
-        stats.expanded += 1;
-        let (orth, diag) = step_costs(cell_size_m, weight(c).unwrap_or(f64::INFINITY));
-        for (p, diagonal) in moves(grid, c, &passable) {
-            let candidate = value + if diagonal { diag } else { orth };
-            if candidate < values[p] {
-                values[p] = candidate;
-                queue.push((Reverse(candidate.to_bits()), p));
+    for &(best, c) in &seeds {
+        values[c] = values[c].min(best);
+    }
+    // ... and propagate them (lower wave) in order of value, as the search relaxes.
+    seeds.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let mut queue = BucketQueue::new(cell_size_m, weight_range);
+    let mut next_seed = 0;
+    loop {
+        if queue.is_empty() {
+            match seeds.get(next_seed) {
+                Some(&(value, _)) => queue.skip_to(value),
+                None => break,
             }
         }
+        while let Some(&(value, c)) = seeds.get(next_seed).filter(|s| queue.is_due(s.0)) {
+            queue.push(value, c);
+            next_seed += 1;
+        }
+        while let Some((value, c)) = queue.pop_current() {
+            if value > values[c] {
+                continue; // outdated: lowered again since
+            }
+            stats.expanded += 1;
+            let (orth, diag) = step_costs(cell_size_m, weight_of(c));
+            let (orthogonal, diagonals) = around(grid, c);
+            // the orthogonal neighbours' passability, which the diagonals' side cells share
+            let open = orthogonal.map(|p| p != OUTSIDE && weight_of(p) > 0.0);
+            for (p, is_open) in orthogonal.into_iter().zip(open) {
+                let candidate = value + orth;
+                if is_open && candidate < values[p] {
+                    values[p] = candidate;
+                    queue.push(candidate, p);
+                }
+            }
+            // corners in `around`'s order: NE (E, N), NW (W, N), SE (E, S), SW (W, S)
+            let sides_open = [
+                open[0] && open[2],
+                open[1] && open[2],
+                open[0] && open[3],
+                open[1] && open[3],
+            ];
+            for ((p, _, _), sides_open) in diagonals.into_iter().zip(sides_open) {
+                let candidate = value + diag;
+                if sides_open && candidate < values[p] && weight_of(p) > 0.0 {
+                    values[p] = candidate;
+                    queue.push(candidate, p);
+                }
+            }
+        }
+        queue.advance();
     }
     stats
 }
 
-/// The up to 8 cells around `c` inside the grid.
-fn neighbours(grid: SearchGrid, c: usize) -> impl Iterator<Item = usize> {
-    let (w, h) = (grid.width, grid.height);
-    let (x, y) = (c % w.max(1), c / w.max(1));
-    [
-        (-1, -1),
-        (0, -1),
-        (1, -1),
-        (-1, 0),
-        (1, 0),
-        (-1, 1),
-        (0, 1),
-        (1, 1),
-    ]
-    .into_iter()
-    .filter_map(move |(dx, dy)| {
-        let nx = x.checked_add_signed(dx).filter(|&nx| nx < w)?;
-        let ny = y.checked_add_signed(dy).filter(|&ny| ny < h)?;
-        Some(ny * w + nx)
-    })
+/// A circular bucket queue over values (Dial's, as [`cost_to_go`] uses): buckets one cheapest
+/// step wide, as many as the dearest step spans, so everything relaxed from the current bucket
+/// lands ahead of it within the ring. Within a bucket the order is arbitrary; an entry that
+/// lands behind the current bucket (rounding, or a wrong `weight_range`) goes into the current
+/// one. Neither costs exactness: the repair converges to the fixed point in any order.
+struct BucketQueue {
+    width: f64,
+    ring: Vec<Vec<(f64, usize)>>,
+    current: u64,
+    queued: usize,
 }
 
-/// The search's moves out of the passable cell `c`, as `(neighbour, diagonal)`: to the passable
-/// orthogonal neighbours, and to the passable diagonal ones whose two side cells are passable.
-fn moves<P>(grid: SearchGrid, c: usize, passable: &P) -> impl Iterator<Item = (usize, bool)>
-where
-    P: Fn(usize) -> bool,
-{
+impl BucketQueue {
+    fn new(cell_size_m: f64, (least, greatest): (f64, f64)) -> Self {
+        let max_step = std::f64::consts::SQRT_2 * cell_size_m * greatest.max(least);
+        let width = (cell_size_m * least).max(max_step / (super::search::MAX_BUCKETS - 2) as f64);
+        let width = if width.is_finite() && width > 0.0 {
+            width
+        } else {
+            cell_size_m
+        };
+        let ring_len =
+            ((max_step / width).ceil() as usize).clamp(1, super::search::MAX_BUCKETS) + 2;
+        Self {
+            width,
+            ring: vec![Vec::new(); ring_len],
+            current: 0,
+            queued: 0,
+        }
+    }
+
+    fn bucket(&self, value: f64) -> u64 {
+        (value / self.width) as u64
+    }
+
+    fn is_empty(&self) -> bool {
+        self.queued == 0
+    }
+
+    /// Whether a value belongs to the current bucket or an earlier one.
+    fn is_due(&self, value: f64) -> bool {
+        self.bucket(value) <= self.current
+    }
+
+    /// Moves an empty queue on to the bucket of `value`.
+    fn skip_to(&mut self, value: f64) {
+        self.current = self.current.max(self.bucket(value));
+    }
+
+    fn push(&mut self, value: f64, cell: usize) {
+        let bucket = self.bucket(value).max(self.current);
+        let slot = (bucket % self.ring.len() as u64) as usize;
+        if let Some(b) = self.ring.get_mut(slot) {
+            b.push((value, cell));
+            self.queued += 1;
+        }
+    }
+
+    /// An entry of the current bucket, if any is left.
+    fn pop_current(&mut self) -> Option<(f64, usize)> {
+        let slot = (self.current % self.ring.len() as u64) as usize;
+        let entry = self.ring.get_mut(slot)?.pop()?;
+        self.queued -= 1;
+        Some(entry)
+    }
+
+    fn advance(&mut self) {
+        self.current += 1;
+    }
+}
+
+/// The up to 8 cells around `c` inside the grid.
+fn neighbours(grid: SearchGrid, c: usize) -> impl Iterator<Item = usize> {
+    let (orthogonal, diagonals) = around(grid, c);
+    orthogonal
+        .into_iter()
+        .chain(diagonals.map(|(n, _, _)| n))
+        .filter(|&n| n != OUTSIDE)
+}
+
+/// No cell: a neighbour outside the grid.
+const OUTSIDE: usize = usize::MAX;
+
+/// The cells around `c`: the orthogonal ones (east, west, north, south) and the diagonal ones
+/// with the two side cells a move to them passes between; [`OUTSIDE`] beyond the grid.
+#[inline]
+fn around(grid: SearchGrid, c: usize) -> ([usize; 4], [(usize, usize, usize); 4]) {
     let (w, h) = (grid.width, grid.height);
     let (x, y) = (c % w, c / w);
-    let east = (x + 1 < w).then(|| c + 1).filter(|&n| passable(n));
-    let west = (x > 0).then(|| c - 1).filter(|&n| passable(n));
-    let north = (y + 1 < h).then(|| c + w).filter(|&n| passable(n));
-    let south = (y > 0).then(|| c - w).filter(|&n| passable(n));
-    let diagonal = |a: Option<usize>, b: Option<usize>, n: usize| {
-        (a.is_some() && b.is_some() && passable(n)).then_some((n, true))
+    let east = if x + 1 < w { c + 1 } else { OUTSIDE };
+    let west = if x > 0 { c - 1 } else { OUTSIDE };
+    let north = if y + 1 < h { c + w } else { OUTSIDE };
+    let south = if y > 0 { c - w } else { OUTSIDE };
+    let corner = |a: usize, b: usize, n: usize| {
+        if a == OUTSIDE || b == OUTSIDE {
+            (OUTSIDE, a, b)
+        } else {
+            (n, a, b)
+        }
     };
-    let orthogonal = [east, west, north, south].map(|n| n.map(|n| (n, false)));
-    let diagonals = [
-        diagonal(east, north, c + w + 1),
-        diagonal(west, north, (c + w).wrapping_sub(1)),
-        diagonal(east, south, (c + 1).wrapping_sub(w)),
-        diagonal(west, south, c.wrapping_sub(w + 1)),
-    ];
-    orthogonal.into_iter().chain(diagonals).flatten()
+    (
+        [east, west, north, south],
+        [
+            corner(east, north, c + w + 1),
+            corner(west, north, (c + w).wrapping_sub(1)),
+            corner(east, south, (c + 1).wrapping_sub(w)),
+            corner(west, south, c.wrapping_sub(w + 1)),
+        ],
+    )
+}
+
+/// The least `v(n) + step(n)` over the search's moves out of the passable cell `c` (no corner
+/// cutting), counting only neighbours below `bound` (a neighbour at or above it cannot give
+/// less than `bound`): `bound` or more when none does. `weight_of` is 0 for an impassable cell.
+#[inline]
+fn best_through<F>(grid: SearchGrid, c: usize, bound: f64, values: &[f64], weight_of: &F) -> f64
+where
+    F: Fn(usize) -> f64,
+{
+    let cell_size_m = grid.cell_size_m;
+    let mut best = f64::INFINITY;
+    let (orthogonal, diagonals) = around(grid, c);
+    for n in orthogonal {
+        if n != OUTSIDE && values[n] < bound {
+            let w = weight_of(n);
+            if w > 0.0 {
+                best = best.min(values[n] + step_costs(cell_size_m, w).0);
+            }
+        }
+    }
+    for (n, a, b) in diagonals {
+        if n != OUTSIDE && values[n] < bound {
+            let w = weight_of(n);
+            if w > 0.0 && weight_of(a) > 0.0 && weight_of(b) > 0.0 {
+                best = best.min(values[n] + step_costs(cell_size_m, w).1);
+            }
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -271,6 +423,10 @@ mod tests {
             |i| self.cells.get(i).and_then(|&c| self.weights.of_cost(c))
         }
 
+        fn range(&self) -> (f64, f64) {
+            (self.weights.min_weight(), self.weights.max_weight())
+        }
+
         fn full(&self, goal: usize) -> Vec<f64> {
             cost_to_go(self.grid, goal, self.weight())
         }
@@ -302,7 +458,14 @@ mod tests {
             values: &mut Vec<f64>,
             changed: &[usize],
         ) -> RepairStats {
-            let stats = repair_cost_to_go(self.grid, goal, values, changed, self.weight());
+            let stats = repair_cost_to_go(
+                self.grid,
+                goal,
+                values,
+                changed,
+                self.weight(),
+                self.range(),
+            );
             assert_same(values, &self.full(goal));
             stats
         }
@@ -621,7 +784,7 @@ mod tests {
                 let before = case.clone();
                 let written = case.apply(change, goal);
                 let changed = if exact_lists { case.changed_since(&before) } else { written };
-                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight());
+                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight(), case.range());
                 let full = case.full(goal);
                 let difference = first_difference(&values, &full);
                 prop_assert!(difference.is_none(), "step {} ({:?}): {:?}", step, change, difference);

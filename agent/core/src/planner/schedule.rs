@@ -1,8 +1,10 @@
-//! When the cost-to-go fields are recomputed (SPEC §5): at once when the goals change, at most
-//! every `period_s` when only the costmap does (people moving), and never on the tick: a
-//! [`PlanningRequest`] is handed out, run wherever the caller likes ([`PlanningRequest::run`]
-//! is pure and may take tens of milliseconds on a large map), and its result installed with
-//! [`Replanner::install`]. Older results than the installed ones are ignored.
+//! When the cost-to-go fields are updated (SPEC §5): at once when the goals change, with every
+//! costmap change (every scan that changed it, people moving) or at most every `period_s`, and
+//! never on the tick: a [`PlanningRequest`] is handed out, run wherever the caller likes
+//! ([`PlanningRequest::run`] is pure; it repairs the previous fields when only the costmap
+//! changed, a few milliseconds for 8 goals on a large map, and recomputes them when the goals
+//! did, tens of milliseconds), and its result installed with [`Replanner::install`]. Older
+//! results than the installed ones are ignored.
 
 use std::sync::Arc;
 
@@ -29,7 +31,8 @@ pub struct PlannedFields {
 }
 
 impl PlanningRequest {
-    /// Computes the fields, reusing those of the previous set that are still valid.
+    /// Computes the fields from the previous set: kept, repaired or recomputed
+    /// ([`FieldSet::recompute`]).
     pub fn run(&self) -> PlannedFields {
         PlannedFields {
             sequence: self.sequence,
@@ -64,8 +67,9 @@ impl Replanner {
         self.installed_sequence
     }
 
-    /// The recomputation due at `now_s`, if any: the goals changed since the last request, or
-    /// the costmap did and `period_s` has passed. No goals, no work.
+    /// The update due at `now_s`, if any: the goals changed since the last request, or the
+    /// costmap did and `period_s` has passed since the last request (0: at once). No goals, no
+    /// work.
     #[allow(clippy::too_many_arguments)]
     pub fn request(
         &mut self,
@@ -105,5 +109,61 @@ impl Replanner {
             self.installed_sequence = planned.sequence;
             self.fields = Arc::new(planned.fields);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::field_set::tests::{
+        assert_same_fields, person_scan, room_costmap, room_goals,
+    };
+
+    #[test]
+    fn costmap_changes_are_repaired_at_every_scan_or_throttled() {
+        let config = PlannerConfig::default();
+        let goals = room_goals();
+        let mut costmap = room_costmap();
+        let mut replanner = Replanner::default();
+        let request = |r: &mut Replanner, now_s: f64, c: &crate::costmap::LayeredCostmap, p| {
+            r.request(now_s, goals.clone(), 1, c.master(), c.version(), &config, p)
+        };
+        let first = request(&mut replanner, 0.0, &costmap, 0.0).expect("the first is due");
+        replanner.install(first.run());
+        assert_eq!(replanner.fields().work().computed, goals.len());
+        assert!(
+            request(&mut replanner, 0.05, &costmap, 0.0).is_none(),
+            "nothing changed"
+        );
+
+        // period 0: every scan that changes the costmap is planned at the next request, by repair
+        for k in 1..=4 {
+            let now_s = 0.1 * k as f64;
+            costmap.update_scan(&person_scan(1.0 + 0.12 * k as f64, now_s));
+            let due = request(&mut replanner, now_s, &costmap, 0.0).expect("due at once");
+            replanner.install(due.run());
+            let fields = replanner.fields();
+            assert_eq!(fields.costmap_version(), Some(costmap.version()));
+            assert_eq!(fields.work().repaired, goals.len());
+            let map = Arc::new(costmap.master().clone());
+            let full = FieldSet::compute(&goals, &map, costmap.version(), &config);
+            assert_same_fields(fields, &full);
+        }
+
+        // a period of 1 s: a change 0.5 s after the last request waits, one after 1 s is due
+        costmap.update_scan(&person_scan(2.0, 0.6));
+        assert!(request(&mut replanner, 1.0, &costmap, 1.0).is_none());
+        assert!(request(&mut replanner, 1.5, &costmap, 1.0).is_some());
+        // goals changes are due at once whatever the period
+        let moved = replanner.request(
+            1.6,
+            goals.clone(),
+            2,
+            costmap.master(),
+            costmap.version(),
+            &config,
+            1.0,
+        );
+        assert!(moved.is_some());
     }
 }
