@@ -42,9 +42,11 @@
 use super::search::{SearchGrid, cost_to_go, step_costs, usable};
 
 /// The raise wave gives up and the field is recomputed once more than this fraction of the
-/// grid's cells has been cleared: re-filling a cleared cell through the heap costs about
-/// twice what the full search spends on it (`benches/repair.rs`).
-pub const MAX_RAISED_FRACTION: f64 = 0.25;
+/// grid's cells has been cleared. A repair costs about 85 ns per cleared cell (raise, re-seed,
+/// lower), the full search about 16 ns per grid cell (willow_garage: 5.5 ms for 344 k cells;
+/// `benches/repair.rs`, `benches/planner.rs`): beyond a fifth of the grid the repair is no
+/// faster, and giving up there costs at most half as much again as the search alone.
+pub const MAX_RAISED_FRACTION: f64 = 0.2;
 
 /// What one repair did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -241,8 +243,11 @@ where
 /// lands behind the current bucket (rounding, or a wrong `weight_range`) goes into the current
 /// one. Neither costs exactness: the repair converges to the fixed point in any order.
 struct BucketQueue {
-    width: f64,
+    /// 1 / bucket width
+    per_width: f64,
     ring: Vec<Vec<(f64, usize)>>,
+    /// `ring.len() - 1`, the ring's length being a power of two
+    mask: u64,
     current: u64,
     queued: usize,
 }
@@ -256,18 +261,19 @@ impl BucketQueue {
         } else {
             cell_size_m
         };
-        let ring_len =
-            ((max_step / width).ceil() as usize).clamp(1, super::search::MAX_BUCKETS) + 2;
+        let spanned = ((max_step / width).ceil() as usize).clamp(1, super::search::MAX_BUCKETS);
+        let ring_len = (spanned + 2).next_power_of_two();
         Self {
-            width,
+            per_width: 1.0 / width,
             ring: vec![Vec::new(); ring_len],
+            mask: ring_len as u64 - 1,
             current: 0,
             queued: 0,
         }
     }
 
     fn bucket(&self, value: f64) -> u64 {
-        (value / self.width) as u64
+        (value * self.per_width) as u64
     }
 
     fn is_empty(&self) -> bool {
@@ -286,8 +292,7 @@ impl BucketQueue {
 
     fn push(&mut self, value: f64, cell: usize) {
         let bucket = self.bucket(value).max(self.current);
-        let slot = (bucket % self.ring.len() as u64) as usize;
-        if let Some(b) = self.ring.get_mut(slot) {
+        if let Some(b) = self.ring.get_mut((bucket & self.mask) as usize) {
             b.push((value, cell));
             self.queued += 1;
         }
@@ -295,8 +300,10 @@ impl BucketQueue {
 
     /// An entry of the current bucket, if any is left.
     fn pop_current(&mut self) -> Option<(f64, usize)> {
-        let slot = (self.current % self.ring.len() as u64) as usize;
-        let entry = self.ring.get_mut(slot)?.pop()?;
+        let entry = self
+            .ring
+            .get_mut((self.current & self.mask) as usize)?
+            .pop()?;
         self.queued -= 1;
         Some(entry)
     }
@@ -748,7 +755,7 @@ mod tests {
         }
     }
 
-    fn scenario() -> impl Strategy<Value = (Case, usize, Vec<Change>, bool)> {
+    fn scenario() -> impl Strategy<Value = (Case, usize, Vec<Change>, bool, u8)> {
         (1usize..24, 1usize..24, 0.0f64..5.0, any::<bool>()).prop_flat_map(
             |(w, h, w_cost, unknown_passable)| {
                 let config = PlannerConfig {
@@ -762,6 +769,7 @@ mod tests {
                     0..w * h,
                     proptest::collection::vec(change(), 1..8),
                     any::<bool>(),
+                    0u8..4,
                 )
             },
         )
@@ -774,17 +782,24 @@ mod tests {
         /// freed, walls closing regions off and opening them, changes at the border), the
         /// field repaired from the previous repaired field equals the full search on the new
         /// costs, bit for bit on every cell. `exact_lists` tells the repair only the cells whose
-        /// weight changed; otherwise every cell the change wrote (a superset).
+        /// weight changed; otherwise every cell the change wrote (a superset). One case in two
+        /// gives the queue a wrong weight range (too narrow, too wide, inverted), which may
+        /// only cost speed.
         #[test]
         fn repaired_field_equals_the_full_search(
-            (mut case, goal, changes, exact_lists) in scenario()
+            (mut case, goal, changes, exact_lists, range) in scenario()
         ) {
+            let range = match range {
+                0 | 1 => case.range(),
+                2 => (1.0, 1.0),
+                _ => (50.0, 0.01),
+            };
             let mut values = case.full(goal);
             for (step, change) in changes.iter().enumerate() {
                 let before = case.clone();
                 let written = case.apply(change, goal);
                 let changed = if exact_lists { case.changed_since(&before) } else { written };
-                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight(), case.range());
+                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight(), range);
                 let full = case.full(goal);
                 let difference = first_difference(&values, &full);
                 prop_assert!(difference.is_none(), "step {} ({:?}): {:?}", step, change, difference);
