@@ -26,8 +26,8 @@
 //! entered from its neighbours, and as the side cell of a diagonal it allows or forbids the
 //! diagonal moves between its orthogonal neighbours), every finite cell that is no longer
 //! supported — its weight rose, it became impassable, a side cell closed, or the cell it
-//! descended to was cleared — is cleared to infinity, and its neighbours of higher value
-//! (only those can have descended to it) are checked in turn.
+//! descended to was cleared — is cleared to infinity, and the neighbours it may have supported
+//! (`v(c) + step(c) ≤ v(p)`) are checked in turn.
 //!
 //! **Re-seed and lower wave.** Every changed, neighbouring or cleared cell then takes the best
 //! of its neighbours' values plus the step (valid neighbours re-seed the cleared region; cells
@@ -73,7 +73,8 @@ pub struct RepairStats {
 /// Impassable goal now: all infinite. Goal impassable before (its value is not 0) or `values`
 /// of the wrong length: recomputed from scratch.
 ///
-/// Cost: about the number of cells whose value changes, times a heap operation; no allocation
+/// Cost: about the number of cells whose value changes, times two queue operations and three
+/// scans of a cell's neighbourhood (about 85 ns a cell on willow_garage); no allocation
 /// proportional to the grid.
 pub fn repair_cost_to_go<W>(
     grid: SearchGrid,
@@ -91,8 +92,8 @@ where
 }
 
 /// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` is the finite
-/// weight `> 0` of a passable cell, `0.0` for an impassable one (a table lookup for the
-/// costmap, where the `Option` and its checks would cost a fifth of the time).
+/// weight `> 0` of a passable cell, `0.0` for an impassable one (for the costmap a table
+/// lookup, cheaper in the inner loops than the `Option` and its checks).
 pub(crate) fn repair_with_weights<F>(
     grid: SearchGrid,
     goal: usize,

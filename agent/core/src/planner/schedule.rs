@@ -2,9 +2,9 @@
 //! costmap change (every scan that changed it, people moving) or at most every `period_s`, and
 //! never on the tick: a [`PlanningRequest`] is handed out, run wherever the caller likes
 //! ([`PlanningRequest::run`] is pure; it repairs the previous fields when only the costmap
-//! changed, a few milliseconds for 8 goals on a large map, and recomputes them when the goals
-//! did, tens of milliseconds), and its result installed with [`Replanner::install`]. Older
-//! results than the installed ones are ignored.
+//! changed — about 13 ms for 8 goals on willow_garage with a person walking in a corridor —
+//! and recomputes them when the goals did, 45 ms there; `benches/repair.rs`), and its result
+//! installed with [`Replanner::install`]. Older results than the installed ones are ignored.
 
 use std::sync::Arc;
 
