@@ -6,15 +6,17 @@
 //! `cargo bench -p wheelchair-core --bench repair`. The master costmap is built as the
 //! controller builds it: [`LayeredCostmap`] with the default `[costmap]` config and the default
 //! footprint, updated by 10 Hz laser scans. The scans are ray-cast from a chair standing at the
-//! corridor's end against the map and a person, a 0.4 m disc, who walks 6 m away from it at
-//! 1.2 m/s and back (marks behind the person are then cleared by the decay, not by the beams);
-//! the walk runs three times from a fresh costmap. Every scan's repaired fields are checked to
+//! corridor's end against the map and a person, a 0.4 m disc, who walks from 1 m to 5.8 m
+//! away from it (within the laser's marking range) at 1.2 m/s and back (marks behind the
+//! person are then cleared by the decay, not by the beams); the walk runs three times from a
+//! fresh costmap. Every scan's repaired fields are checked to
 //! be bit for bit those of the full recomputation, so the figure cannot be that of a wrong
 //! answer. The last line is the summary `scripts/bench` reads:
 //!
 //! `BENCH repair_8_goals_willow p50_ms=… p99_ms=… max_ms=… full_recompute_ms=… scans=…`
 //!
-//! (per scan, all 8 goals: percentiles of the repair, median of the full recomputation).
+//! (per scan that changed the costmap, all 8 goals: percentiles of the repair, the median of
+//! the full recomputation; `scans` counts those scans).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -39,7 +41,7 @@ const BEAMS: usize = 720;
 const RANGE_MAX_M: f64 = 8.0;
 
 /// The corridor of willow_garage that joins the map's upper and lower halves (map frame, m):
-/// the chair stands at its lower end, the person walks from 1 m ahead of it to 7 m ahead.
+/// the chair stands at its lower end, the person walks from 1 m ahead of it to 5.8 m ahead.
 const CHAIR: (f64, f64) = (31.9, 26.8);
 const CORRIDOR_END: (f64, f64) = (35.3, 34.6);
 
@@ -100,7 +102,7 @@ fn walk() -> Vec<Point2<f64>> {
         .try_normalize(1e-9)
         .expect("the corridor has a length");
     let step_m = WALK_SPEED_MPS * SCAN_PERIOD_S;
-    let steps = (6.0 / step_m).round() as usize;
+    let steps = (4.8 / step_m).round() as usize;
     let out: Vec<Point2<f64>> = (0..=steps)
         .map(|k| chair + along * (1.0 + step_m * k as f64))
         .collect();
@@ -186,7 +188,11 @@ fn main() {
         let snapshot = Arc::new(costmap.master().clone());
         let mut set = FieldSet::compute(&goals, &snapshot, costmap.version(), &config);
         for (k, person) in walk.iter().enumerate() {
+            let version = costmap.version();
             costmap.update_scan(&scan(&map, chair, *person, k as f64 * SCAN_PERIOD_S));
+            if costmap.version() == version {
+                continue; // nothing to plan: not a scan the budget is about
+            }
             let snapshot = Arc::new(costmap.master().clone());
             changed_cells += set
                 .iter()
