@@ -8,6 +8,7 @@ use nalgebra::Point2;
 
 use super::config::PlannerConfig;
 use super::path::{self, GridPath};
+use super::repair::{RepairStats, repair_with_weights};
 use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
@@ -22,6 +23,8 @@ pub struct CostWeights {
     table: [Option<f64>; 256],
     /// the largest passable weight (read on every `value_at`, so kept, not recomputed)
     max_weight: f64,
+    /// the smallest passable weight
+    min_weight: f64,
 }
 
 impl CostWeights {
@@ -35,7 +38,15 @@ impl CostWeights {
             };
         }
         let max_weight = table.iter().flatten().fold(1.0, |a: f64, &b| a.max(b));
-        Self { table, max_weight }
+        let min_weight = table
+            .iter()
+            .flatten()
+            .fold(max_weight, |a: f64, &b| a.min(b));
+        Self {
+            table,
+            max_weight,
+            min_weight,
+        }
     }
 
     /// The weight of a Nav2 cost, `None` if a cell of that cost is impassable.
@@ -46,6 +57,16 @@ impl CostWeights {
     /// The largest weight of a passable cost.
     pub fn max_weight(&self) -> f64 {
         self.max_weight
+    }
+
+    /// The weight of each cost as a plain number, 0 for an impassable cost.
+    pub(crate) fn numbers(&self) -> [f64; 256] {
+        self.table.map(|w| super::search::usable(w).unwrap_or(0.0))
+    }
+
+    /// The smallest weight of a passable cost.
+    pub fn min_weight(&self) -> f64 {
+        self.min_weight
     }
 }
 
@@ -72,11 +93,7 @@ impl CostField {
     pub fn compute(costmap: Arc<Costmap>, goal: Pose, config: &PlannerConfig) -> Self {
         let weights = CostWeights::new(config);
         let grid = search_grid(&costmap);
-        let goal_index = costmap
-            .geometry
-            .cell_of(goal.position())
-            .map(|(ix, iy)| costmap.geometry.index(ix, iy));
-        let values_m = match goal_index {
+        let values_m = match goal_index(&costmap, &goal) {
             Some(g) => cost_to_go(grid, g, cell_weight(&costmap, &weights)),
             None => vec![f64::INFINITY; grid.cell_count()],
         };
@@ -87,6 +104,59 @@ impl CostField {
             goal,
             values_m,
         }
+    }
+
+    /// This field on a newer `costmap`, repaired incrementally from these values rather than
+    /// recomputed ([`super::repair`]): exactly equal to [`CostField::compute`] on `costmap`
+    /// with this field's goal and config. `changed` lists the cells whose weight may differ
+    /// between this field's costmap and `costmap` — every one of them, a superset is fine (see
+    /// [`CostField::changed_cells`]). A costmap of another geometry is computed from scratch.
+    pub fn repaired(&self, costmap: Arc<Costmap>, changed: &[usize]) -> (Self, RepairStats) {
+        if costmap.geometry != self.costmap.geometry {
+            let stats = RepairStats {
+                changed: changed.len(),
+                recomputed: true,
+                ..RepairStats::default()
+            };
+            return (Self::compute(costmap, self.goal, &self.config), stats);
+        }
+        let grid = search_grid(&costmap);
+        let mut values_m = self.values_m.clone();
+        let stats = match goal_index(&costmap, &self.goal) {
+            Some(g) => {
+                let table = self.weights.numbers();
+                let cells = &costmap.cells;
+                repair_with_weights(
+                    grid,
+                    g,
+                    &mut values_m,
+                    changed,
+                    |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
+                    (self.weights.min_weight(), self.weights.max_weight()),
+                )
+            }
+            // outside the grid: all infinite before and after
+            None => RepairStats::default(),
+        };
+        let field = Self {
+            costmap,
+            weights: self.weights,
+            config: self.config,
+            goal: self.goal,
+            values_m,
+        };
+        (field, stats)
+    }
+
+    /// The cells whose weight differs between this field's costmap and `costmap`, ascending:
+    /// what [`CostField::repaired`] needs. `None` when the geometry differs.
+    pub fn changed_cells(&self, costmap: &Costmap) -> Option<Vec<usize>> {
+        changed_weights(&self.costmap, costmap, &self.weights)
+    }
+
+    /// The costmap snapshot the field was computed on, shared with the other fields of its set.
+    pub fn costmap_snapshot(&self) -> &Arc<Costmap> {
+        &self.costmap
     }
 
     pub fn goal(&self) -> Pose {
@@ -330,6 +400,28 @@ fn search_grid(costmap: &Costmap) -> SearchGrid {
         height: costmap.geometry.height,
         cell_size_m: costmap.geometry.resolution_m,
     }
+}
+
+/// The cells whose weight under `weights` differs between `old` and `new`, ascending; `None`
+/// when the geometry differs.
+pub(crate) fn changed_weights(
+    old: &Costmap,
+    new: &Costmap,
+    weights: &CostWeights,
+) -> Option<Vec<usize>> {
+    let mut cells = old.differing_cells(new)?;
+    cells.retain(|&i| {
+        let weight = |map: &Costmap| map.cells.get(i).and_then(|&c| weights.of_cost(c));
+        weight(old) != weight(new)
+    });
+    Some(cells)
+}
+
+fn goal_index(costmap: &Costmap, goal: &Pose) -> Option<usize> {
+    let geometry = &costmap.geometry;
+    geometry
+        .cell_of(goal.position())
+        .map(|(ix, iy)| geometry.index(ix, iy))
 }
 
 fn cell_weight<'a>(
