@@ -208,8 +208,8 @@ impl Belief {
         if let Some(config) = config
             && reachable.len() >= 2
         {
-            let p: Vec<f64> = reachable.iter().map(|&i| self.log_b[i].exp()).collect();
-            let clipped = clip_simplex(&p, config.min_belief, config.max_belief);
+            let log_p: Vec<f64> = reachable.iter().map(|&i| self.log_b[i]).collect();
+            let clipped = clip_simplex(&log_p, config.min_belief, config.max_belief);
             for (&i, q) in reachable.iter().zip(clipped) {
                 self.log_b[i] = q.ln();
             }
@@ -225,25 +225,41 @@ fn log_sum_exp(values: impl Iterator<Item = f64> + Clone) -> f64 {
     m + values.map(|v| (v - m).exp()).sum::<f64>().ln()
 }
 
-/// Clips a probability vector into `[lo, hi]` and keeps it summing to 1: goals above `hi` are
-/// held at `hi`, then goals below `lo` at `lo`, and the remaining mass is shared among the
-/// others in proportion to their probabilities (equally when they all have none), until no
-/// bound is violated. The bounds are relaxed to `lo ≤ 1/n ≤ hi` so a solution always exists.
-fn clip_simplex(p: &[f64], lo: f64, hi: f64) -> Vec<f64> {
-    let n = p.len();
+/// Clips a probability vector, given as log-probabilities, into `[lo, hi]` and keeps it
+/// summing to 1: goals above `hi` are held at `hi`, then goals below `lo` at `lo`, and the
+/// remaining mass is shared among the others in proportion to their probabilities (equally
+/// when they all have none), until no bound is violated. The bounds are relaxed to
+/// `lo ≤ 1/n ≤ hi` so a solution always exists.
+///
+/// The shares are taken relative to the most probable goal still free, in the log domain: a
+/// goal whose probability is subnormal (e^−731) would otherwise carry a few bits of precision
+/// into its share, and the result could leave the bounds.
+fn clip_simplex(log_p: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let n = log_p.len();
     let lo = lo.min(1.0 / n as f64);
     let hi = hi.max(1.0 / n as f64);
     let mut fixed: Vec<Option<f64>> = vec![None; n];
-    let mut q = p.to_vec();
+    let mut q = vec![0.0; n];
     // each round fixes at least one more goal, so n + 1 rounds always suffice
     for _ in 0..=n {
         let free: Vec<usize> = (0..n).filter(|&i| fixed[i].is_none()).collect();
         let mass = 1.0 - fixed.iter().flatten().sum::<f64>();
-        let weight: f64 = free.iter().map(|&i| p[i]).sum();
+        let top = free
+            .iter()
+            .map(|&i| log_p[i])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let relative = |i: usize| {
+            if top.is_finite() {
+                (log_p[i] - top).exp()
+            } else {
+                0.0
+            }
+        };
+        let weight: f64 = free.iter().map(|&i| relative(i)).sum();
         for (i, slot) in q.iter_mut().enumerate() {
             *slot = match fixed[i] {
                 Some(v) => v,
-                None if weight > 0.0 => p[i] * mass / weight,
+                None if weight > 0.0 => relative(i) * mass / weight,
                 None => mass / free.len() as f64,
             };
         }

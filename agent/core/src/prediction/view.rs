@@ -184,12 +184,14 @@ impl TargetCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
+
     use crate::costmap::{Costmap, FREE};
     use crate::map::GridGeometry;
     use crate::planner::Goal;
 
-    /// Eight goals around a 6 m open room, their fields on one costmap numbered `sequence`.
-    fn eight_goals() -> (Vec<(u32, Pose)>, Costmap) {
+    /// Eight goals around a 6 m open room.
+    fn eight_goals() -> (Vec<(u32, Pose)>, Arc<Costmap>) {
         let geometry = GridGeometry {
             width: 60,
             height: 60,
@@ -202,10 +204,10 @@ mod tests {
                 (k, Pose::new(3.0 + 2.5 * a.cos(), 3.0 + 2.5 * a.sin(), a))
             })
             .collect();
-        (goals, Costmap::filled(geometry, FREE))
+        (goals, Arc::new(Costmap::filled(geometry, FREE)))
     }
 
-    fn fields(goals: &[(u32, Pose)], map: &Costmap, version: u64) -> FieldSet {
+    fn fields(goals: &[(u32, Pose)], map: &Arc<Costmap>, version: u64) -> FieldSet {
         let goals: Vec<Goal> = goals
             .iter()
             .map(|&(key, pose)| Goal {
