@@ -125,13 +125,18 @@ where
     }
     let cell_size_m = grid.cell_size_m;
     // The cells whose right-hand side may have changed: the changed cells and their neighbours.
+    // Each once, in the order met (a bit per cell: cheaper than sorting nine times the changes).
+    let mut seen = vec![0u64; cell_count.div_ceil(64)];
     let mut affected: Vec<usize> = Vec::with_capacity(changed.len() * 9);
     for &c in changed.iter().filter(|&&c| c < cell_count) {
-        affected.push(c);
-        affected.extend(neighbours(grid, c));
+        for cell in std::iter::once(c).chain(neighbours(grid, c)) {
+            let (word, bit) = (cell / 64, 1u64 << (cell % 64));
+            if seen[word] & bit == 0 {
+                seen[word] |= bit;
+                affected.push(cell);
+            }
+        }
     }
-    affected.sort_unstable();
-    affected.dedup();
 
     // Raise wave: clear every cell that lost its support, and check the cells it supported.
     let raise_limit = (cell_count as f64 * MAX_RAISED_FRACTION) as usize;
