@@ -134,7 +134,9 @@ impl TargetCache {
             };
             let moved_m = (e.from - here).norm();
             let older_fields = e.fields_sequence != fields_sequence;
-            if e.goal != goal || !(moved_m < TARGET_STALE_M) {
+            // a non-finite move (a pose with NaN) counts as stale
+            let stale = moved_m.is_nan() || moved_m >= TARGET_STALE_M;
+            if e.goal != goal || stale {
                 must.push(key);
             } else if older_fields || moved_m >= TARGET_REFRESH_M {
                 due.push((older_fields, moved_m, key));
