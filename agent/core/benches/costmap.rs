@@ -6,6 +6,8 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+mod common;
+
 use wheelchair_core::config::{Config, CostmapConfig};
 use wheelchair_core::costmap::{LayeredCostmap, footprint_cost};
 use wheelchair_core::footprint::Footprint;
@@ -16,14 +18,9 @@ use wheelchair_core::map::{
 };
 use wheelchair_core::sensing::scan::LaserScan;
 
-/// `shared/maps` beside the repository, or `WHEELCHAIR_SHARED_MAPS` (as in the integration
-/// tests; a worktree is not next to `shared/`).
+/// willow_garage in `../shared/maps` ([`common::maps_dir`]).
 fn willow_yaml() -> PathBuf {
-    let maps = std::env::var_os("WHEELCHAIR_SHARED_MAPS").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/maps")),
-        PathBuf::from,
-    );
-    maps.join("willow_garage/willow-2010-02-18-0.10.yaml")
+    common::maps_dir().join("willow_garage/willow-2010-02-18-0.10.yaml")
 }
 
 fn chair() -> Footprint {

@@ -12,12 +12,15 @@
 //! footprint — where every cell near a wall has its own cost and so its own step weight.
 
 use std::collections::VecDeque;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 use criterion::Criterion;
 use pathfinding::directed::dijkstra::dijkstra_all;
+
+mod common;
+use common::maps_dir;
 
 use wheelchair_core::Pose;
 use wheelchair_core::config::Config;
@@ -27,15 +30,6 @@ use wheelchair_core::map::OCCUPANCY_FREE;
 use wheelchair_core::map::map_server::load_map;
 use wheelchair_core::planner::search::SearchGrid;
 use wheelchair_core::planner::{CostField, CostWeights, PlannerConfig};
-
-fn maps_dir() -> PathBuf {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR"));
-    ["../../../shared/maps", "../../../../shared/maps"]
-        .iter()
-        .map(|rel| base.join(rel))
-        .find(|p| p.is_dir())
-        .unwrap_or_else(|| base.join("../../../shared/maps"))
-}
 
 /// The map's costmap through `map_server::load_map` and `static_layer::static_costs`, unknown
 /// cells lethal (willow's walls are mostly unknown grey). While `static_costs` is still a stub

@@ -18,11 +18,13 @@
 //! (per scan that changed the costmap, all 8 goals: percentiles of the repair, the median of
 //! the full recomputation; `scans` counts those scans).
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Point2;
+
+mod common;
+use common::maps_dir;
 
 use wheelchair_core::Pose;
 use wheelchair_core::config::Config;
@@ -44,15 +46,6 @@ const RANGE_MAX_M: f64 = 8.0;
 /// the chair stands at its lower end, the person walks from 1 m ahead of it to 5.8 m ahead.
 const CHAIR: (f64, f64) = (31.9, 26.8);
 const CORRIDOR_END: (f64, f64) = (35.3, 34.6);
-
-fn maps_dir() -> PathBuf {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR"));
-    ["../../../shared/maps", "../../../../shared/maps"]
-        .iter()
-        .map(|rel| base.join(rel))
-        .find(|p| p.is_dir())
-        .unwrap_or_else(|| base.join("../../../shared/maps"))
-}
 
 /// Whether a laser beam stops in this cell of the map: anything not free (walls, and unknown
 /// grey, which willow's walls mostly are).
