@@ -46,7 +46,8 @@ impl LayeredCostmap {
             config.cost_scaling_factor,
         );
         let mut obstacles = ObstacleLayer::new(geometry, config);
-        obstacles.set_already_lethal(static_costs.cells.iter().map(|&c| c == LETHAL).collect());
+        let map_obstacles: Vec<bool> = static_costs.cells.iter().map(|&c| c == LETHAL).collect();
+        obstacles.set_map_obstacles(&map_obstacles);
         let mut layered = Self {
             unknown_is_lethal: config.unknown_is_lethal,
             master: static_costs.clone(),
@@ -308,6 +309,38 @@ mod tests {
         assert_eq!(*c.master(), c.full_master());
         let fresh = LayeredCostmap::new(&room(), &config(true), &chair());
         assert_eq!(c.master(), fresh.master());
+    }
+
+    #[test]
+    fn returns_on_a_walls_face_are_the_wall_and_one_cell_out_is_an_obstacle() {
+        let mut c = LayeredCostmap::new(&room(), &config(false), &chair());
+        let fresh = c.master().clone();
+        // The east wall is cell 199, x ∈ [4.95, 5.0). Beams straight east from the centre
+        // hitting its face just short of the boundary, on it, and in the free cell before it
+        // (a real laser's noise, or the map off by a cell): the wall, nothing marked.
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        for (k, range_m) in [4.951, 4.95, 4.949, 4.91].into_iter().enumerate() {
+            let mut ranges = vec![f64::INFINITY; 720];
+            ranges[360] = range_m;
+            c.update_scan(&scan(0.1 * k as f64, pose, ranges));
+            assert_eq!(
+                c.obstacles().mark_count(),
+                0,
+                "return at {range_m} m marked"
+            );
+            assert_eq!(
+                *c.master(),
+                fresh,
+                "return at {range_m} m changed the master"
+            );
+        }
+        // two cells in front of the wall (cell 197) it is something else: marked and inflated
+        let mut ranges = vec![f64::INFINITY; 720];
+        ranges[360] = 4.87;
+        c.update_scan(&scan(1.0, pose, ranges));
+        assert_eq!(c.obstacles().mark_count(), 1);
+        assert_eq!(c.master().get(197, 100), Some(LETHAL));
+        assert_eq!(*c.master(), c.full_master());
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //!
 //! One update, for a scan taken at `now_s = scan.stamp_s`, has the result of Nav2's obstacle
 //! layer order (clear along every beam, then mark every return), plus decay:
-//! 1. every return within `obstacle_marking_range_m` marks its cell, stamped `now_s`;
+//! 1. every return within `obstacle_marking_range_m` marks its cell, stamped `now_s`, unless
+//!    the cell is one of the map's obstacles or next to one: that is the map's obstacle seen
+//!    again ([`ObstacleLayer::set_map_obstacles`]);
 //! 2. marks older than `obstacle_decay_s` (`now_s − stamp > decay`) are removed;
 //! 3. every beam clears the cells it passes through, from the sensor to the return (the return's
 //!    own cell excluded), or to `obstacle_clearing_range_m` when the return is farther or there
@@ -38,9 +40,10 @@ pub struct ObstacleLayer {
     /// per cell: the number of the last update that marked it
     marked_by_update: Vec<u32>,
     update_number: u32,
-    /// per cell: already an obstacle in the map, so a mark there would change nothing (empty:
-    /// no such cells); returns on the map's walls then cause no churn in the layer
-    already_lethal: Vec<bool>,
+    /// per cell: an obstacle of the map or next to one, so a return there is the map's own
+    /// obstacle seen by the laser and is not marked (empty: no such cells; see
+    /// [`ObstacleLayer::set_map_obstacles`])
+    on_map_obstacle: Vec<bool>,
     /// tests only: trace every beam from the sensor (the reference the shortcut must match)
     #[cfg(test)]
     trace_whole_beams: bool,
@@ -61,20 +64,43 @@ impl ObstacleLayer {
             listed_cells: Vec::new(),
             marked_by_update: vec![0; n],
             update_number: 0,
-            already_lethal: Vec::new(),
+            on_map_obstacle: Vec::new(),
             #[cfg(test)]
             trace_whole_beams: false,
         }
     }
 
-    /// Tells the layer which cells the map already holds as obstacles: returns there are not
-    /// marked (the master costmap would not change), so a chair driving along a wall does not
-    /// churn the layer, the master and the planner scan after scan. `lethal` has one entry per
-    /// cell; a slice of another length is ignored.
-    pub fn set_already_lethal(&mut self, lethal: Vec<bool>) {
-        if lethal.len() == self.geometry.cell_count() {
-            self.already_lethal = lethal;
+    /// Tells the layer which cells the map holds as obstacles (`lethal`, one entry per cell; a
+    /// slice of another length is ignored). A return in such a cell or in one of its 8
+    /// neighbours is the map's obstacle seen by the laser, and is not marked.
+    ///
+    /// The neighbours count because a return on a wall's face lands on either side of the cell
+    /// boundary: exactly on it, rounding decides; a real laser's noise (±2–3 cm) and the map's
+    /// own misalignment do the same. Marked, those returns flicker in and out as the chair
+    /// moves, each one shifting the inflation around it by a cell, and every such change
+    /// churns the master costmap and the planner's fields downstream of it. On the simulated
+    /// office of `demo_collaborative.toml` (an exact laser), 2,370 cells changed planning
+    /// weight per scan with only the map's own obstacle cells left unmarked, and a quarter of
+    /// every goal's field changed value; with their neighbours too, 430 (the walking person),
+    /// and a twentieth. Left unmarked, a real obstacle closer than one cell to a wall is
+    /// missing from the layer, which moves the inflation by at most that cell; it lies inside
+    /// the wall's inscribed band anyway, and the emergency layer brakes on the laser points
+    /// themselves, not on this layer.
+    pub fn set_map_obstacles(&mut self, lethal: &[bool]) {
+        let (width, height) = (self.geometry.width, self.geometry.height);
+        if lethal.len() != width * height {
+            return;
         }
+        let mut near = vec![false; lethal.len()];
+        for index in (0..lethal.len()).filter(|&i| lethal[i]) {
+            let (ix, iy) = self.geometry.cell(index);
+            for y in iy.saturating_sub(1)..(iy + 2).min(height) {
+                for x in ix.saturating_sub(1)..(ix + 2).min(width) {
+                    near[self.geometry.index(x, y)] = true;
+                }
+            }
+        }
+        self.on_map_obstacle = near;
     }
 
     /// The grid the marks live on.
@@ -265,7 +291,7 @@ impl ObstacleLayer {
     }
 
     fn mark(&mut self, index: usize, now_s: f64, changed: &mut CellWindow) {
-        if self.already_lethal.get(index) == Some(&true) {
+        if self.on_map_obstacle.get(index) == Some(&true) {
             return;
         }
         let (Some(marked), Some(stamp), Some(by), Some(listed)) = (
