@@ -125,12 +125,13 @@ impl CostField {
         let stats = match goal_index(&costmap, &self.goal) {
             Some(g) => {
                 let table = self.weights.numbers();
-                let cells = &costmap.cells;
+                let (old_cells, cells) = (&self.costmap.cells, &costmap.cells);
                 repair_with_weights(
                     grid,
                     g,
                     &mut values_m,
                     changed,
+                    |i| old_cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
                     |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
                     (self.weights.min_weight(), self.weights.max_weight()),
                 )

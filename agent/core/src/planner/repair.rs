@@ -22,16 +22,18 @@
 //! - *no improvable edge outside the queue*: `v(c) ≤ v(n) + step(n)` for every move whose
 //!   target `n` is not waiting in the queue.
 //!
-//! **Raise wave.** Starting from the changed cells and their 8 neighbours (a changed cell is
-//! entered from its neighbours, and as the side cell of a diagonal it allows or forbids the
-//! diagonal moves between its orthogonal neighbours), every finite cell that is no longer
+//! **Raise wave.** Starting from the cells whose weight rose (or that closed) and their 8
+//! neighbours (a changed cell is entered from its neighbours, and as the side cell of a
+//! diagonal it allows or forbids the diagonal moves between its orthogonal neighbours), every
+//! finite cell that is no longer
 //! supported — its weight rose, it became impassable, a side cell closed, or the cell it
 //! descended to was cleared — is cleared to infinity, and the neighbours it may have supported
 //! (`v(c) + step(c) ≤ v(p)`) are checked in turn.
 //!
-//! **Re-seed and lower wave.** Every changed, neighbouring or cleared cell then takes the best
-//! of its neighbours' values plus the step (valid neighbours re-seed the cleared region; cells
-//! whose weight fell, or next to a cell whose weight fell, improve), and the improved cells
+//! **Re-seed and lower wave.** Every cleared cell, and every cell whose weight fell (or that
+//! opened) and its neighbours, then takes the best of its neighbours' values plus the step
+//! (valid neighbours re-seed the cleared region; cells next to a cell whose weight fell
+//! improve; no other cell can, since a rise only makes moves dearer), and the improved cells
 //! propagate their decreases as Dijkstra does, in one priority queue ordered by value: the
 //! search's circular bucket queue, with lazy deletion of outdated entries, fed the seeds in
 //! order of value as its buckets come up.
@@ -61,9 +63,9 @@ pub struct RepairStats {
     pub recomputed: bool,
 }
 
-/// Repairs `values`, the exact [`cost_to_go`] field of `goal` under weights that differ from
-/// `weight` only in the cells listed in `changed`, into the exact field under `weight` (see the
-/// [module docs](self)). `changed` may hold repeats and cells whose weight did not change;
+/// Repairs `values`, the exact [`cost_to_go`] field of `goal` under `old_weight`, which differs
+/// from `weight` only in the cells listed in `changed`, into the exact field under `weight`
+/// (see the [module docs](self)). `changed` may hold repeats and cells whose weight did not change;
 /// cells outside the grid are ignored. A cell whose weight changed but is not listed breaks the
 /// result: list every one (a superset is fine).
 ///
@@ -75,34 +77,48 @@ pub struct RepairStats {
 ///
 /// Cost: about the number of cells whose value changes, times two queue operations and three
 /// scans of a cell's neighbourhood (about 85 ns a cell on willow_garage); no allocation
-/// proportional to the grid.
-pub fn repair_cost_to_go<W>(
+/// proportional to the grid but a bit per cell.
+pub fn repair_cost_to_go<W, V>(
     grid: SearchGrid,
     goal: usize,
     values: &mut Vec<f64>,
     changed: &[usize],
+    old_weight: V,
     weight: W,
     weight_range: (f64, f64),
 ) -> RepairStats
 where
+    V: Fn(usize) -> Option<f64>,
     W: Fn(usize) -> Option<f64>,
 {
+    let old_weight_of = |i: usize| usable(old_weight(i)).unwrap_or(0.0);
     let weight_of = |i: usize| usable(weight(i)).unwrap_or(0.0);
-    repair_with_weights(grid, goal, values, changed, weight_of, weight_range)
+    repair_with_weights(
+        grid,
+        goal,
+        values,
+        changed,
+        old_weight_of,
+        weight_of,
+        weight_range,
+    )
 }
 
-/// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` is the finite
+/// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` (and
+/// `old_weight_of(i)`, before the change) is the finite
 /// weight `> 0` of a passable cell, `0.0` for an impassable one (for the costmap a table
 /// lookup, cheaper in the inner loops than the `Option` and its checks).
-pub(crate) fn repair_with_weights<F>(
+pub(crate) fn repair_with_weights<E, F>(
     grid: SearchGrid,
     goal: usize,
     values: &mut Vec<f64>,
     changed: &[usize],
+    old_weight_of: E,
     weight_of: F,
     weight_range: (f64, f64),
 ) -> RepairStats
 where
+    E: Fn(usize) -> f64,
     F: Fn(usize) -> f64,
 {
     let cell_count = grid.cell_count();
@@ -124,24 +140,20 @@ where
         return stats;
     }
     let cell_size_m = grid.cell_size_m;
-    // The cells whose right-hand side may have changed: the changed cells and their neighbours.
+    // The cells whose right-hand side may have risen — the cells whose weight rose (or that
+    // closed) and their neighbours — start the raise wave; those whose right-hand side may have
+    // fallen — the cells whose weight fell (or that opened) and their neighbours — are re-seeded.
     // Each once, in the order met (a bit per cell: cheaper than sorting nine times the changes).
-    let mut seen = vec![0u64; cell_count.div_ceil(64)];
-    let mut affected: Vec<usize> = Vec::with_capacity(changed.len() * 9);
-    for &c in changed.iter().filter(|&&c| c < cell_count) {
-        for cell in std::iter::once(c).chain(neighbours(grid, c)) {
-            let (word, bit) = (cell / 64, 1u64 << (cell % 64));
-            if seen[word] & bit == 0 {
-                seen[word] |= bit;
-                affected.push(cell);
-            }
-        }
-    }
+    let dearer = |c: usize| ordered(weight_of(c)) > ordered(old_weight_of(c));
+    let cheaper = |c: usize| ordered(weight_of(c)) < ordered(old_weight_of(c));
+    let listed = changed.iter().copied().filter(|&c| c < cell_count);
+    let rising = around_each(grid, listed.clone().filter(|&c| dearer(c)), changed.len());
+    let falling = around_each(grid, listed.filter(|&c| cheaper(c)), changed.len());
 
     // Raise wave: clear every cell that lost its support, and check the cells it supported.
     let raise_limit = (cell_count as f64 * MAX_RAISED_FRACTION) as usize;
     let mut raised: Vec<usize> = Vec::new();
-    let mut pending: Vec<usize> = affected.clone();
+    let mut pending: Vec<usize> = rising;
     while let Some(c) = pending.pop() {
         let value = values[c];
         if c == goal || value == f64::INFINITY {
@@ -180,7 +192,7 @@ where
     // Re-seed from the valid neighbours, take the decreases at the changed cells (all read
     // before any is written, so the seeds are the boundary's, not a sweep's), ...
     let mut seeds: Vec<(f64, usize)> = Vec::new();
-    for &c in affected.iter().chain(&raised) {
+    for &c in falling.iter().chain(&raised) {
         if c == goal || weight_of(c) <= 0.0 {
             continue;
         }
@@ -319,6 +331,27 @@ impl BucketQueue {
     }
 }
 
+/// A weight ordered as passing costs it: an impassable cell (`0.0`) above every weight.
+fn ordered(weight: f64) -> f64 {
+    if weight > 0.0 { weight } else { f64::INFINITY }
+}
+
+/// The given cells and their up to 8 neighbours inside the grid, each once, in the order met.
+fn around_each(grid: SearchGrid, cells: impl Iterator<Item = usize>, hint: usize) -> Vec<usize> {
+    let mut seen = vec![0u64; grid.cell_count().div_ceil(64)];
+    let mut out = Vec::with_capacity(hint * 9);
+    for c in cells {
+        for cell in std::iter::once(c).chain(neighbours(grid, c)) {
+            let (word, bit) = (cell / 64, 1u64 << (cell % 64));
+            if seen[word] & bit == 0 {
+                seen[word] |= bit;
+                out.push(cell);
+            }
+        }
+    }
+    out
+}
+
 /// The up to 8 cells around `c` inside the grid.
 fn neighbours(grid: SearchGrid, c: usize) -> impl Iterator<Item = usize> {
     let (orthogonal, diagonals) = around(grid, c);
@@ -402,6 +435,8 @@ mod tests {
     struct Case {
         grid: SearchGrid,
         cells: Vec<u8>,
+        /// the cells before the last [`Case::set`] (the weights a repair starts from)
+        before_set: Vec<u8>,
         weights: CostWeights,
     }
 
@@ -414,6 +449,7 @@ mod tests {
             };
             Self {
                 grid,
+                before_set: cells.clone(),
                 cells,
                 weights: CostWeights::new(config),
             }
@@ -436,6 +472,14 @@ mod tests {
             |i| self.cells.get(i).and_then(|&c| self.weights.of_cost(c))
         }
 
+        fn weight_before_set(&self) -> impl Fn(usize) -> Option<f64> + '_ {
+            |i| {
+                self.before_set
+                    .get(i)
+                    .and_then(|&c| self.weights.of_cost(c))
+            }
+        }
+
         fn range(&self) -> (f64, f64) {
             (self.weights.min_weight(), self.weights.max_weight())
         }
@@ -451,6 +495,7 @@ mod tests {
         /// Sets cells and returns those whose weight changed.
         fn set(&mut self, cells: &[(usize, usize)], cost: u8) -> Vec<usize> {
             let before = self.clone();
+            self.before_set = self.cells.clone();
             for &(x, y) in cells {
                 let i = self.index(x, y);
                 self.cells[i] = cost;
@@ -476,6 +521,7 @@ mod tests {
                 goal,
                 values,
                 changed,
+                self.weight_before_set(),
                 self.weight(),
                 self.range(),
             );
@@ -805,7 +851,15 @@ mod tests {
                 let before = case.clone();
                 let written = case.apply(change, goal);
                 let changed = if exact_lists { case.changed_since(&before) } else { written };
-                repair_cost_to_go(case.grid, goal, &mut values, &changed, case.weight(), range);
+                repair_cost_to_go(
+                    case.grid,
+                    goal,
+                    &mut values,
+                    &changed,
+                    before.weight(),
+                    case.weight(),
+                    range,
+                );
                 let full = case.full(goal);
                 let difference = first_difference(&values, &full);
                 prop_assert!(difference.is_none(), "step {} ({:?}): {:?}", step, change, difference);
