@@ -148,6 +148,38 @@ pub struct GoalsMsg {
     pub goals: Vec<GoalMsg>,
 }
 
+/// Which path [`PathMsg`] carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    /// down the field of the most probable reachable goal: where prediction thinks the user
+    /// is heading (every mode but autonomous)
+    Predicted,
+    /// down the field of the goal autonomous driving is taking the chair to
+    Followed,
+}
+
+/// `path` (agent →, revision 2): the steepest-descent path the chair plans from where it is,
+/// to the likeliest goal or to the goal it drives to in autonomous mode (SPEC §5). A smoothed
+/// polyline, its vertices rounded to the millimetre and at most `[telemetry] path_points`
+/// (evenly decimated, both ends kept). Empty `points` and a `null` goal: no path (no goal can
+/// be reached, or its field is not computed yet).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PathMsg {
+    pub t: f64,
+    pub tick: u64,
+    /// the goal the path leads to
+    pub goal: Option<String>,
+    pub kind: PathKind,
+    /// whether the last point is the goal (false for no path)
+    pub reaches_goal: bool,
+    /// length of the polyline as computed (before decimation), m
+    pub length_m: f64,
+    /// `[x, y]` vertices in the map frame, m, from the chair's position to the goal
+    pub points: Vec<[f64; 2]>,
+}
+
 /// Size, resolution and placement of a grid (row-major, row 0 at the bottom, as a
 /// map_server map flipped right way up).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]

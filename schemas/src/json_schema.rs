@@ -29,6 +29,7 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         one::<ScanMsg>("scan"),
         one::<EventRecord>("event"),
         one::<HealthMsg>("health"),
+        one::<PathMsg>("path"),
         one::<GoalRequest>("goal_request"),
         one::<ModeRequestMsg>("mode_request"),
         one::<StopRequest>("stop_request"),
@@ -53,6 +54,7 @@ pub const SCHEMA_OF_KEY: &[(&str, &str)] = &[
     ("costmap", "costmap"),
     ("events", "event"),
     ("health", "health"),
+    ("path", "path"),
 ];
 
 /// The committed folder, `schemas/json/`.

@@ -69,6 +69,8 @@ pub mod suffix {
     pub const EVENTS: &str = "events";
     /// [`crate::bus::HealthMsg`]
     pub const HEALTH: &str = "health";
+    /// [`crate::bus::PathMsg`] (revision 2)
+    pub const PATH: &str = "path";
     /// liveliness token, no payload
     pub const ALIVE: &str = "alive";
     /// queryable: [`crate::bus::GoalRequest`] → [`crate::bus::ControlReply`]
