@@ -35,6 +35,7 @@ SCHEMA_OF_KEY = {
     "costmap": "costmap",
     "events": "event",
     "health": "health",
+    "path": "path",
 }
 TELEMETRY = [k for k in SCHEMA_OF_KEY if k != "map"]
 

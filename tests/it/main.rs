@@ -7,6 +7,7 @@ mod autonomy;
 mod emergency;
 mod failsafe;
 mod modes;
+mod planned_path;
 mod prediction;
 mod ros2;
 mod users;

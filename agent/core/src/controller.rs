@@ -26,6 +26,7 @@ use std::sync::Arc;
 
 pub use crate::planner::schedule::{PlannedFields, PlanningRequest};
 pub use io::{ControllerEvent, GoalBelief, Inputs, JoystickSample, Outputs};
+pub use planning::{PathKind, PlannedPath};
 
 use crate::assistance::{Assistance, Assisted};
 use crate::autonomy::{Autonomy, Leg};

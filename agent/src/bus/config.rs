@@ -27,6 +27,8 @@ pub struct RawTelemetry {
     pub goals_hz: f64,
     pub health_hz: f64,
     pub health_window_s: f64,
+    pub path_hz: f64,
+    pub path_points: u32,
     pub publish_queue: u32,
 }
 
@@ -44,6 +46,8 @@ impl Default for RawTelemetry {
             goals_hz: 1.0,
             health_hz: 1.0,
             health_window_s: 10.0,
+            path_hz: 10.0,
+            path_points: 100,
             publish_queue: 256,
         }
     }
@@ -97,6 +101,8 @@ pub struct AgentConfig {
     pub goals: Every,
     pub health: Every,
     pub health_window_ticks: usize,
+    pub path: Every,
+    pub path_points: usize,
     pub publish_queue: usize,
     pub odometry_timeout_s: f64,
 }
@@ -148,6 +154,8 @@ impl AgentConfig {
             goals: every("goals_hz", t.goals_hz)?,
             health: every("health_hz", t.health_hz)?,
             health_window_ticks: ((t.health_window_s * control_rate_hz).round() as usize).max(1),
+            path: every("path_hz", t.path_hz)?,
+            path_points: count("path_points", t.path_points, 2)?,
             publish_queue: count("publish_queue", t.publish_queue, 16)?,
             odometry_timeout_s: timeout,
         })

@@ -4,14 +4,15 @@
 
 use base64::Engine;
 use base64::engine::general_purpose::STANDARD as BASE64;
-use wheelchair_core::controller::{Controller, Outputs};
+use wheelchair_core::controller::{Controller, Outputs, PlannedPath};
 use wheelchair_core::costmap::Costmap;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::{GridGeometry, OccupancyGrid};
 use wheelchair_core::sensing::scan::LaserScan;
+use wheelchair_core::supervisor::Mode;
 use wheelchair_schemas::bus::{
     BeliefMsg, CommandMsg, CostmapMsg, FootprintsMsg, GoalBeliefMsg, GoalMsg, GoalsMsg,
-    GridGeometryMsg, MapMsg, ScanMsg, StateMsg,
+    GridGeometryMsg, MapMsg, PathKind, PathMsg, ScanMsg, StateMsg,
 };
 use wheelchair_schemas::keys::suffix;
 
@@ -33,10 +34,11 @@ pub enum Topic {
     Costmap,
     Events,
     Health,
+    Path,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 12] = [
+    pub const ALL: [Topic; 13] = [
         Topic::State,
         Topic::CmdUser,
         Topic::CmdAssisted,
@@ -49,6 +51,7 @@ impl Topic {
         Topic::Costmap,
         Topic::Events,
         Topic::Health,
+        Topic::Path,
     ];
 
     /// The commands, sent unbatched on a higher-priority lane (`cmd/safe` is what the motors
@@ -71,6 +74,7 @@ impl Topic {
             Topic::Costmap => suffix::COSTMAP,
             Topic::Events => suffix::EVENTS,
             Topic::Health => suffix::HEALTH,
+            Topic::Path => suffix::PATH,
         }
     }
 
@@ -95,7 +99,7 @@ pub fn state(t: f64, pose: &Pose, velocity: Twist, out: &Outputs) -> StateMsg {
         velocity: velocity.as_array(),
         mode: out.mode.name().to_string(),
         goal: match &out.mode {
-            wheelchair_core::supervisor::Mode::Autonomous { goal } => Some(goal.clone()),
+            Mode::Autonomous { goal } => Some(goal.clone()),
             _ => None,
         },
         intervention: intervention_kind(out.intervention),
@@ -129,6 +133,47 @@ pub fn belief(t: f64, out: &Outputs) -> BeliefMsg {
             })
             .collect(),
         predicted_goal: out.predicted_goal.clone(),
+    }
+}
+
+/// The path the chair plans, as `path` carries it: at most `max_points` vertices (evenly
+/// decimated, both ends kept), rounded to the millimetre. Without a path (`None`) the message
+/// says so with no points and no goal, its kind still that of the mode (`autonomous` follows),
+/// so a view drops the path it drew.
+pub fn path(
+    t: f64,
+    tick: u64,
+    mode: &Mode,
+    planned: Option<&PlannedPath>,
+    max_points: usize,
+) -> PathMsg {
+    let millimetre = |v: f64| (v * 1000.0).round() / 1000.0;
+    let Some(planned) = planned else {
+        let kind = match mode {
+            Mode::Autonomous { .. } => PathKind::Followed,
+            _ => PathKind::Predicted,
+        };
+        return PathMsg {
+            t,
+            tick,
+            goal: None,
+            kind,
+            reaches_goal: false,
+            length_m: 0.0,
+            points: Vec::new(),
+        };
+    };
+    PathMsg {
+        t,
+        tick,
+        goal: Some(planned.goal.clone()),
+        kind: planned.kind,
+        reaches_goal: planned.path.reaches_goal,
+        length_m: millimetre(planned.path.length_m()),
+        points: decimate(&planned.path.points, max_points)
+            .iter()
+            .map(|p| [millimetre(p.x), millimetre(p.y)])
+            .collect(),
     }
 }
 

@@ -323,6 +323,13 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
             if agent.belief.is_due(n) {
                 outbox.send(Topic::Belief, &telemetry::belief(t, out));
             }
+            // the whole path is read down the field here, at the path's rate only (a
+            // descent and its smoothing: p99 0.1 ms on the demo office, tests/it/planned_path.rs)
+            if agent.path.is_due(n) {
+                let planned = tick.controller.planned_path(&last.inputs.pose);
+                let msg = telemetry::path(t, n, &out.mode, planned.as_ref(), agent.path_points);
+                outbox.send(Topic::Path, &msg);
+            }
             if agent.footprints.is_due(n) {
                 let msg = telemetry::footprints(t, &tick.controller, out, agent.footprint_poses);
                 outbox.send(Topic::Footprints, &msg);

@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 
 use wheelchair_schemas::bus::{
-    BeliefMsg, CommandMsg, CostmapMsg, FootprintsMsg, GoalsMsg, HealthMsg, MapMsg, ScanMsg,
-    StateMsg,
+    BeliefMsg, CommandMsg, CostmapMsg, FootprintsMsg, GoalsMsg, HealthMsg, MapMsg, PathMsg,
+    ScanMsg, StateMsg,
 };
 use wheelchair_schemas::{EventKind, EventRecord};
 
@@ -37,6 +37,7 @@ fn check_payload(suffix: &str, bytes: &[u8]) {
         "map" => drop(parse::<MapMsg>(suffix, bytes)),
         "costmap" => drop(parse::<CostmapMsg>(suffix, bytes)),
         "events" => drop(parse::<EventRecord>(suffix, bytes)),
+        "path" => drop(parse::<PathMsg>(suffix, bytes)),
         "health" => {
             let h: HealthMsg = parse(suffix, bytes);
             assert_eq!(h.source, "sim");
@@ -73,6 +74,7 @@ async fn telemetry_arrives_on_every_key_and_map_and_goals_are_queryable() {
         "costmap",
         "events",
         "health",
+        "path",
     ];
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
     let mut requested_stop = false;
