@@ -20,7 +20,7 @@ use zenoh::Session;
 use zenoh::sample::SampleKind;
 
 /// The telemetry suffixes forwarded to browsers.
-pub const TOPICS: [&str; 12] = [
+pub const TOPICS: [&str; 13] = [
     suffix::STATE,
     suffix::CMD_USER,
     suffix::CMD_ASSISTED,
@@ -33,6 +33,7 @@ pub const TOPICS: [&str; 12] = [
     suffix::COSTMAP,
     suffix::EVENTS,
     suffix::HEALTH,
+    suffix::PATH,
 ];
 
 /// Events kept per chair for a browser that starts watching late.
@@ -309,6 +310,8 @@ mod tests {
     fn only_telemetry_keys_of_valid_chairs_are_forwarded() {
         let (id, t) = Bus::parse_key("wheelchair/c-1/cmd/safe").expect("telemetry");
         assert_eq!((id.as_str(), t), ("c-1", "cmd/safe"));
+        let (_, t) = Bus::parse_key("wheelchair/c-1/path").expect("the planned path");
+        assert_eq!(t, "path");
         for bad in [
             "wheelchair/c1/input/joystick",
             "wheelchair/c1/ctl/goals",

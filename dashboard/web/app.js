@@ -15,7 +15,7 @@ window.__dash = S;
 function fresh() {
   return { map: null, mapImg: null, costImg: null, costGeom: null, state: null, footprints: null,
     goals: [], belief: null, cmdUser: null, cmdSafe: null, scan: null, events: [], path: null,
-    pathAt: 0, cost: null, lastIntervention: null };
+    cost: null, lastIntervention: null };
 }
 
 // ---------------------------------------------------------------- API
@@ -114,7 +114,7 @@ function onMessage(m) {
   switch (m.topic) {
     case "state": d.state = msg; updateMode(); break;
     case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); break;
-    case "costmap": d.costGeom = msg.geometry; d.cost = b64(msg.cells_base64); d.costImg = gridImage(msg, costColour, d.cost); d.pathAt = 0; break;
+    case "costmap": d.costGeom = msg.geometry; d.cost = b64(msg.cells_base64); d.costImg = gridImage(msg, costColour, d.cost); break;
     case "footprints": d.footprints = msg; break;
     case "goals": setGoals(msg); break;
     case "belief": d.belief = msg; renderGoals(); break;
@@ -122,6 +122,7 @@ function onMessage(m) {
     case "cmd/safe": d.cmdSafe = msg; renderCmds(); break;
     case "scan": d.scan = scanPoints(msg); break;
     case "events": addEvent(msg); break;
+    case "path": d.path = msg; renderPathLegend(); break;
   }
   S.dirty = true;
 }
@@ -154,37 +155,6 @@ function scanPoints(m) {
     pts.push(sp[0] + r * Math.cos(a), sp[1] + r * Math.sin(a));
   }
   return pts;
-}
-
-// The path to the likeliest goal: A* over the costmap (lethal and inscribed cells blocked), the
-// dashboard's own picture of the route, recomputed at most once a second.
-function planPath() {
-  const d = S.data, g = d.costGeom, st = d.state, bel = d.belief;
-  if (!g || !d.cost || !st || !bel || !bel.predicted_goal) return null;
-  const goal = d.goals.find((x) => x.id === bel.predicted_goal); if (!goal) return null;
-  const W = g.width, H = g.height, r = g.resolution_m, ox = g.origin[0], oy = g.origin[1];
-  const cell = (x, y) => [Math.floor((x - ox) / r), Math.floor((y - oy) / r)];
-  const [sx, sy] = cell(st.pose[0], st.pose[1]), [gx, gy] = cell(goal.pose[0], goal.pose[1]);
-  if (sx < 0 || sy < 0 || gx < 0 || gy < 0 || sx >= W || gx >= W || sy >= H || gy >= H) return null;
-  const N = W * H, dist = new Float32Array(N).fill(Infinity), prev = new Int32Array(N).fill(-1);
-  const heap = [], push = (k, i) => { heap.push([k, i]); let n = heap.length - 1; while (n > 0) { const p = (n - 1) >> 1; if (heap[p][0] <= heap[n][0]) break; [heap[p], heap[n]] = [heap[n], heap[p]]; n = p; } };
-  const pop = () => { const top = heap[0], last = heap.pop(); if (heap.length) { heap[0] = last; let n = 0; for (;;) { const l = 2 * n + 1, rr = l + 1; let m = n; if (l < heap.length && heap[l][0] < heap[m][0]) m = l; if (rr < heap.length && heap[rr][0] < heap[m][0]) m = rr; if (m === n) break; [heap[m], heap[n]] = [heap[n], heap[m]]; n = m; } } return top; };
-  const s = sy * W + sx, t = gy * W + gx, hx = (i) => { const x = i % W, y = (i / W) | 0, dx = Math.abs(x - gx), dy = Math.abs(y - gy); return Math.max(dx, dy) + 0.414 * Math.min(dx, dy); };
-  dist[s] = 0; push(hx(s), s);
-  let found = false, steps = 0;
-  while (heap.length && steps++ < 200000) {
-    const [, i] = pop(); if (i === t) { found = true; break; }
-    const x = i % W, y = (i / W) | 0;
-    for (let dy = -1; dy <= 1; dy++) for (let dx = -1; dx <= 1; dx++) {
-      if (!dx && !dy) continue; const nx = x + dx, ny = y + dy; if (nx < 0 || ny < 0 || nx >= W || ny >= H) continue;
-      const j = ny * W + nx, c = d.cost[j]; if (j !== t && c >= 253) continue;
-      const nd = dist[i] + (dx && dy ? 1.414 : 1) * (1 + (c >= 253 ? 0 : c / 40));
-      if (nd < dist[j]) { dist[j] = nd; prev[j] = i; push(nd + hx(j), j); }
-    }
-  }
-  if (!found) return null;
-  const pts = []; for (let i = t, n = 0; i !== -1 && n < N; i = prev[i], n++) pts.push([ox + (i % W + 0.5) * r, oy + (((i / W) | 0) + 0.5) * r]);
-  return pts.reverse();
 }
 
 // ---------------------------------------------------------------- view
@@ -248,11 +218,13 @@ function draw() {
   }
   ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.drawImage(bg.canvas, 0, 0); ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   const sc = S.view.scale;
-  // path to the likeliest goal
-  if (performance.now() - d.pathAt > 1000) { d.path = planPath(); d.pathAt = performance.now(); }
-  if (d.path && d.path.length > 1) {
-    ctx.strokeStyle = "#8250df"; ctx.lineWidth = 3; ctx.setLineDash([8, 6]); ctx.beginPath();
-    d.path.forEach(([x, y], i) => { const [px, py] = W2S(x, y); i ? ctx.lineTo(px, py) : ctx.moveTo(px, py); });
+  // the path the chair plans (`path`, as the agent published it): dashed while it is only the
+  // prediction's, solid when autonomous driving follows it
+  const pts = d.path ? d.path.points : [];
+  S.drawnPath = d.path && { tick: d.path.tick, points: pts };
+  if (pts.length > 1) {
+    ctx.strokeStyle = "#8250df"; ctx.lineWidth = 3; ctx.setLineDash(d.path.kind === "followed" ? [] : [8, 6]); ctx.beginPath();
+    pts.forEach(([x, y], i) => { const [px, py] = W2S(x, y); i ? ctx.lineTo(px, py) : ctx.moveTo(px, py); });
     ctx.stroke(); ctx.setLineDash([]);
   }
   // scan
@@ -394,8 +366,14 @@ function renderChairs() {
     b.append(name, sub); b.onclick = () => watch(c.id); nav.append(b);
   }
 }
-function setGoals(msg) { if (!S.data) return; if (S.data.goalsVersion != null && msg.version < S.data.goalsVersion) return; S.data.goalsVersion = msg.version; S.data.goals = msg.goals; S.data.pathAt = 0; renderGoals(); }
+function setGoals(msg) { if (!S.data) return; if (S.data.goalsVersion != null && msg.version < S.data.goalsVersion) return; S.data.goalsVersion = msg.version; S.data.goals = msg.goals; renderGoals(); }
+function renderPathLegend() {
+  const p = S.data.path, el = $("path-legend");
+  const text = !p || !p.goal ? "no path" : p.kind === "followed" ? `path it follows to ${p.goal}` : `path to the likeliest goal (${p.goal})`;
+  if (el.textContent !== text) el.textContent = text;
+}
 let goalsShape = "";
+const pctText = (b) => b && b.probability != null ? (b.probability * 100).toFixed(0) + " %" : b && b.indeterminate ? "unreachable" : "";
 function renderGoals() {
   const ul = $("goal-list"), d = S.data; if (!d) { ul.textContent = ""; goalsShape = ""; return; }
   const bel = {}; if (d.belief) for (const b of d.belief.goals) bel[b.id] = b;
@@ -403,7 +381,7 @@ function renderGoals() {
   if (shape === goalsShape) {
     for (const li of ul.children) {
       const b = bel[li.dataset.goal];
-      li.querySelector(".pct").textContent = b && b.probability != null ? (b.probability * 100).toFixed(0) + " %" : b && b.indeterminate ? "—" : "";
+      li.querySelector(".pct").textContent = pctText(b);
       li.querySelector(".bar i").style.width = (b && b.probability != null ? b.probability * 100 : 0) + "%";
     }
     return;
@@ -416,13 +394,13 @@ function renderGoals() {
     li.dataset.goal = g.id;
     const name = document.createElement("span"); name.className = "name"; name.textContent = g.id;
     const pct = document.createElement("span"); pct.className = "pct";
-    pct.textContent = b && b.probability != null ? (b.probability * 100).toFixed(0) + " %" : b && b.indeterminate ? "—" : "";
+    pct.textContent = pctText(b); if (b && b.indeterminate) pct.title = "cannot be reached from where the chair is";
     const bar = document.createElement("div"); bar.className = "bar"; const fill = document.createElement("i");
     fill.style.width = (b && b.probability != null ? b.probability * 100 : 0) + "%"; bar.append(fill);
-    const rm = document.createElement("button"); rm.className = "rm"; rm.textContent = "Remove"; rm.title = `Remove goal ${g.id}`;
+    const rm = document.createElement("button"); rm.className = "rm"; rm.textContent = "✕"; rm.title = `Remove goal ${g.id}`; rm.setAttribute("aria-label", rm.title);
     rm.onclick = (e) => { e.stopPropagation(); control("goals", { op: "remove", id: g.id }, `Remove ${g.id}`); };
-    const top = document.createElement("div"); top.style.display = "flex"; top.style.justifyContent = "space-between"; top.append(name, pct);
-    li.append(top, rm, bar);
+    const meter = document.createElement("div"); meter.className = "meter"; meter.append(bar, pct);
+    li.append(name, rm, meter);
     li.onclick = () => { S.selected = S.selected === g.id ? null : g.id; renderGoals(); S.dirty = true; };
     ul.append(li);
   }
@@ -480,7 +458,8 @@ function addEvent(e) {
   ol.prepend(li); while (ol.children.length > 80) ol.lastChild.remove();
 }
 
-// for the browser tests: feed a message as if it came over the WebSocket
+// for the browser tests: feed a message as if it came over the WebSocket, and draw at once
 window.__dashMessage = (m) => onMessage(m);
+window.__dashDraw = () => draw();
 
 boot();

@@ -122,10 +122,18 @@ after(async () => {
   if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
 });
 
-async function signIn(role) {
-  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, hasTouch: true });
+/** Signs in as `role` in a new context; `page.frames` keeps every `path` and `belief` frame the
+ * page's WebSocket received, as the dashboard forwarded them from the agent. */
+async function signIn(role, viewport = { width: 1280, height: 800 }) {
+  const context = await browser.newContext({ viewport, hasTouch: true });
   const page = await context.newPage();
   page.setDefaultTimeout(15000);
+  const frames = { path: [], belief: [] };
+  page.on("websocket", (ws) => ws.on("framereceived", (f) => {
+    const m = JSON.parse(f.payload);
+    if (m.type === "msg" && frames[m.topic]) frames[m.topic].push(m);
+  }));
+  page.frames = frames;
   await page.goto(dashUrl);
   await page.fill("#login-user", creds[role][0]);
   await page.fill("#login-password", creds[role][1]);
@@ -188,6 +196,44 @@ test("a clinician signs in and sees the chair move in collaborative mode", async
 
 async function page_text(page, sel) { return (await page.textContent(sel)).trim(); }
 
+test("the path drawn is the one the agent published, to the likeliest goal; the page plans none", async () => {
+  // the page holds and draws the `path` frame of some tick as it came from the agent
+  const held = await until("the page to draw the path it holds", 15, () => clinician.evaluate(() => {
+    const S = window.__dash, p = S.data.path;
+    return p && p.goal && p.points.length > 1 && S.drawnPath && S.drawnPath.tick === p.tick && { path: p, drawn: S.drawnPath.points };
+  }));
+  const frame = clinician.frames.path.find((m) => m.msg.tick === held.path.tick && m.chair === "chair-1");
+  assert.ok(frame, `no path frame of tick ${held.path.tick} among ${clinician.frames.path.length}`);
+  assert.deepEqual(held.path, frame.msg);
+  assert.deepEqual(held.drawn, frame.msg.points);
+  assert.equal(frame.msg.kind, "predicted");
+  const sizes = clinician.frames.path.map((m) => JSON.stringify(m.msg).length);
+  console.log(`# path: ${clinician.frames.path.length} frames, ${Math.max(...sizes)} bytes at most, ${Math.max(...clinician.frames.path.map((m) => m.msg.points.length))} points at most`);
+  // published with the belief of the same tick: it leads to that belief's likeliest goal
+  const belief = clinician.frames.belief.find((m) => m.msg.tick === held.path.tick && m.chair === "chair-1");
+  assert.ok(belief, `no belief frame of tick ${held.path.tick}`);
+  assert.equal(frame.msg.goal, belief.msg.predicted_goal);
+  // the page draws what it is given: a path fed in is stroked on the canvas, solid when followed
+  const purple = await clinician.evaluate(() => {
+    const S = window.__dash, t = S.data.path.tick;
+    window.__dashMessage({ type: "msg", chair: S.watched, topic: "path", msg: { t: 0, tick: t, goal: "window", kind: "followed", reaches_goal: true, length_m: 4, points: [[0.5, 0.5], [4.5, 0.5]] } });
+    window.__dashDraw();
+    const c = document.getElementById("map"), g = c.getContext("2d"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    let hits = 0;
+    for (let x = 1; x <= 4; x += 0.25) {
+      const [px, py] = S.worldToScreen(x, 0.5), [r0, g0, b0] = g.getImageData(Math.round((px - r.left) * dpr), Math.round((py - r.top) * dpr), 1, 1).data;
+      hits += Math.abs(r0 - 0x82) < 30 && Math.abs(g0 - 0x50) < 30 && Math.abs(b0 - 0xdf) < 30 ? 1 : 0;
+    }
+    return hits;
+  });
+  assert.ok(purple >= 10, `the fed path is purple at ${purple} of 13 points along it`);
+  // no path planning of its own left in the page
+  const source = await clinician.evaluate(async () => (await fetch("/app.js")).text());
+  assert.equal(await clinician.evaluate(() => typeof window.planPath), "undefined");
+  assert.doesNotMatch(source, /planPath|A\*|heap/);
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "path.png") });
+});
+
 test("a goal placed by press-drag appears with a belief, facing the drag", async () => {
   await clinician.click("#place");
   await clinician.fill("#goal-name", "bench");
@@ -220,6 +266,8 @@ test("switching to autonomous shows the new mode on the page", async () => {
   await clinician.click('#modes [data-mode="autonomous"]');
   await until("the mode badge to say autonomous", 10, async () => (await page_text(clinician, "#mode-badge")) === "autonomous");
   await until("the mode change in the events", 10, async () => (await page_text(clinician, "#events")).includes("→ autonomous"));
+  // the path the chair follows now, to the chosen goal
+  await until("a followed path to the bench", 10, () => clinician.frames.path.some((m) => m.chair === "chair-1" && m.msg.kind === "followed" && m.msg.goal === "bench" && m.msg.points.length > 1));
 });
 
 test("stop brings the chair to rest and holds it", async () => {
@@ -316,3 +364,49 @@ test("frame rate with 4 live chairs", async () => {
   await clinician.screenshot({ path: path.join(ARTEFACTS, "four-chairs.png") });
   assert.ok(m.fps >= 20, `page frame rate ${m.fps.toFixed(1)} fps < 20`);
 });
+
+// A 10-inch tablet (1024 × 600) and a 13-inch one (1280 × 800), both ways up, with 4 chairs
+// live: everything a clinician works with is on the screen at once, the page does not scroll,
+// and no chip, button or number is cut.
+for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280]]) {
+  test(`tablet layout at ${width} × ${height}: nothing scrolls, nothing is cut`, async () => {
+    const page = await signIn("clinician", { width, height });
+    await until("4 chairs, the goals with their belief, the commands and events", 20, () => page.evaluate(() => {
+      const S = window.__dash, d = S.data;
+      return document.querySelectorAll(".chip").length === 4 && d.belief && d.goals.length > 0
+        && document.querySelectorAll("#goal-list li").length === d.goals.length
+        && document.getElementById("num-v").textContent !== "" && document.querySelectorAll("#events li").length >= 3;
+    }));
+    const layout = await page.evaluate(() => {
+      const box = (e) => { const r = e.getBoundingClientRect(); return { left: r.left, top: r.top, right: r.right, bottom: r.bottom, width: r.width, height: r.height }; };
+      const named = (sel) => [...document.querySelectorAll(sel)].map((e, i) => ({ what: `${sel}[${i}]`, box: box(e), cut: e.scrollWidth > e.clientWidth + 1 ? `${e.scrollWidth} > ${e.clientWidth}` : "" }));
+      const list = document.getElementById("goal-list").getBoundingClientRect();
+      return {
+        inner: [innerWidth, innerHeight],
+        scroll: [document.documentElement.scrollWidth, document.documentElement.scrollHeight],
+        shown: [
+          ...named("#map"), ...named("#stop"), ...named("#modes button"), ...named("#goal-list li"),
+          ...named("#goal-list .rm"), ...named("#bar-v"), ...named("#bar-w"), ...named("#num-v"), ...named("#num-w"),
+          ...named(".panel.grow"), ...named("#events li:nth-child(-n+2)"), ...named("#place"), ...named("#zoom-fit"), ...named(".chip"),
+        ],
+        chips: named(".chip, .chip b, .chip span"),
+        goalsInList: [...document.querySelectorAll("#goal-list li")].every((li) => { const r = li.getBoundingClientRect(); return r.top >= list.top - 1 && r.bottom <= list.bottom + 1; }),
+        // the two latest events in view in their list (older ones may scroll inside it)
+        latestInList: [...document.querySelectorAll("#events li:nth-child(-n+2)")].every((li) => { const r = li.getBoundingClientRect(), l = document.getElementById("events").getBoundingClientRect(); return r.top >= l.top - 1 && r.bottom <= l.bottom + 1; }),
+      };
+    });
+    await page.screenshot({ path: path.join(ARTEFACTS, `tablet-${width}x${height}.png`) });
+    const [w, h] = layout.inner;
+    assert.ok(layout.scroll[0] <= w && layout.scroll[1] <= h, `the document scrolls: ${layout.scroll} in ${layout.inner}`);
+    const outside = layout.shown.filter(({ box: b }) => b.left < 0 || b.top < 0 || b.right > w + 0.5 || b.bottom > h + 0.5 || b.width < 1 || b.height < 1);
+    assert.deepEqual(outside.map((o) => `${o.what} ${JSON.stringify(o.box)}`), [], "elements outside the viewport");
+    const cut = [...layout.shown, ...layout.chips].filter((o) => o.cut);
+    assert.deepEqual(cut.map((o) => `${o.what}: ${o.cut}`), [], "elements whose text is cut");
+    assert.ok(layout.goalsInList, "every goal is in view in its list, none scrolled away");
+    assert.ok(layout.latestInList, "the two latest events are in view in their list");
+    const map = layout.shown.find((o) => o.what === "#map[0]").box, events = layout.shown.find((o) => o.what === ".panel.grow[0]").box;
+    assert.ok(map.width >= 300 && map.height >= 250, `the map is ${map.width} × ${map.height}`);
+    assert.ok(events.height >= 100, `the events panel is ${events.height} px high`);
+    await page.context().close();
+  });
+}
