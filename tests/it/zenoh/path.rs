@@ -3,6 +3,7 @@
 //! path: from the chair's position of the same tick to the goal's position.
 
 use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
 
 use wheelchair_schemas::bus::{BeliefMsg, GoalsMsg, PathKind, PathMsg, StateMsg};
 
@@ -119,6 +120,14 @@ fn crossings(points: &[[f64; 2]], at_x: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The seconds until `deadline` (a little above 0 once it passed, so the wait times out).
+fn seconds_left(deadline: Instant) -> f64 {
+    deadline
+        .saturating_duration_since(Instant::now())
+        .as_secs_f64()
+        .max(1e-3)
+}
+
 /// Collaborative mode with a simulated user: every `path` leads to the `predicted_goal` of the
 /// `belief` of its own tick, from the chair's position of that tick.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -145,9 +154,11 @@ async fn spec11_the_path_leads_to_the_likeliest_goal() {
     let mut pending: Vec<PathMsg> = Vec::new();
     let mut checked = 0usize;
     let mut goals_led_to = std::collections::BTreeSet::new();
+    // one deadline for the whole check: samples keep coming whether or not they match
+    let deadline = Instant::now() + Duration::from_secs(30);
     while checked < 20 {
         let sample = within(
-            15.0,
+            seconds_left(deadline),
             &format!("20 paths checked against the belief of their tick; {checked} so far"),
             subscriber.recv_async(),
         )
@@ -229,9 +240,10 @@ async fn spec11_the_path_is_the_one_autonomous_driving_follows() {
         }
         let mut pending: Vec<PathMsg> = Vec::new();
         let mut followed = 0usize;
+        let deadline = Instant::now() + Duration::from_secs(30);
         while followed < wanted {
             let sample = within(
-                15.0,
+                seconds_left(deadline),
                 &format!("{wanted} paths followed to {goal}; {followed} so far"),
                 subscriber.recv_async(),
             )
