@@ -5,22 +5,15 @@
 
 use std::time::Instant;
 
-use wheelchair_agent::config_file::ConfigSource;
 use wheelchair_agent::scenario::Scenario;
-use wheelchair_agent::sim::Simulator;
 use wheelchair_core::controller::PathKind;
-use wheelchair_tests::{repo_root, scenario_path};
+use wheelchair_tests::{scenario_path, simulator_for};
 
 #[test]
 fn spec11_the_planned_path_is_the_likeliest_goals_descent() {
     let scenario =
         Scenario::load(&scenario_path("demo_collaborative.toml")).unwrap_or_else(|e| panic!("{e}"));
-    let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let config = source
-        .config_with_overrides(&scenario.config_overrides, &scenario.file)
-        .unwrap_or_else(|e| panic!("{e}"));
-    let mut sim = Simulator::new(scenario, config).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = simulator_for(scenario);
     let mut asked = 0usize;
     let mut goals = std::collections::BTreeSet::new();
     let mut costs_ms = Vec::new();

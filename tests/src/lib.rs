@@ -15,6 +15,17 @@ pub fn repo_root() -> PathBuf {
 }
 
 /// A scenario file under `config/scenarios/`.
+/// A simulator of `scenario` under the committed `config/agent.toml` with the scenario's
+/// overrides, as `wheelchair sim` builds it.
+pub fn simulator_for(scenario: Scenario) -> Simulator {
+    let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let config = source
+        .config_with_overrides(&scenario.config_overrides, &scenario.file)
+        .unwrap_or_else(|e| panic!("{e}"));
+    Simulator::new(scenario, config).unwrap_or_else(|e| panic!("{e}"))
+}
+
 pub fn scenario_path(name: &str) -> PathBuf {
     repo_root().join("config/scenarios").join(name)
 }
@@ -43,12 +54,7 @@ impl Run {
 
     /// Runs a parsed scenario.
     pub fn scenario(scenario: Scenario) -> Self {
-        let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
-            .unwrap_or_else(|e| panic!("{e}"));
-        let config = source
-            .config_with_overrides(&scenario.config_overrides, &scenario.file)
-            .unwrap_or_else(|e| panic!("{e}"));
-        let mut sim = Simulator::new(scenario, config).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = simulator_for(scenario);
         let mut recorder = MemoryRecorder::default();
         sim.run(&mut recorder)
             .unwrap_or_else(|e| panic!("recording failed: {e}"));
