@@ -18,5 +18,6 @@ pub mod record;
 pub mod ros2;
 pub mod runtime;
 pub mod scenario;
+pub mod sessions;
 pub mod sim;
 pub mod wst;

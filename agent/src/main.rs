@@ -204,6 +204,10 @@ struct AgentArgs {
     /// restored at start in place of the configured goals)
     #[arg(long, value_name = "FILE")]
     goals_file: Option<PathBuf>,
+    /// keep every session of driving in this folder (JSONL, .rrd, metadata), within
+    /// sessions.budget_mb; overrides sessions.dir of the configuration
+    #[arg(long, value_name = "DIR")]
+    sessions: Option<PathBuf>,
     #[command(flatten)]
     rerun: RerunArgs,
     #[command(flatten)]
@@ -464,7 +468,10 @@ fn agent(args: AgentArgs) -> Result<()> {
         }
         None
     };
-    let agent = source.agent_config(config.control_rate_hz)?;
+    let mut agent = source.agent_config(config.control_rate_hz)?;
+    if let Some(dir) = args.sessions {
+        agent.sessions.dir = Some(dir);
+    }
     let duration = match args.duration_s {
         Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
         Some(s) => {

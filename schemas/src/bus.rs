@@ -370,6 +370,9 @@ pub struct ControlReply {
     /// the goal set after the request (accepted requests)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goals: Option<GoalsMsg>,
+    /// `ctl/session`: the session the request started, ended or changed (accepted requests)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub session: Option<Box<crate::sessions::SessionMeta>>,
 }
 
 impl ControlReply {
@@ -380,6 +383,7 @@ impl ControlReply {
             mode: None,
             goal: None,
             goals: None,
+            session: None,
         }
     }
 }

@@ -9,6 +9,7 @@ use schemars::{JsonSchema, schema_for};
 
 use crate::EventRecord;
 use crate::bus::*;
+use crate::sessions::{SessionChunkMsg, SessionRequest, SessionsMsg};
 
 /// `(file stem, schema)` for every payload type, in a fixed order.
 pub fn all() -> Vec<(&'static str, serde_json::Value)> {
@@ -34,6 +35,9 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         one::<ModeRequestMsg>("mode_request"),
         one::<StopRequest>("stop_request"),
         one::<ControlReply>("control_reply"),
+        one::<SessionRequest>("session_request"),
+        one::<SessionsMsg>("sessions"),
+        one::<SessionChunkMsg>("session_chunk"),
     ]
 }
 
@@ -55,6 +59,8 @@ pub const SCHEMA_OF_KEY: &[(&str, &str)] = &[
     ("events", "event"),
     ("health", "health"),
     ("path", "path"),
+    ("sessions", "sessions"),
+    ("sessions/*", "session_chunk"),
 ];
 
 /// The committed folder, `schemas/json/`.

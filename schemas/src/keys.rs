@@ -79,6 +79,12 @@ pub mod suffix {
     pub const CTL_MODE: &str = "ctl/mode";
     /// queryable: [`crate::bus::StopRequest`] → [`crate::bus::ControlReply`]
     pub const CTL_STOP: &str = "ctl/stop";
+    /// queryable: [`crate::sessions::SessionRequest`] → [`crate::bus::ControlReply`]
+    /// (revision 2)
+    pub const CTL_SESSION: &str = "ctl/session";
+    /// queryable: [`crate::sessions::SessionsMsg`] (revision 2); `sessions/<id>` with
+    /// `file=jsonl|rrd&offset=N&len=M`: [`crate::sessions::SessionChunkMsg`]
+    pub const SESSIONS: &str = "sessions";
 }
 
 /// The full key of `suffix` for `chair`: `wheelchair/<chair>/<suffix>`.

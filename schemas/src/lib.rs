@@ -7,6 +7,7 @@ pub mod bus;
 pub mod json_schema;
 pub mod keys;
 pub mod recording;
+pub mod sessions;
 
 pub use recording::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, RecordLine, RunMetrics, Summary,

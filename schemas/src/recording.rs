@@ -224,6 +224,14 @@ pub enum EventKind {
     Success { goal: String },
     /// the run ended (`success` | `duration`)
     End { reason: String },
+    /// a recorded session began (`ctl/session`, or automatically); `driver` is a pseudonym
+    SessionStarted {
+        id: String,
+        driver: Option<String>,
+        purpose: String,
+    },
+    /// the recorded session ended (`reason`: `request` | `new_session` | `agent_stopped`)
+    SessionEnded { id: String, reason: String },
 }
 
 /// How often each intervention kind occurred.
@@ -278,7 +286,7 @@ pub struct Summary {
 
 /// The metrics of SPEC §14 of one run (see `wheelchair_core::metrics` for the definitions).
 /// Per-axis values are `[forward, turn]`; `null` where a metric does not apply.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunMetrics {
     /// s

@@ -44,6 +44,8 @@ fuzz_targets!(
     ctl_goals,
     ctl_mode,
     ctl_stop,
+    ctl_session,
+    session_chunk_parameters,
     input_joystick,
     input_scan,
     input_odometry,

@@ -664,3 +664,149 @@ pub fn dashboard_api() -> Target {
         },
     )
 }
+
+/// A session writer on a store of its own (renewed when sessions pile up).
+struct SessionRig {
+    _dir: tempfile::TempDir,
+    store: Arc<wheelchair_agent::sessions::store::SessionStore>,
+    writer: Option<wheelchair_agent::sessions::writer::SessionThread>,
+}
+
+impl SessionRig {
+    fn new() -> Self {
+        use wheelchair_agent::sessions::store::SessionStore;
+        use wheelchair_agent::sessions::writer::{OwnedWorld, SessionStart, SessionThread};
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (store, _) = SessionStore::open(dir.path(), "chair-1", 1 << 40).expect("store");
+        let store = Arc::new(store);
+        let grid = OccupancyGrid::filled(
+            GridGeometry {
+                width: 10,
+                height: 10,
+                resolution_m: 0.1,
+                origin: Pose::new(0.0, 0.0, 0.0),
+            },
+            OCCUPANCY_FREE,
+        );
+        let writer = SessionThread::start(
+            Arc::clone(&store),
+            OwnedWorld {
+                name: "fuzz".into(),
+                grid,
+                footprint_in_chair: Vec::new(),
+                goals: Vec::new(),
+            },
+            SessionStart {
+                first: None,
+                max_speed_mps: 1.0,
+                dead_band: 0.1,
+                mode: "manual".into(),
+            },
+            false,
+        )
+        .expect("writer");
+        Self {
+            _dir: dir,
+            store,
+            writer: Some(writer),
+        }
+    }
+}
+
+/// The metadata of every session, without the files' sizes (which grow).
+fn session_metas(
+    store: &wheelchair_agent::sessions::store::SessionStore,
+) -> (
+    Option<String>,
+    Vec<wheelchair_schemas::sessions::SessionMeta>,
+) {
+    let list = store.list(0);
+    (
+        list.current,
+        list.sessions.into_iter().map(|e| e.meta).collect(),
+    )
+}
+
+pub fn ctl_session() -> Target {
+    use wheelchair_agent::sessions::writer::SessionLine;
+    let rig = Mutex::new(SessionRig::new());
+    target(
+        "ctl_session",
+        [
+            r#"{"op": "start", "driver": "P-014", "purpose": "WST task 3", "notes": "n", "by": "ana"}"#,
+            r#"{"op": "start"}"#,
+            r#"{"op": "end", "by": "ana"}"#,
+            r#"{"op": "pin", "id": "20000101-000000"}"#,
+            r#"{"op": "annotate", "id": "x", "notes": "y"}"#,
+        ]
+        .iter()
+        .map(|s| s.as_bytes().to_vec())
+        .collect(),
+        &[
+            "\"start\"",
+            "\"end\"",
+            "\"pin\"",
+            "\"unpin\"",
+            "\"annotate\"",
+            "\"driver\": \"Maria Lopez\"",
+            "\"driver\": \"P-1\"",
+            "\"by\": \"x\"",
+        ],
+        move |body| {
+            let mut rig = match rig.lock() {
+                Ok(r) => r,
+                Err(poisoned) => poisoned.into_inner(),
+            };
+            if rig.store.list(0).sessions.len() > 40 {
+                if let Some(w) = rig.writer.take() {
+                    w.finish().expect("the writer finishes");
+                }
+                *rig = SessionRig::new();
+            }
+            let before = session_metas(&rig.store);
+            let (reply, answer) = tokio::sync::oneshot::channel();
+            rig.writer.as_ref().expect("a writer").send(SessionLine::Request {
+                body: body.to_vec(),
+                t: 0.0,
+                reply,
+            });
+            let reply = answer.blocking_recv().expect("a reply");
+            if reply.ok {
+                Outcome::Accepted
+            } else {
+                assert_eq!(
+                    session_metas(&rig.store),
+                    before,
+                    "a refused request changed something"
+                );
+                Outcome::Refused(reply.error.unwrap_or_default())
+            }
+        },
+    )
+}
+
+/// `sessions/<id>?…`'s parameters, as Zenoh parses a selector's.
+pub fn session_chunk_parameters() -> Target {
+    target(
+        "session_chunk_parameters",
+        vec![
+            b"file=jsonl;offset=0;len=65536".to_vec(),
+            b"file=rrd".to_vec(),
+            b"".to_vec(),
+        ],
+        &["file=", "offset=", "len=", ";", "jsonl", "rrd"],
+        |bytes| {
+            let text = String::from_utf8_lossy(bytes);
+            let parameters = zenoh::query::Parameters::from(text.as_ref());
+            match wheelchair_agent::sessions::store::parse_chunk_parameters(|k| {
+                parameters.get(k).map(str::to_string)
+            }) {
+                Ok((_, _, len)) => {
+                    assert!(len >= 1 && len <= wheelchair_schemas::sessions::MAX_CHUNK_BYTES);
+                    Outcome::Accepted
+                }
+                Err(e) => Outcome::Refused(e),
+            }
+        },
+    )
+}

@@ -1,6 +1,6 @@
 //! The agent-only sections of `config/agent.toml`: `[telemetry]` (what is published over Zenoh
-//! and how often), `[inputs]` (external inputs) and `[ros2]` (the ROS 2 side, validated by
-//! [`crate::ros2::config`]). They live here rather than in the core's
+//! and how often), `[inputs]` (external inputs), `[sessions]` (the session store on board) and
+//! `[ros2]` (the ROS 2 side, validated by [`crate::ros2::config`]). They live here rather than in the core's
 //! `RawConfig` because the core knows nothing about networks; `config_file` splits them off
 //! before the core sees the table. Same two steps as the core (STYLE 10): raw serde structs
 //! with `deny_unknown_fields`, then validated values.
@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::ros2::config::RawRos2;
 
 /// The agent-only top-level tables.
-pub const AGENT_SECTIONS: &[&str] = &["telemetry", "inputs", "ros2"];
+pub const AGENT_SECTIONS: &[&str] = &["telemetry", "inputs", "sessions", "ros2"];
 
 /// `[telemetry]` as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -68,13 +68,43 @@ impl Default for RawInputs {
     }
 }
 
+/// `[sessions]` as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawSessions {
+    pub dir: String,
+    pub budget_mb: u64,
+    pub rrd: bool,
+}
+
+impl Default for RawSessions {
+    fn default() -> Self {
+        Self {
+            dir: String::new(),
+            budget_mb: 4096,
+            rrd: true,
+        }
+    }
+}
+
 /// The agent-only sections as written.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawAgentSections {
     pub telemetry: RawTelemetry,
     pub inputs: RawInputs,
+    pub sessions: RawSessions,
     pub ros2: RawRos2,
+}
+
+/// The validated `[sessions]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionsConfig {
+    /// the store's folder; `None`: no sessions are kept
+    pub dir: Option<std::path::PathBuf>,
+    pub budget_bytes: u64,
+    /// also write each session's Rerun recording (builds with the `rerun` feature)
+    pub rrd: bool,
 }
 
 /// Publish every this many ticks.
@@ -105,6 +135,7 @@ pub struct AgentConfig {
     pub path_points: usize,
     pub publish_queue: usize,
     pub odometry_timeout_s: f64,
+    pub sessions: SessionsConfig,
 }
 
 impl AgentConfig {
@@ -142,6 +173,13 @@ impl AgentConfig {
                 format!("{timeout}: must be > 0 s"),
             ));
         }
+        let s = &raw.sessions;
+        if s.budget_mb == 0 || s.budget_mb > 16_000_000 {
+            return Err((
+                "sessions.budget_mb".into(),
+                format!("{}: must be in [1, 16000000] MB", s.budget_mb),
+            ));
+        }
         Ok(Self {
             state: every("state_hz", t.state_hz)?,
             commands: every("commands_hz", t.commands_hz)?,
@@ -158,6 +196,11 @@ impl AgentConfig {
             path_points: count("path_points", t.path_points, 2)?,
             publish_queue: count("publish_queue", t.publish_queue, 16)?,
             odometry_timeout_s: timeout,
+            sessions: SessionsConfig {
+                dir: (!s.dir.is_empty()).then(|| std::path::PathBuf::from(&s.dir)),
+                budget_bytes: s.budget_mb * 1_000_000,
+                rrd: s.rrd,
+            },
         })
     }
 }

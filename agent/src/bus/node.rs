@@ -19,9 +19,13 @@ use zenoh::query::Query;
 use super::requests::ControlKind;
 use super::telemetry::Topic;
 use crate::runtime::inputs::InputSenders;
+use crate::sessions::store::{SessionStore, now_unix_ms, parse_chunk_parameters};
 
 /// How long a `ctl/*` queryable waits for the tick to answer.
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
+/// How long `ctl/session` waits: closing a session flushes and closes its files (and its Rerun
+/// recording) and opening one draws the map into a new `.rrd`, off the tick.
+pub const SESSION_REPLY_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// A request handed to the tick, with where its reply goes.
 #[derive(Debug)]
@@ -68,6 +72,7 @@ pub async fn start(
     zenoh_inputs: ZenohInputs,
     goals: watch::Receiver<Arc<Vec<u8>>>,
     map: Arc<Vec<u8>>,
+    sessions: Option<Arc<SessionStore>>,
 ) -> Result<BusNode> {
     let zerr = |what: String| move |e: zenoh::Error| anyhow!("Zenoh: cannot declare {what}: {e}");
     let mut tasks = Vec::new();
@@ -125,6 +130,7 @@ pub async fn start(
         (suffix::CTL_GOALS, ControlKind::Goals),
         (suffix::CTL_MODE, ControlKind::Mode),
         (suffix::CTL_STOP, ControlKind::Stop),
+        (suffix::CTL_SESSION, ControlKind::Session),
     ] {
         let k = key(chair, suffix);
         let queryable = session
@@ -173,6 +179,10 @@ pub async fn start(
         }));
     }
 
+    if let Some(store) = sessions {
+        tasks.extend(declare_sessions(session, chair, store).await?);
+    }
+
     let alive = key(chair, suffix::ALIVE);
     let token = session
         .liveliness()
@@ -180,6 +190,86 @@ pub async fn start(
         .await
         .map_err(zerr(format!("liveliness token {alive}")))?;
     Ok(BusNode { token, tasks })
+}
+
+/// The `sessions` queryable (the list) and `sessions/*` (one file's chunk). Both read the disk
+/// on tokio's blocking pool, never on the tick.
+async fn declare_sessions(
+    session: &Session,
+    chair: &ChairId,
+    store: Arc<SessionStore>,
+) -> Result<Vec<tokio::task::JoinHandle<()>>> {
+    let list_key = key(chair, suffix::SESSIONS);
+    let chunk_key = format!("{list_key}/*");
+    let list = session
+        .declare_queryable(list_key.clone())
+        .await
+        .map_err(|e| anyhow!("Zenoh: cannot declare queryable {list_key}: {e}"))?;
+    let chunks = session
+        .declare_queryable(chunk_key.clone())
+        .await
+        .map_err(|e| anyhow!("Zenoh: cannot declare queryable {chunk_key}: {e}"))?;
+    let list_store = Arc::clone(&store);
+    let list_task = tokio::spawn(async move {
+        while let Ok(query) = list.recv_async().await {
+            let store = Arc::clone(&list_store);
+            let bytes = tokio::task::spawn_blocking(move || {
+                serde_json::to_vec(&store.list(now_unix_ms())).unwrap_or_default()
+            })
+            .await
+            .unwrap_or_default();
+            if let Err(e) = query
+                .reply(list_key.clone(), bytes)
+                .encoding(Encoding::APPLICATION_JSON)
+                .await
+            {
+                eprintln!("warning: {list_key}: cannot reply: {e}");
+            }
+        }
+    });
+    let chunk_task = tokio::spawn(async move {
+        while let Ok(query) = chunks.recv_async().await {
+            let id = query
+                .key_expr()
+                .as_str()
+                .rsplit('/')
+                .next()
+                .unwrap_or_default()
+                .to_string();
+            let parameters: std::collections::HashMap<String, String> = query
+                .parameters()
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
+            let store = Arc::clone(&store);
+            let answer = tokio::task::spawn_blocking(move || {
+                let (file, offset, len) = parse_chunk_parameters(|k| parameters.get(k).cloned())?;
+                store.chunk(&id, file, offset, len)
+            })
+            .await
+            .unwrap_or_else(|e| Err(format!("the chunk could not be read: {e}")));
+            let reply_key = query.key_expr().clone();
+            let sent = match answer {
+                Ok(chunk) => {
+                    query
+                        .reply(reply_key, serde_json::to_vec(&chunk).unwrap_or_default())
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .await
+                }
+                Err(error) => {
+                    let refused = ControlReply::refused(error);
+                    query
+                        .reply_err(serde_json::to_vec(&refused).unwrap_or_default())
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .await
+                }
+            };
+            if let Err(e) = sent {
+                eprintln!("warning: {chunk_key}: cannot reply: {e}");
+            }
+        }
+    });
+    Ok(vec![list_task, chunk_task])
 }
 
 /// Hands a request to the tick and waits (bounded) for its answer.
@@ -193,13 +283,18 @@ async fn forward(
         .map(|p| p.to_bytes().to_vec())
         .unwrap_or_default();
     let (reply, answer) = oneshot::channel();
+    let timeout = if kind == ControlKind::Session {
+        SESSION_REPLY_TIMEOUT
+    } else {
+        REPLY_TIMEOUT
+    };
     match control.try_send(ControlMsg { kind, body, reply }) {
-        Ok(()) => match tokio::time::timeout(REPLY_TIMEOUT, answer).await {
+        Ok(()) => match tokio::time::timeout(timeout, answer).await {
             Ok(Ok(reply)) => reply,
             Ok(Err(_)) => ControlReply::refused("the control loop has stopped"),
             Err(_) => ControlReply::refused(format!(
                 "the control loop did not answer within {} s",
-                REPLY_TIMEOUT.as_secs_f64()
+                timeout.as_secs_f64()
             )),
         },
         Err(mpsc::error::TrySendError::Full(_)) => {

@@ -20,6 +20,8 @@ pub enum ControlKind {
     Goals,
     Mode,
     Stop,
+    /// handed to the session writer ([`crate::sessions::writer`]), not applied here
+    Session,
 }
 
 impl ControlKind {
@@ -28,6 +30,7 @@ impl ControlKind {
             ControlKind::Goals => "ctl/goals",
             ControlKind::Mode => "ctl/mode",
             ControlKind::Stop => "ctl/stop",
+            ControlKind::Session => "ctl/session",
         }
     }
 }
@@ -57,6 +60,10 @@ pub const MAX_LOGGED_BODY: usize = 1024;
 
 /// Parses a JSON body; the error names the problem, and says so plainly for NaN and
 /// Infinity (which JSON cannot carry, but Python's `json.dumps` writes).
+pub fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, String> {
+    parse(body)
+}
+
 fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, String> {
     let text = std::str::from_utf8(body).map_err(|e| format!("body is not UTF-8: {e}"))?;
     let text = if text.trim().is_empty() { "{}" } else { text };
@@ -96,6 +103,7 @@ fn accepted(controller: &Controller) -> ControlReply {
             _ => None,
         },
         goals: Some(telemetry::goals(controller)),
+        session: None,
     }
 }
 
@@ -166,6 +174,9 @@ pub fn apply(controller: &mut Controller, kind: ControlKind, body: &[u8]) -> App
             }
             Err(e) => refused_early(e),
         },
+        ControlKind::Session => {
+            refused_early("this agent keeps no sessions (no sessions.dir, no --sessions)".into())
+        }
     }
 }
 

@@ -15,7 +15,7 @@ use tokio::time::MissedTickBehavior;
 use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_schemas::bus::{CertificateMsg, HealthMsg, WatchdogsMsg};
-use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
+use wheelchair_schemas::{EventKind, EventRecord, InterventionKind, TickRecord};
 
 use super::AgentStatus;
 use super::goals_store::{GoalsStore, SaveJob};
@@ -29,6 +29,7 @@ use crate::bus::requests;
 use crate::bus::telemetry::{self, Topic};
 use crate::record::TickScene;
 use crate::record::events::{event_kind, intervention_kind, serde_name, tick_record};
+use crate::sessions::writer::{SessionLine, SessionThread};
 use crate::sim::{ControlTick, Simulator};
 
 /// Where the tick's world comes from.
@@ -77,6 +78,8 @@ pub struct LoopParts {
     pub map: Arc<Vec<u8>>,
     /// the Rerun recording, when asked for
     pub recorder: Option<RecorderThread>,
+    /// the session store's writer (`[sessions] dir`, `--sessions`)
+    pub sessions: Option<SessionThread>,
     /// where accepted goal changes are saved before their reply (`--goals-file`)
     pub goals_store: Option<GoalsStore>,
     /// events of the start (the goals restored, or a goals file set aside), on the first tick
@@ -112,6 +115,24 @@ impl Outbox {
     }
 }
 
+/// A tick line to the Rerun recorder and the session writer, whichever there are (copied only
+/// when both want it); neither waits.
+fn hand_over(
+    recorder: &mut Option<RecorderThread>,
+    sessions: Option<&SessionThread>,
+    line: Box<(TickRecord, TickScene)>,
+) {
+    match (recorder, sessions) {
+        (Some(r), Some(s)) => {
+            s.send(SessionLine::Tick(line.clone()));
+            r.send(Line::Tick(line));
+        }
+        (Some(r), None) => r.send(Line::Tick(line)),
+        (None, Some(s)) => s.send(SessionLine::Tick(line)),
+        (None, None) => {}
+    }
+}
+
 /// The certificates' expiry as `health` reports it, now.
 fn certificates_msg(certificates: &[wheelchair_link::tls::Expiry]) -> Vec<CertificateMsg> {
     let now = wheelchair_link::tls::now_unix();
@@ -140,6 +161,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         duration,
         map,
         mut recorder,
+        sessions,
         goals_store,
         mut start_events,
         certificates,
@@ -184,6 +206,17 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         // replies go, so a client that reads `goals` after its reply sees its change
         let mut replies = Vec::new();
         while let Ok(msg) = control.try_recv() {
+            // sessions are the session writer's: it replies, and records the request
+            if msg.kind == requests::ControlKind::Session
+                && let Some(s) = &sessions
+            {
+                s.send(SessionLine::Request {
+                    body: msg.body,
+                    t: now_before,
+                    reply: msg.reply,
+                });
+                continue;
+            }
             let applied = requests::apply(&mut source.tick_mut().controller, msg.kind, &msg.body);
             if let Some(kind) = applied.event {
                 events.push(EventRecord {
@@ -234,9 +267,11 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 current.contact_ticks += u64::from(out.record.collision);
                 current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
                 let t = out.record.t;
-                if let Some(r) = &mut recorder {
-                    r.send(Line::Tick(Box::new((out.record, out.scene))));
-                }
+                hand_over(
+                    &mut recorder,
+                    sessions.as_ref(),
+                    Box::new((out.record, out.scene)),
+                );
                 for e in out.events {
                     let is_end =
                         matches!(e.kind, EventKind::End { .. } | EventKind::Success { .. });
@@ -275,7 +310,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     t: now_s,
                     kind: event_kind(e),
                 }));
-                if let Some(r) = &mut recorder {
+                if recorder.is_some() || sessions.is_some() {
                     let record = tick_record(now_s, &inputs.pose, inputs.velocity, &out);
                     let goals_changed = out
                         .events
@@ -287,7 +322,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         pedestrians: Vec::new(),
                         goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
                     };
-                    r.send(Line::Tick(Box::new((record, scene))));
+                    hand_over(&mut recorder, sessions.as_ref(), Box::new((record, scene)));
                 }
                 now_s
             }
@@ -355,6 +390,14 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 }
                 outbox.send_bytes(Topic::Goals, bytes);
             }
+            if let Some(s) = &sessions {
+                for e in &events {
+                    s.send(SessionLine::Event(e.clone()));
+                }
+                // the writer's own events (already in the session's JSONL) are published too
+                events.extend(s.drain_events());
+                current.dropped_session_lines = s.dropped.load(Ordering::Relaxed);
+            }
             for e in &events {
                 outbox.send(Topic::Events, e);
             }
@@ -418,6 +461,11 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         && let Err(e) = r.finish()
     {
         eprintln!("error: the Rerun recording is incomplete: {e}");
+    }
+    if let Some(s) = sessions
+        && let Err(e) = s.finish()
+    {
+        eprintln!("error: the session store: {e}");
     }
     current
 }

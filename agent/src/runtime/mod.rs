@@ -37,6 +37,8 @@ use crate::ros2::agent::Ros2Agent;
 use crate::ros2::config::Ros2Config;
 use crate::ros2::graph::Graph;
 use crate::scenario::Scenario;
+use crate::sessions::store::SessionStore;
+use crate::sessions::writer::{OwnedWorld, SessionStart, SessionThread};
 use crate::sim::{Simulator, scenario_controller, scenario_grid};
 use control_loop::{LoopParts, Source};
 use motor::MotorCommand;
@@ -67,6 +69,8 @@ pub struct AgentStatus {
     pub dropped_publishes: u64,
     /// Rerun recording lines dropped because the recorder fell behind: `[ticks, events]`
     pub dropped_recording_lines: [u64; 2],
+    /// session lines dropped because the session writer fell behind
+    pub dropped_session_lines: u64,
 }
 
 impl Default for AgentStatus {
@@ -85,6 +89,7 @@ impl Default for AgentStatus {
             missed_ticks: 0,
             dropped_publishes: 0,
             dropped_recording_lines: [0, 0],
+            dropped_session_lines: 0,
         }
     }
 }
@@ -194,6 +199,31 @@ pub async fn start_with_ros2(
     let planner = PlannerThread::spawn().context("cannot start the planning thread")?;
     let initial_goals;
     let recorder;
+    let store = match &agent.sessions.dir {
+        Some(dir) => {
+            let (store, notes) =
+                SessionStore::open(dir, chair.as_str(), agent.sessions.budget_bytes)
+                    .with_context(|| format!("the session store in {}", dir.display()))?;
+            for note in notes {
+                eprintln!("{note}");
+            }
+            Some(Arc::new(store))
+        }
+        None => None,
+    };
+    let owned = |view: &WorldView<'_>| OwnedWorld {
+        name: view.scenario.to_string(),
+        grid: view.grid.clone(),
+        footprint_in_chair: view.footprint_in_chair.to_vec(),
+        goals: view.goals.to_vec(),
+    };
+    let session_start = |first: Option<EventRecord>, controller: &Controller| SessionStart {
+        first,
+        max_speed_mps: controller.config().robot.limits.max_forward_speed_mps,
+        dead_band: controller.config().joystick_dead_band,
+        mode: controller.mode().name().to_string(),
+    };
+    let world_and_start;
     let source = match source {
         SourceSpec::Sim(scenario) => {
             let mut controller = scenario_controller(&scenario, &config, &grid)?;
@@ -204,6 +234,10 @@ pub async fn start_with_ros2(
             // the agent runs for hours: no per-tick metrics history
             sim.discard_samples();
             recorder = start_recorder(&rerun, &chair, &sim.world_view(), Some(sim.start_event()))?;
+            world_and_start = (
+                owned(&sim.world_view()),
+                session_start(Some(sim.start_event()), &sim.controller().controller),
+            );
             Source::Sim(Box::new(sim))
         }
         SourceSpec::External(_) | SourceSpec::MapFromRos2 => {
@@ -217,10 +251,21 @@ pub async fn start_with_ros2(
                 goals: controller.goals().goals(),
             };
             recorder = start_recorder(&rerun, &chair, &view, None)?;
+            world_and_start = (owned(&view), session_start(None, &controller));
             Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
         }
     };
 
+    let sessions = match &store {
+        Some(store) => {
+            let (world, start) = world_and_start;
+            Some(
+                SessionThread::start(Arc::clone(store), world, start, agent.sessions.rrd)
+                    .context("cannot start the session writer")?,
+            )
+        }
+        None => None,
+    };
     let (publish_tx, publish_rx) = mpsc::channel(agent.publish_queue);
     let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE);
     // the goals queryable answers from the first moment with the initial set
@@ -234,6 +279,7 @@ pub async fn start_with_ros2(
         zenoh_inputs,
         goals_rx,
         Arc::clone(&map),
+        store,
     )
     .await?;
     let motor = match ros2.as_mut() {
@@ -259,6 +305,7 @@ pub async fn start_with_ros2(
         duration,
         map,
         recorder,
+        sessions,
         goals_store: match goals_file {
             Some(file) => Some(goals_store::GoalsStore::spawn(
                 file,

@@ -213,15 +213,27 @@ pub async fn client(port: u16, user: Option<(&str, &str)>) -> Session {
 
 /// Starts an agent on the simulator with a scenario of `config/scenarios/`.
 pub async fn sim_agent(scenario: &str, chair: &str, zenoh: Config) -> AgentHandle {
+    sim_agent_with(scenario, chair, zenoh, |_| {}).await
+}
+
+/// As [`sim_agent`], with the agent-only configuration changed by `tweak` (the session store's
+/// folder, …).
+pub async fn sim_agent_with(
+    scenario: &str,
+    chair: &str,
+    zenoh: Config,
+    tweak: impl FnOnce(&mut wheelchair_agent::bus::config::AgentConfig),
+) -> AgentHandle {
     let scenario = Scenario::load(&scenario_path(scenario)).unwrap_or_else(|e| panic!("{e}"));
     let source = ConfigSource::read(&repo_root().join("config/agent.toml"))
         .unwrap_or_else(|e| panic!("{e}"));
     let config = source
         .config_with_overrides(&scenario.config_overrides, &scenario.file)
         .unwrap_or_else(|e| panic!("{e}"));
-    let agent = source
+    let mut agent = source
         .agent_config(config.control_rate_hz)
         .unwrap_or_else(|e| panic!("{e}"));
+    tweak(&mut agent);
     let options = AgentOptions {
         chair: ChairId::parse(chair).expect("chair id"),
         config,

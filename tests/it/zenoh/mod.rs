@@ -1,5 +1,5 @@
 //! The agent over real Zenoh on loopback (SPEC §10, §11; issue 4): telemetry on every key,
-//! control requests accepted and refused, the planned path, the clinic router's access control and
+//! control requests accepted and refused, the planned path, recorded sessions, the clinic router's access control and
 //! authentication, losing the router mid-run, and a Python client from PyPI.
 //!
 //! Every test picks free loopback ports, bounds every await with [`within`], and never sleeps
@@ -11,5 +11,6 @@ mod interop;
 mod path;
 mod requests;
 mod router_loss;
+mod sessions;
 mod telemetry;
 mod tls;
