@@ -7,6 +7,7 @@
 use nalgebra::Point2;
 
 use super::search::SearchGrid;
+use crate::geometry::floor_to_i64;
 
 /// Steepest descent from `start` down `values` (a field from
 /// [`cost_to_go`](super::search::cost_to_go) with the same `grid` and `weight`): each step takes
@@ -56,11 +57,15 @@ where
         return None;
     }
     let (sx, sy) = cell_center(grid, start);
+    // the line's direction and length, once: ties are broken on every step
+    let line = goal.map(|(gx, gy)| {
+        let (dx, dy) = (gx - sx, gy - sy);
+        (dx, dy, dx.hypot(dy).max(1e-12))
+    });
     let off_line = |i: usize| -> f64 {
-        goal.map_or(0.0, |(gx, gy)| {
+        line.map_or(0.0, |(dx, dy, length)| {
             let (x, y) = cell_center(grid, i);
-            let (dx, dy) = (gx - sx, gy - sy);
-            ((dx * (y - sy) - dy * (x - sx)) / dx.hypot(dy).max(1e-12)).abs()
+            ((dx * (y - sy) - dy * (x - sx)) / length).abs()
         })
     };
     let mut cells = vec![start];
@@ -113,11 +118,13 @@ where
         weight(grid.index(x, y)?)
     };
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let length_m = dx.hypot(dy) * grid.cell_size_m;
+    // not `hypot`: its overflow care costs a fifth of a short segment's walk, and grid
+    // coordinates are far from overflowing
+    let length_m = (dx * dx + dy * dy).sqrt() * grid.cell_size_m;
     if !(length_m.is_finite() && a.0.is_finite() && a.1.is_finite()) {
         return None;
     }
-    let (mut cx, mut cy) = (a.0.floor() as i64, a.1.floor() as i64);
+    let (mut cx, mut cy) = (floor_to_i64(a.0), floor_to_i64(a.1));
     let axis = |d: f64, start: f64, c: i64| -> (i64, f64, f64) {
         if d > 0.0 {
             (1, (c as f64 + 1.0 - start) / d, 1.0 / d)
@@ -164,11 +171,15 @@ where
 /// How many vertices ahead [`smooth`] looks for a shortcut; bounds its cost per vertex.
 pub const SMOOTHING_WINDOW: usize = 64;
 
-/// Shortens a polyline (grid coordinates) by line of sight: from each kept vertex, jump to the
-/// farthest vertex (at most [`SMOOTHING_WINDOW`] ahead, stopping at the first that fails) whose
-/// straight segment is passable ([`segment_cost`]) and costs no more than the polyline it
-/// replaces. The result keeps the first and last points, never crosses an impassable cell, and
-/// costs no more than the input. A polyline with an impassable segment is returned unchanged.
+/// Shortens a polyline (grid coordinates) by line of sight: from each kept vertex, jump to a
+/// vertex at most [`SMOOTHING_WINDOW`] ahead whose straight segment is passable
+/// ([`segment_cost`]) and costs no more than the polyline it replaces. The vertex is found by a
+/// galloping search (2, 4, 8, … vertices ahead until one fails, then bisection between the last
+/// that passed and the first that failed): the farthest one that passes when passing is
+/// monotone along the window, as it is in open space and along a wall; about `2·log₂(window)`
+/// segment tests instead of one per vertex, each as long as the shortcut. The result keeps the
+/// first and last points, never crosses an impassable cell, and costs no more than the input.
+/// A polyline with an impassable segment is returned unchanged.
 pub fn smooth<W>(grid: SearchGrid, points: &[(f64, f64)], weight: W) -> Vec<(f64, f64)>
 where
     W: Fn(usize) -> Option<f64>,
@@ -189,16 +200,42 @@ where
     let mut out = vec![first];
     let mut i = 0;
     while i + 1 < points.len() {
-        let mut best = i + 1;
-        for j in (i + 2)..points.len().min(i + SMOOTHING_WINDOW + 1) {
+        let shortcut = |j: usize| {
             let replaced = prefix[j] - prefix[i];
-            match segment_cost(grid, points[i], points[j], &weight) {
-                Some(c) if c <= replaced * (1.0 + 1e-9) + 1e-12 => best = j,
-                _ => break,
+            segment_cost(grid, points[i], points[j], &weight)
+                .is_some_and(|c| c <= replaced * (1.0 + 1e-9) + 1e-12)
+        };
+        // `good` passes (the next vertex always does); `bad` fails, or is past the window
+        let end = points.len().min(i + SMOOTHING_WINDOW + 1);
+        let (mut good, mut bad) = (i + 1, end);
+        let mut step = 1;
+        while good + step < end {
+            if shortcut(good + step) {
+                good += step;
+                step *= 2;
+            } else {
+                bad = good + step;
+                break;
             }
         }
-        out.push(points[best]);
-        i = best;
+        if bad == end && good + 1 < end {
+            // the gallop jumped past the window's last vertex without failing: try it
+            if shortcut(end - 1) {
+                good = end - 1;
+            } else {
+                bad = end - 1;
+            }
+        }
+        while bad - good > 1 {
+            let mid = good + (bad - good) / 2;
+            if shortcut(mid) {
+                good = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        out.push(points[good]);
+        i = good;
     }
     out
 }

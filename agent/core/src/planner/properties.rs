@@ -5,7 +5,7 @@ use proptest::prelude::*;
 use super::config::PlannerConfig;
 use super::field::CostWeights;
 use super::octile::OctileGrid;
-use super::path::descend;
+use super::path::{cell_center, descend, descend_toward, segment_cost, smooth};
 use super::search::{SearchGrid, cost_to_go};
 
 /// A random Nav2 cost: mostly free, some inflated, some inscribed, lethal or unknown.
@@ -125,5 +125,46 @@ proptest! {
         } else {
             prop_assert!(there.is_infinite());
         }
+    }
+
+    /// Smoothing the descent from any reachable cell (up to 40×40, so paths run past the
+    /// smoothing window): the first and last points are kept, every kept point is one of the
+    /// path's, in order, every segment is passable, and the smoothed path costs no more than the
+    /// staircase it replaces.
+    #[test]
+    fn smoothing_keeps_the_ends_and_passability_and_never_costs_more(
+        (width, height, cells, goal, start) in (2usize..40, 2usize..40).prop_flat_map(|(w, h)| (
+            Just(w), Just(h),
+            proptest::collection::vec(cost(), w * h),
+            0..w * h, 0..w * h,
+        ))
+    ) {
+        let weights = CostWeights::new(&PlannerConfig::default());
+        let grid = SearchGrid { width, height, cell_size_m: 0.05 };
+        let weight = |i: usize| cells.get(i).and_then(|&c| weights.of_cost(c));
+        let values = cost_to_go(grid, goal, weight);
+        prop_assume!(values[start].is_finite());
+        let goal_xy = cell_center(grid, goal);
+        let path = descend_toward(grid, &values, start, weight, f64::INFINITY, Some(goal_xy));
+        let points: Vec<(f64, f64)> =
+            path.unwrap_or_default().iter().map(|&c| cell_center(grid, c)).collect();
+        let cost_of = |pts: &[(f64, f64)]| -> Option<f64> {
+            pts.windows(2).map(|p| segment_cost(grid, p[0], p[1], weight)).sum()
+        };
+        let before = cost_of(&points);
+        prop_assert!(before.is_some(), "the descent's own segments are passable");
+        let smoothed = smooth(grid, &points, weight);
+        prop_assert_eq!(smoothed.first(), points.first());
+        prop_assert_eq!(smoothed.last(), points.last());
+        let mut from = 0;
+        for p in &smoothed {
+            let found = points[from..].iter().position(|q| q == p);
+            prop_assert!(found.is_some(), "{p:?} is not a later point of the path");
+            from += found.unwrap_or_default();
+        }
+        let after = cost_of(&smoothed);
+        prop_assert!(after.is_some(), "a smoothed segment crosses an impassable cell");
+        let (before, after) = (before.unwrap_or_default(), after.unwrap_or_default());
+        prop_assert!(after <= before * (1.0 + 1e-6) + 1e-9, "{after} > {before}");
     }
 }
