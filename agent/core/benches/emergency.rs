@@ -74,7 +74,7 @@ fn bench_best_case(c: &mut Criterion) {
         costmap: costmap.master(),
         laser_points: &laser_points,
         unknown_is_lethal: true,
-        inflation_radius_m: config.costmap.inflation_radius_m,
+        inflation: costmap.inflation(),
     };
     let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
     let pose = Pose::new(1.0, 1.0, 0.0);
@@ -132,7 +132,7 @@ fn bench_worst_case(c: &mut Criterion) {
         costmap: costmap.master(),
         laser_points: &laser_points,
         unknown_is_lethal: true,
-        inflation_radius_m: config.costmap.inflation_radius_m,
+        inflation: costmap.inflation(),
     };
     let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
     let pose = Pose::new(1.0, 0.6, 0.0);

@@ -372,6 +372,6 @@ fn obstacles<'a>(
         costmap: costmap.master(),
         laser_points,
         unknown_is_lethal: config.costmap.unknown_is_lethal,
-        inflation_radius_m: config.costmap.inflation_radius_m,
+        inflation: costmap.inflation(),
     }
 }

@@ -41,10 +41,18 @@ impl Pose {
 
     /// Transforms a map-frame point into the chair frame.
     pub fn point_in_chair(&self, point_in_world: Point2<f64>) -> Point2<f64> {
-        let (s, c) = self.theta.sin_cos();
-        let dx = point_in_world.x - self.x;
-        let dy = point_in_world.y - self.y;
-        Point2::new(c * dx + s * dy, -s * dx + c * dy)
+        self.chair_frame().point(point_in_world)
+    }
+
+    /// [`Pose::point_in_chair`] for many points: the sine and cosine are taken once.
+    pub fn chair_frame(&self) -> ChairFrame {
+        let (sin, cos) = self.theta.sin_cos();
+        ChairFrame {
+            x: self.x,
+            y: self.y,
+            sin,
+            cos,
+        }
     }
 
     pub fn distance_to(&self, other: &Pose) -> f64 {
@@ -105,6 +113,50 @@ pub fn angle_diff(to: f64, from: f64) -> f64 {
     normalize_angle(to - from)
 }
 
+/// The transform from the map frame into the chair frame of one pose
+/// ([`Pose::chair_frame`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChairFrame {
+    x: f64,
+    y: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl ChairFrame {
+    /// A map-frame point in the chair frame; the same arithmetic as [`Pose::point_in_chair`].
+    pub fn point(&self, point_in_world: Point2<f64>) -> Point2<f64> {
+        let dx = point_in_world.x - self.x;
+        let dy = point_in_world.y - self.y;
+        Point2::new(
+            self.cos * dx + self.sin * dy,
+            -self.sin * dx + self.cos * dy,
+        )
+    }
+}
+
+/// `x.floor() as i64`, without a call: on x86-64's baseline instruction set (no SSE4.1
+/// `roundsd`) `f64::floor` is a library call, and the grid walks take it for every cell.
+/// Equal for every input, NaN (0) and the infinities (saturated) included.
+pub fn floor_to_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `x.ceil() as i64`, without a call (see [`floor_to_i64`]); equal for every input.
+pub fn ceil_to_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,5 +178,42 @@ mod tests {
         assert!((back - p).norm() < 1e-12);
         let iso = pose.world_from_chair() * p;
         assert!((iso - pose.point_in_world(p)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn floor_and_ceil_to_i64_equal_the_library_calls() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            2.5e15 + 0.5,
+            -2.5e15 - 0.5,
+            9.007_199_254_740_993e15,
+            9.223_372_036_854_775e18,
+            -9.223_372_036_854_775e18,
+            1e19,
+            -1e19,
+            1e300,
+            -1e300,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut x = -7.3;
+        while x < 7.3 {
+            xs.push(x);
+            x += 0.01;
+        }
+        for x in xs {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "floor of {x:e}");
+            assert_eq!(ceil_to_i64(x), x.ceil() as i64, "ceil of {x:e}");
+        }
     }
 }

@@ -21,7 +21,7 @@
 use super::raytrace::traverse_segment;
 use super::{Costmap, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
-use crate::geometry::Pose;
+use crate::geometry::{Pose, ceil_to_i64, floor_to_i64};
 
 /// The worst cost of the cells under `footprint` at `pose`; outside the grid counts as
 /// [`NO_INFORMATION`]. See the module docs for the cells looked at and the order.
@@ -169,8 +169,8 @@ fn worst_cost_of_polygon(
     }
 
     // Interior: rows whose centre line y = j + 0.5 crosses the polygon.
-    let first_row = (y_min - 0.5).ceil() as i64;
-    let last_row = (y_max - 0.5).floor() as i64;
+    let first_row = ceil_to_i64(y_min - 0.5);
+    let last_row = floor_to_i64(y_max - 0.5);
     for row in first_row..=last_row {
         let yc = row as f64 + 0.5;
         let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -193,8 +193,8 @@ fn worst_cost_of_polygon(
         if x_lo > x_hi {
             continue; // no edge met the centre line (only possible at a vertex, by rounding)
         }
-        let first_col = (x_lo - 0.5).ceil() as i64;
-        let last_col = (x_hi - 0.5).floor() as i64;
+        let first_col = ceil_to_i64(x_lo - 0.5);
+        let last_col = floor_to_i64(x_hi - 0.5);
         if first_col > last_col {
             continue;
         }

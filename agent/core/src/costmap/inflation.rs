@@ -39,6 +39,8 @@ pub struct InflationKernel {
     radius_cells: usize,
     /// cost at squared distance `d²` (cells²), for `d² ≤ radius_cells²`
     cost_by_squared_cells: Vec<u8>,
+    /// [`InflationKernel::clearance_m`] of each cost
+    clearance_by_cost: Vec<f64>,
 }
 
 impl InflationKernel {
@@ -57,11 +59,37 @@ impl InflationKernel {
             cost_scaling_factor,
             radius_cells,
             cost_by_squared_cells: Vec::new(),
+            clearance_by_cost: Vec::new(),
         };
         kernel.cost_by_squared_cells = (0..=radius_cells * radius_cells)
             .map(|d2| kernel.cost_at_distance_cells((d2 as f64).sqrt()))
             .collect();
+        // beyond the table every squared distance costs 0, the nearest at r² + 1
+        let beyond_cells = ((radius_cells * radius_cells + 1) as f64).sqrt();
+        kernel.clearance_by_cost = (0..=u8::MAX)
+            .map(|cost| match cost {
+                LETHAL | NO_INFORMATION => 0.0,
+                _ => {
+                    let nearest_cells = (kernel.cost_by_squared_cells.iter())
+                        .position(|&c| c <= cost)
+                        .map_or(beyond_cells, |d2| (d2 as f64).sqrt());
+                    nearest_cells * resolution_m
+                }
+            })
+            .collect();
         kernel
+    }
+
+    /// How far a cell of `cost` in a costmap inflated by this kernel is at least from every
+    /// lethal cell, m (centre to centre): the least distance at which the kernel gives `cost`
+    /// or less. A lower bound, whatever else raised the cell (a master cell is the maximum of
+    /// its layers and the inflation), since the kernel only falls with the distance. 0 for a
+    /// lethal or unknown cell (an unknown cell keeps no inflated cost below [`INSCRIBED`]).
+    pub fn clearance_m(&self, cost: u8) -> f64 {
+        self.clearance_by_cost
+            .get(usize::from(cost))
+            .copied()
+            .unwrap_or(0.0)
     }
 
     /// The inflation radius in cells.
@@ -398,5 +426,59 @@ mod tests {
             let kernel = InflationKernel::new(res, 0.24, 0.55, k);
             prop_assert_eq!(inflate(&c, &kernel), brute_force(&c, &kernel));
         }
+
+        /// The clearance read off a cell's cost never exceeds its distance to the nearest
+        /// lethal cell (what the emergency layer's margins rest on), over random costmaps with
+        /// other layers' costs in them and any decay rate; and it is the distance itself for
+        /// the kernel's own costs where no two distances share one.
+        #[test]
+        fn clearance_of_a_cost_is_a_lower_bound_on_the_distance(
+            width in 1usize..40, height in 1usize..40,
+            cells in proptest::collection::vec(
+                prop_oneof![12 => Just(FREE), 1 => Just(LETHAL), 1 => Just(NO_INFORMATION),
+                            1 => 0u8..=253], 1600),
+            res in prop_oneof![Just(0.05), Just(0.1), Just(0.025)],
+            k in 0.0..25.0f64,
+        ) {
+            let mut c = Costmap::filled(geometry(width, height, res), FREE);
+            c.cells.copy_from_slice(&cells[..width * height]);
+            let kernel = InflationKernel::new(res, 0.24, 0.55, k);
+            let inflated = inflate(&c, &kernel);
+            let g = c.geometry;
+            let lethal: Vec<(f64, f64)> = (0..g.cell_count())
+                .filter(|&i| inflated.cells[i] == LETHAL)
+                .map(|i| { let (x, y) = g.cell(i); (x as f64, y as f64) })
+                .collect();
+            for i in 0..g.cell_count() {
+                let (x, y) = g.cell(i);
+                let nearest_m = lethal
+                    .iter()
+                    .map(|&(lx, ly)| (lx - x as f64).hypot(ly - y as f64) * res)
+                    .fold(f64::INFINITY, f64::min);
+                let clearance_m = kernel.clearance_m(inflated.cells[i]);
+                prop_assert!(
+                    clearance_m <= nearest_m + 1e-12,
+                    "cell {i} of cost {}: clearance {clearance_m} m, nearest lethal {nearest_m} m",
+                    inflated.cells[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn clearance_of_the_chairs_kernel_costs() {
+        let kernel = chair_kernel();
+        // beyond the radius (11 cells): the nearest squared distance past it, 122
+        assert!((kernel.clearance_m(FREE) - 122f64.sqrt() * 0.05).abs() < 1e-12);
+        assert_eq!(kernel.clearance_m(LETHAL), 0.0);
+        assert_eq!(kernel.clearance_m(NO_INFORMATION), 0.0);
+        // inscribed (≤ 0.24 m): any non-lethal cell, one cell away
+        assert!((kernel.clearance_m(INSCRIBED) - 0.05).abs() < 1e-12);
+        // 8 cells = 0.40 m costs 155 (the test above): a cell of 155 is at least that far
+        assert!((kernel.clearance_m(155) - 0.40).abs() < 1e-12);
+        // √63 cells costs 157: a cell of 157 may be that close, one of 156 may not
+        assert_eq!(kernel.cost_at_squared_cells(63), 157);
+        assert!((kernel.clearance_m(157) - 63f64.sqrt() * 0.05).abs() < 1e-12);
+        assert!((kernel.clearance_m(156) - 0.40).abs() < 1e-12);
     }
 }

@@ -6,6 +6,8 @@
 //! beside the corner are visited too (the segment touches them). Cells may be outside any grid:
 //! coordinates are signed and the caller decides what an outside cell means.
 
+use crate::geometry::floor_to_i64;
+
 /// Visits every cell the segment from `(x0, y0)` to `(x1, y1)` (grid coordinates) passes
 /// through, in order from the start cell to the end cell. `visit` returns `false` to stop early.
 /// Returns `false` when stopped early. Non-finite input visits nothing and returns `true`.
@@ -19,10 +21,10 @@ pub fn traverse_segment(
     if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
         return true;
     }
-    let mut cx = x0.floor() as i64;
-    let mut cy = y0.floor() as i64;
-    let end_x = x1.floor() as i64;
-    let end_y = y1.floor() as i64;
+    let mut cx = floor_to_i64(x0);
+    let mut cy = floor_to_i64(y0);
+    let end_x = floor_to_i64(x1);
+    let end_y = floor_to_i64(y1);
     let dx = x1 - x0;
     let dy = y1 - y0;
     let step_x: i64 = if end_x > cx { 1 } else { -1 };

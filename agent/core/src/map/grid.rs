@@ -63,7 +63,8 @@ impl GridGeometry {
         if !(gx >= 0.0 && gy >= 0.0) {
             return None;
         }
-        let (ix, iy) = (gx.floor() as usize, gy.floor() as usize);
+        // non-negative: the cast truncates, which is the floor (and no library call)
+        let (ix, iy) = (gx as usize, gy as usize);
         (ix < self.width && iy < self.height).then_some((ix, iy))
     }
 

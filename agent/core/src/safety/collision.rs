@@ -10,7 +10,8 @@ use nalgebra::Point2;
 use crate::costmap::footprint_cost::{
     footprint_cost_with_outside, footprint_edge_cost_with_outside,
 };
-use crate::costmap::{Costmap, FREE, LETHAL, NO_INFORMATION};
+use crate::costmap::inflation::InflationKernel;
+use crate::costmap::{Costmap, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
 
@@ -114,8 +115,9 @@ impl LaserPoints {
     }
 
     fn bucket_index(&self, p: Point2<f64>) -> usize {
-        let c = (((p.x - self.min_x) / self.bucket_m).floor() as usize).min(self.columns - 1);
-        let r = (((p.y - self.min_y) / self.bucket_m).floor() as usize).min(self.rows - 1);
+        // non-negative (the minimum is over these points): the cast truncates, the floor
+        let c = (((p.x - self.min_x) / self.bucket_m) as usize).min(self.columns - 1);
+        let r = (((p.y - self.min_y) / self.bucket_m) as usize).min(self.rows - 1);
         r * self.columns + c
     }
 
@@ -127,8 +129,10 @@ impl LaserPoints {
         let reach = footprint.circumscribed_radius_m();
         let reach_sq = reach * reach;
         let inscribed_sq = footprint.inscribed_radius_m().powi(2);
+        // the bucket's floor, which is below 0 or past `count` exactly when the quotient is;
+        // the cast of a non-negative quotient truncates, which is the floor
         let to_bucket = |v: f64, min: f64, count: usize| -> Option<usize> {
-            let b = ((v - min) / self.bucket_m).floor();
+            let b = (v - min) / self.bucket_m;
             if b < 0.0 {
                 Some(0)
             } else if b >= count as f64 {
@@ -138,6 +142,8 @@ impl LaserPoints {
             }
         };
         let below = |v: f64, min: f64| v - min < 0.0;
+        // the chair frame once, for the first point that needs the exact test
+        let mut in_chair = None;
         // Buckets overlapping the footprint's bounding circle.
         if below(pose.x + reach, self.min_x) || below(pose.y + reach, self.min_y) {
             return false;
@@ -162,8 +168,11 @@ impl LaserPoints {
                 if d_sq > reach_sq {
                     continue;
                 }
-                if d_sq < inscribed_sq || footprint.contains_point_in_chair(pose.point_in_chair(*p))
-                {
+                if d_sq < inscribed_sq {
+                    return true;
+                }
+                let frame = in_chair.get_or_insert_with(|| pose.chair_frame());
+                if footprint.contains_point_in_chair(frame.point(*p)) {
                     return true;
                 }
             }
@@ -179,8 +188,9 @@ pub struct Obstacles<'a> {
     pub laser_points: &'a LaserPoints,
     /// whether [`NO_INFORMATION`] cells count as obstacles
     pub unknown_is_lethal: bool,
-    /// the costmap's inflation radius: cost 0 means no lethal cell this close
-    pub inflation_radius_m: f64,
+    /// the kernel `costmap` was inflated with: a cell's cost bounds its distance to the nearest
+    /// lethal cell ([`InflationKernel::clearance_m`])
+    pub inflation: &'a InflationKernel,
 }
 
 impl Obstacles<'_> {
@@ -200,19 +210,24 @@ impl CollisionWorld for Obstacles<'_> {
         )) || self.laser_points.any_inside(footprint, pose)
     }
 
-    /// Clear edges with cost 0 (no lethal cell within the inflation radius of any of them)
-    /// let the footprint move by the inflation radius less a cell diagonal, and by no more
-    /// than its distance to the map's border (off the map is lethal but not inflated), before
-    /// the map can matter again. Laser points are checked at every pose.
+    /// Clear edges let the footprint move by their clearance less a cell diagonal, and by no
+    /// more than its distance to the map's border (off the map is lethal but not inflated),
+    /// before the map can matter again. The clearance is the distance every edge cell is at
+    /// least from the nearest lethal cell, read off the worst edge cost through the inflation
+    /// kernel ([`InflationKernel::clearance_m`]): an edge point moved by `m` lies in a cell
+    /// whose centre is within `m + √2·res` of an edge cell's centre, so that cell cannot be
+    /// lethal while `m` is less than the clearance minus `√2·res`. Laser points are checked at
+    /// every pose.
     fn margin_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
         let cost = footprint_edge_cost_with_outside(self.costmap, footprint, pose, LETHAL);
         if self.is_blocking(cost) || self.laser_points.any_inside(footprint, pose) {
             return None;
         }
-        if cost != FREE {
+        let g = &self.costmap.geometry;
+        let clear_m = self.inflation.clearance_m(cost) - std::f64::consts::SQRT_2 * g.resolution_m;
+        if clear_m <= 0.0 {
             return Some(0.0);
         }
-        let g = &self.costmap.geometry;
         let to_border_m = footprint
             .vertices_at(pose)
             .map(|v| {
@@ -221,8 +236,7 @@ impl CollisionWorld for Obstacles<'_> {
                 gx.min(gy).min(w - gx).min(h - gy) * g.resolution_m
             })
             .fold(f64::INFINITY, f64::min);
-        let inflated_m = self.inflation_radius_m - std::f64::consts::SQRT_2 * g.resolution_m;
-        Some(inflated_m.min(to_border_m).max(0.0))
+        Some(clear_m.min(to_border_m).max(0.0))
     }
 
     fn is_in_collision_within_margin(&self, footprint: &Footprint, pose: &Pose) -> bool {

@@ -83,7 +83,7 @@ proptest! {
         let map = rasterize(&world(&boxes)).expect("world");
         let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
         let points = LaserPoints::new(points.into_iter().map(|(a, b)| nalgebra::Point2::new(a, b)));
-        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation: layered.inflation() };
         let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
         let pose = Pose::new(x, y, th);
         let fast = layer.check(&obstacles, &pose, Twist::new(v0, w0), Twist::new(v, w), config.tick_s());
@@ -103,7 +103,7 @@ proptest! {
         let map = rasterize(&world(&boxes)).expect("world");
         let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
         let points = LaserPoints::default();
-        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation: layered.inflation() };
         let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
         let pose = Pose::new(x, y, th);
         prop_assume!(!obstacles.is_in_collision(layer.footprint(), &pose));
@@ -133,7 +133,7 @@ proptest! {
         let map = rasterize(&world(&boxes)).expect("world");
         let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
         let points = LaserPoints::default();
-        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation_radius_m: config.costmap.inflation_radius_m };
+        let obstacles = Obstacles { costmap: layered.master(), laser_points: &points, unknown_is_lethal: true, inflation: layered.inflation() };
         let layer = EmergencyLayer::new(config.emergency, config.padded_footprint(), 0.1);
         let mut pose = Pose::new(x, y, th);
         prop_assume!(!obstacles.is_in_collision(layer.footprint(), &pose));
