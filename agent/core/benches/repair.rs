@@ -1,6 +1,7 @@
 //! Replanning at the laser rate (SPEC §5; issue 15: ≤ 20 ms per scan for 8 goals): the fields
 //! of 8 goals on `willow_garage` follow a person walking through a corridor, repaired after
-//! every scan ([`FieldSet::recompute`], the planning thread's call), beside the full
+//! every scan as the controller plans (a `Replanner` request per changed costmap, run as the
+//! planning thread runs it: repaired into the buffers of the set before), beside the full
 //! recomputation of the same 8 fields ([`FieldSet::compute`]).
 //!
 //! `cargo bench -p wheelchair-core --bench repair`. The master costmap is built as the
@@ -31,6 +32,7 @@ use wheelchair_core::config::Config;
 use wheelchair_core::costmap::{Costmap, LayeredCostmap};
 use wheelchair_core::map::map_server::load_map;
 use wheelchair_core::map::{OCCUPANCY_FREE, OccupancyGrid};
+use wheelchair_core::planner::schedule::Replanner;
 use wheelchair_core::planner::{CostField, FieldSet, Goal, GoalId, PlannerConfig};
 use wheelchair_core::sensing::scan::LaserScan;
 
@@ -176,10 +178,25 @@ fn main() {
     let mut repair_ms = Vec::new();
     let mut full_ms = Vec::new();
     let (mut repaired_fields, mut computed_fields, mut changed_cells) = (0, 0, 0usize);
+    let mut recycled_fields = 0;
     for _ in 0..ROUNDS {
         let mut costmap = fresh.clone();
-        let snapshot = Arc::new(costmap.master().clone());
-        let mut set = FieldSet::compute(&goals, &snapshot, costmap.version(), &config);
+        // as the controller plans: a request per changed costmap (period 0: at the laser
+        // rate), run off the tick, installed; the set it replaced is the next one's spare
+        let mut replanner = Replanner::default();
+        let request = |r: &mut Replanner, c: &LayeredCostmap, now_s: f64| {
+            r.request(
+                now_s,
+                goals.clone(),
+                1,
+                c.master(),
+                c.version(),
+                &config,
+                0.0,
+            )
+        };
+        let first = request(&mut replanner, &costmap, 0.0).expect("the first request is due");
+        replanner.install(first.run());
         for (k, person) in walk.iter().enumerate() {
             let version = costmap.version();
             costmap.update_scan(&scan(&map, chair, *person, k as f64 * SCAN_PERIOD_S));
@@ -187,24 +204,26 @@ fn main() {
                 continue; // nothing to plan: not a scan the budget is about
             }
             let snapshot = Arc::new(costmap.master().clone());
-            changed_cells += set
-                .iter()
-                .next()
+            changed_cells += (replanner.fields().iter().next())
                 .and_then(|(_, f)| f.changed_cells(&snapshot))
                 .map_or(0, |c| c.len());
+            let now_s = k as f64 * SCAN_PERIOD_S;
+            let due = request(&mut replanner, &costmap, now_s).expect("a changed costmap is due");
 
             let t = Instant::now();
-            let next = set.recompute(&goals, &snapshot, costmap.version(), &config);
+            let planned = due.run();
             repair_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            replanner.install(planned);
+            let next = replanner.fields();
 
             let t = Instant::now();
             let full = FieldSet::compute(&goals, &snapshot, costmap.version(), &config);
             full_ms.push(t.elapsed().as_secs_f64() * 1e3);
 
-            assert_same(&next, &full, k);
+            assert_same(next, &full, k);
             repaired_fields += next.work().repaired;
             computed_fields += next.work().computed;
-            set = next;
+            recycled_fields += next.work().recycled;
         }
     }
 
@@ -213,7 +232,8 @@ fn main() {
     full_ms.sort_by(f64::total_cmp);
     println!(
         "willow_garage {}×{} cells, {GOALS} goals, person walking {:.1} m/s, {scans} scans: \
-         {repaired_fields} fields repaired, {computed_fields} recomputed, \
+         {repaired_fields} fields repaired ({recycled_fields} in the buffers of the set before), \
+         {computed_fields} recomputed, \
          {:.0} cells changed weight per scan on average",
         g.width,
         g.height,

@@ -3,12 +3,13 @@
 //! goals), the steepest-descent path, its targets and the look-ahead target.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::Point2;
 
 use super::config::PlannerConfig;
 use super::path::{self, GridPath};
-use super::repair::{RepairStats, repair_with_weights};
+use super::repair::{RepairStats, WriteLog, repair_with_weights};
 use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
@@ -85,6 +86,27 @@ pub struct CostField {
     config: PlannerConfig,
     goal: Pose,
     values_m: Vec<f64>,
+    lineage: Lineage,
+}
+
+/// Where a field's values came from, so that the field it was repaired from can be brought up
+/// to date by copying the cells the repair wrote ([`CostField::repaired_reusing`]).
+#[derive(Debug, Clone)]
+struct Lineage {
+    /// unique among the fields of this process
+    id: u64,
+    /// the field this one was repaired from, and the cells whose values may differ from it
+    parent: Option<(u64, Vec<u32>)>,
+}
+
+impl Lineage {
+    fn new(parent: Option<(u64, Vec<u32>)>) -> Self {
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
+        Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            parent,
+        }
+    }
 }
 
 impl CostField {
@@ -103,6 +125,7 @@ impl CostField {
             config: *config,
             goal,
             values_m,
+            lineage: Lineage::new(None),
         }
     }
 
@@ -112,6 +135,20 @@ impl CostField {
     /// between this field's costmap and `costmap` — every one of them, a superset is fine (see
     /// [`CostField::changed_cells`]). A costmap of another geometry is computed from scratch.
     pub fn repaired(&self, costmap: Arc<Costmap>, changed: &[usize]) -> (Self, RepairStats) {
+        self.repaired_reusing(None, costmap, changed)
+    }
+
+    /// [`CostField::repaired`], writing into the values of `spare` rather than a copy of this
+    /// field's, when `spare` is the field this one was repaired from: the cells that repair
+    /// wrote are copied over and the rest already agree, so no copy of the whole grid is made
+    /// (the planning thread hands back the fields the tick has let go of). Any other `spare` is
+    /// dropped and the values are copied; the result is the same either way.
+    pub fn repaired_reusing(
+        &self,
+        spare: Option<CostField>,
+        costmap: Arc<Costmap>,
+        changed: &[usize],
+    ) -> (Self, RepairStats) {
         if costmap.geometry != self.costmap.geometry {
             let stats = RepairStats {
                 changed: changed.len(),
@@ -121,7 +158,8 @@ impl CostField {
             return (Self::compute(costmap, self.goal, &self.config), stats);
         }
         let grid = search_grid(&costmap);
-        let mut values_m = self.values_m.clone();
+        let (mut values_m, recycled) = self.values_to_repair(spare);
+        let mut log = WriteLog::default();
         let stats = match goal_index(&costmap, &self.goal) {
             Some(g) => {
                 let table = self.weights.numbers();
@@ -134,19 +172,43 @@ impl CostField {
                     |i| old_cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
                     |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
                     (self.weights.min_weight(), self.weights.max_weight()),
+                    &mut log,
                 )
             }
             // outside the grid: all infinite before and after
             None => RepairStats::default(),
         };
+        let stats = RepairStats { recycled, ..stats };
+        let parent = log.complete.then_some((self.lineage.id, log.cells));
         let field = Self {
             costmap,
             weights: self.weights,
             config: self.config,
             goal: self.goal,
             values_m,
+            lineage: Lineage::new(parent),
         };
         (field, stats)
+    }
+
+    /// This field's values in a buffer of its own: `spare`'s brought up to date when it is the
+    /// field this one was repaired from (and `true`), else a copy.
+    fn values_to_repair(&self, spare: Option<CostField>) -> (Vec<f64>, bool) {
+        match (spare, &self.lineage.parent) {
+            (Some(spare), Some((parent, written)))
+                if spare.lineage.id == *parent && spare.values_m.len() == self.values_m.len() =>
+            {
+                let mut values = spare.values_m;
+                for &c in written {
+                    let c = c as usize;
+                    if let (Some(to), Some(&from)) = (values.get_mut(c), self.values_m.get(c)) {
+                        *to = from;
+                    }
+                }
+                (values, true)
+            }
+            _ => (self.values_m.clone(), false),
+        }
     }
 
     /// The cells whose weight differs between this field's costmap and `costmap`, ascending:

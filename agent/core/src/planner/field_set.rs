@@ -44,6 +44,9 @@ pub struct FieldSetWork {
     pub repaired: usize,
     /// computed from scratch
     pub computed: usize,
+    /// of the repaired ones, those repaired in the buffer of the spare set rather than a copy
+    /// ([`FieldSet::recompute_reusing`])
+    pub recycled: usize,
 }
 
 /// Fields for a set of goals, all computed on one costmap version.
@@ -77,6 +80,21 @@ impl FieldSet {
         costmap_version: u64,
         config: &PlannerConfig,
     ) -> Self {
+        self.recompute_reusing(FieldSet::default(), goals, costmap, costmap_version, config)
+    }
+
+    /// [`FieldSet::recompute`], repairing into the buffers of `spare` (the set `self` was
+    /// recomputed from, once nobody else holds it) instead of copies of `self`'s values: see
+    /// [`CostField::repaired_reusing`]. A field of `spare` still shared, or not the one a field
+    /// of `self` was repaired from, is dropped; the result is the same either way.
+    pub fn recompute_reusing(
+        &self,
+        mut spare: FieldSet,
+        goals: &[Goal],
+        costmap: &Arc<Costmap>,
+        costmap_version: u64,
+        config: &PlannerConfig,
+    ) -> Self {
         let same_config = self.config.as_ref() == Some(config);
         let same_snapshot = same_config && self.costmap_version == Some(costmap_version);
         let mut changes = Changes::new(costmap, config);
@@ -97,12 +115,15 @@ impl FieldSet {
                     Arc::clone(f)
                 }
                 (Some(f), Some(changed)) => {
-                    let (field, stats) = f.repaired(Arc::clone(costmap), changed);
+                    let buffer =
+                        (spare.fields.remove(&goal.id)).and_then(|s| Arc::try_unwrap(s).ok());
+                    let (field, stats) = f.repaired_reusing(buffer, Arc::clone(costmap), changed);
                     if stats.recomputed {
                         work.computed += 1;
                     } else {
                         work.repaired += 1;
                     }
+                    work.recycled += usize::from(stats.recycled);
                     Arc::new(field)
                 }
                 _ => {
@@ -389,6 +410,48 @@ pub(crate) mod tests {
             &next,
             &FieldSet::compute(&goals, &map, costmap.version(), &config),
         );
+    }
+
+    /// The planning thread's way: each repair writes into the buffers of the set before the
+    /// current one (what the tick let go of), brought up to date by the cells the last repair
+    /// wrote. Every set equals the full recomputation, and the buffers are in fact reused.
+    #[test]
+    fn repairs_into_the_retired_sets_buffers_equal_recomputed_sets() {
+        let config = PlannerConfig::default();
+        let goals = room_goals();
+        let mut costmap = room_costmap();
+        let snapshot = |c: &crate::costmap::LayeredCostmap| Arc::new(c.master().clone());
+        let mut set = FieldSet::compute(&goals, &snapshot(&costmap), costmap.version(), &config);
+        let mut spare = FieldSet::default();
+        let (mut repaired, mut recycled) = (0, 0);
+        for k in 0..30 {
+            let before = costmap.version();
+            costmap.update_scan(&person_scan(1.0 + 0.12 * k as f64, 0.1 * k as f64));
+            if costmap.version() == before {
+                continue;
+            }
+            let map = snapshot(&costmap);
+            let next = set.recompute_reusing(spare, &goals, &map, costmap.version(), &config);
+            assert_same_fields(
+                &next,
+                &FieldSet::compute(&goals, &map, costmap.version(), &config),
+            );
+            repaired += next.work().repaired;
+            recycled += next.work().recycled;
+            spare = std::mem::replace(&mut set, next);
+        }
+        // every repair but those right after a recomputation (whose spare is no parent)
+        assert!(
+            recycled * 4 >= repaired * 3 && repaired > goals.len() * 10,
+            "{recycled} of {repaired} repairs recycled a buffer"
+        );
+        // a spare still shared is not written into
+        let shared = set.clone();
+        costmap.update_scan(&person_scan(2.0, 9.0));
+        let map = snapshot(&costmap);
+        let next = set.recompute_reusing(shared.clone(), &goals, &map, costmap.version(), &config);
+        assert_eq!(next.work().recycled, 0);
+        assert_same_fields(&set, &shared);
     }
 
     #[test]

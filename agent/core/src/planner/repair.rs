@@ -61,6 +61,9 @@ pub struct RepairStats {
     pub expanded: usize,
     /// whether the field was recomputed from scratch instead (see the [module docs](self))
     pub recomputed: bool,
+    /// whether the values were repaired in the buffer of the field they came from rather than
+    /// in a copy ([`super::field::CostField::repaired_reusing`])
+    pub recycled: bool,
 }
 
 /// Repairs `values`, the exact [`cost_to_go`] field of `goal` under `old_weight`, which differs
@@ -101,13 +104,51 @@ where
         old_weight_of,
         weight_of,
         weight_range,
+        &mut WriteLog::default(),
     )
+}
+
+/// The cells a repair wrote, in the order written (repeats kept): every cell whose value may
+/// differ from before, unless the repair replaced the whole field (`complete` false). With it a
+/// copy of the values from before the repair is brought up to date by copying those cells
+/// rather than the grid ([`super::field::CostField::repaired_reusing`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct WriteLog {
+    pub cells: Vec<u32>,
+    pub complete: bool,
+}
+
+impl Default for WriteLog {
+    fn default() -> Self {
+        Self {
+            cells: Vec::new(),
+            complete: true,
+        }
+    }
+}
+
+impl WriteLog {
+    fn wrote(&mut self, cell: usize) {
+        if self.complete {
+            match u32::try_from(cell) {
+                Ok(c) => self.cells.push(c),
+                Err(_) => self.everything(),
+            }
+        }
+    }
+
+    fn everything(&mut self) {
+        self.complete = false;
+        self.cells = Vec::new();
+    }
 }
 
 /// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` (and
 /// `old_weight_of(i)`, before the change) is the finite
 /// weight `> 0` of a passable cell, `0.0` for an impassable one (for the costmap a table
-/// lookup, cheaper in the inner loops than the `Option` and its checks).
+/// lookup, cheaper in the inner loops than the `Option` and its checks). Every value written
+/// is logged in `log`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn repair_with_weights<E, F>(
     grid: SearchGrid,
     goal: usize,
@@ -116,6 +157,7 @@ pub(crate) fn repair_with_weights<E, F>(
     old_weight_of: E,
     weight_of: F,
     weight_range: (f64, f64),
+    log: &mut WriteLog,
 ) -> RepairStats
 where
     E: Fn(usize) -> f64,
@@ -132,10 +174,12 @@ where
         // cost_to_go's answer in every one of these cases
         values.clear();
         values.resize(cell_count, f64::INFINITY);
+        log.everything();
         return stats;
     }
     if values.len() != cell_count || values.get(goal) != Some(&0.0) {
         *values = cost_to_go(grid, goal, weight);
+        log.everything();
         stats.recomputed = true;
         return stats;
     }
@@ -164,9 +208,11 @@ where
             continue;
         }
         values[c] = f64::INFINITY;
+        log.wrote(c);
         raised.push(c);
         if raised.len() > raise_limit {
             *values = cost_to_go(grid, goal, weight);
+            log.everything();
             stats.raised = raised.len();
             stats.recomputed = true;
             return stats;
@@ -203,6 +249,7 @@ where
     }
     for &(best, c) in &seeds {
         values[c] = values[c].min(best);
+        log.wrote(c);
     }
     // ... and propagate them (lower wave) in order of value, as the search relaxes.
     seeds.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
@@ -232,6 +279,7 @@ where
                 let candidate = value + orth;
                 if is_open && candidate < values[p] {
                     values[p] = candidate;
+                    log.wrote(p);
                     queue.push(candidate, p);
                 }
             }
@@ -246,6 +294,7 @@ where
                 let candidate = value + diag;
                 if sides_open && candidate < values[p] && weight_of(p) > 0.0 {
                     values[p] = candidate;
+                    log.wrote(p);
                     queue.push(candidate, p);
                 }
             }

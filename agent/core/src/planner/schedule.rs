@@ -21,6 +21,8 @@ pub struct PlanningRequest {
     costmap_version: u64,
     config: PlannerConfig,
     previous: Arc<FieldSet>,
+    /// the set before `previous`, let go of by the tick: its buffers are repaired into
+    spare: FieldSet,
 }
 
 /// The result of a [`PlanningRequest`].
@@ -32,11 +34,12 @@ pub struct PlannedFields {
 
 impl PlanningRequest {
     /// Computes the fields from the previous set: kept, repaired or recomputed
-    /// ([`FieldSet::recompute`]).
-    pub fn run(&self) -> PlannedFields {
+    /// ([`FieldSet::recompute_reusing`], into the buffers of the set before it).
+    pub fn run(self) -> PlannedFields {
         PlannedFields {
             sequence: self.sequence,
-            fields: self.previous.recompute(
+            fields: self.previous.recompute_reusing(
+                self.spare,
                 &self.goals,
                 &self.costmap,
                 self.costmap_version,
@@ -50,6 +53,8 @@ impl PlanningRequest {
 #[derive(Debug, Clone, Default)]
 pub struct Replanner {
     fields: Arc<FieldSet>,
+    /// the set the installed one replaced, once nobody else holds it: the next request's spare
+    retired: Option<FieldSet>,
     installed_sequence: u64,
     requested_sequence: u64,
     /// goals version, costmap version and time of the last request
@@ -99,6 +104,7 @@ impl Replanner {
             costmap_version,
             config: *config,
             previous: Arc::clone(&self.fields),
+            spare: self.retired.take().unwrap_or_default(),
         })
     }
 
@@ -107,7 +113,9 @@ impl Replanner {
     pub fn install(&mut self, planned: PlannedFields) {
         if planned.sequence > self.installed_sequence {
             self.installed_sequence = planned.sequence;
-            self.fields = Arc::new(planned.fields);
+            let replaced = std::mem::replace(&mut self.fields, Arc::new(planned.fields));
+            // still shared when the tick or a request holds it: then the next repair copies
+            self.retired = Arc::try_unwrap(replaced).ok();
         }
     }
 }
