@@ -7,10 +7,11 @@
 //! - `straight_4s_720pts_clear` and `curved_4s_720pts`, a best case: a 1.8 m corridor whose walls
 //!   lie beyond the inflation radius of the footprint, so the clear-margin shortcut reads the map
 //!   only every ~0.48 m, and no laser point is within reach, so no point test runs;
-//! - `worst_4s_720pts`, the budget's case: a 1.0 m corridor, its walls inside the inflation
-//!   radius along the whole arc (every pose reads the footprint's edges on the map) and 720
-//!   returns on them within reach of the footprint at every pose (every pose runs the point
-//!   test). The bench asserts both before timing.
+//! - `worst_4s_720pts`, the budget's case: a 1.0 m corridor, its walls so close along the whole
+//!   arc that no pose has a clear margin (the edges lie within the inscribed radius of the walls,
+//!   so every pose reads the footprint's edges on the map) and 720 returns on them within reach
+//!   of the footprint at every pose (every pose runs the point test). The bench asserts both
+//!   before timing.
 //!
 //! Besides criterion's report, each case prints a `BENCH` line (median of its own timing loop)
 //! for `scripts/bench`.
@@ -20,12 +21,10 @@ use nalgebra::Point2;
 use std::hint::black_box;
 use std::time::Instant;
 use wheelchair_core::config::Config;
-use wheelchair_core::costmap::FREE;
 use wheelchair_core::costmap::LayeredCostmap;
-use wheelchair_core::costmap::footprint_cost::footprint_edge_cost_with_outside;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::world::{WorldSpec, rasterize};
-use wheelchair_core::safety::collision::{LaserPoints, Obstacles};
+use wheelchair_core::safety::collision::{CollisionWorld, LaserPoints, Obstacles};
 use wheelchair_core::safety::emergency::EmergencyLayer;
 
 /// A corridor of `width_m` between two 0.1 m walls, 14 m long.
@@ -143,18 +142,18 @@ fn bench_worst_case(c: &mut Criterion) {
         decision.collision_pose.is_none(),
         "the worst case must be clear: every pose of the horizon is then tested"
     );
-    // every pose of the horizon is fully checked: no clear margin (its edges are on inflated
-    // cells), and laser points within reach of the footprint
+    // every pose of the horizon is fully checked: no clear margin (its edges are too close to
+    // the walls for one), and laser points within reach of the footprint
     let footprint = config.padded_footprint();
     let reach_m = footprint.circumscribed_radius_m() + 0.05;
     let poses = (4.0 / config.emergency.pose_spacing_m).ceil() as usize;
     for i in 0..=poses {
         let p =
             wheelchair_core::kinematics::transition(pose, command, 4.0 * i as f64 / poses as f64);
-        let edges = footprint_edge_cost_with_outside(costmap.master(), &footprint, &p, 254);
-        assert_ne!(
-            edges, FREE,
-            "pose {i}: its edges must lie on inflated cells"
+        assert_eq!(
+            obstacles.margin_after_clear(&footprint, &p),
+            Some(0.0),
+            "pose {i}: it must have no clear margin"
         );
         let near = (0..720).any(|k| {
             let x = 0.5 + 5.0 * (k / 2) as f64 / 360.0;
