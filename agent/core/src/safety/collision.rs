@@ -290,5 +290,50 @@ mod tests {
             let brute = points.iter().any(|p| f.contains_point_in_chair(pose.point_in_chair(*p)));
             prop_assert_eq!(LaserPoints::new(points).any_inside(&f, &pose), brute);
         }
+
+        /// The same with walls of dense returns around the footprint, as a laser sees them
+        /// beside a wall, some crossing it.
+        #[test]
+        fn bucketed_query_matches_brute_force_beside_walls(
+            walls in proptest::collection::vec(
+                ((-1.2..1.2f64, -1.2..1.2f64), (-1.2..1.2f64, -1.2..1.2f64), 2usize..300),
+                1..4,
+            ),
+            x in -0.3..0.3f64, y in -0.3..0.3f64, th in -3.2..3.2f64,
+        ) {
+            let f = chair();
+            let pose = Pose::new(x, y, th);
+            let points: Vec<Point2<f64>> = walls
+                .iter()
+                .flat_map(|&((ax, ay), (bx, by), n)| {
+                    (0..n).map(move |k| {
+                        let t = k as f64 / (n - 1) as f64;
+                        Point2::new(ax + t * (bx - ax), ay + t * (by - ay))
+                    })
+                })
+                .collect();
+            let brute = points.iter().any(|p| f.contains_point_in_chair(pose.point_in_chair(*p)));
+            prop_assert_eq!(LaserPoints::new(points).any_inside(&f, &pose), brute);
+        }
+    }
+
+    #[test]
+    fn a_wall_of_returns_beside_the_chair_is_outside_and_one_across_it_inside() {
+        let f = chair();
+        let pose = Pose::new(1.0, 1.0, 0.3);
+        let wall =
+            |offset: f64| {
+                LaserPoints::new((0..200).map(|k| {
+                    pose.point_in_world(Point2::new(-1.0 + 0.01 * k as f64, 0.25 + offset))
+                }))
+            };
+        assert!(
+            !wall(0.001).any_inside(&f, &pose),
+            "1 mm beside the left edge"
+        );
+        assert!(
+            wall(-0.001).any_inside(&f, &pose),
+            "1 mm inside the left edge"
+        );
     }
 }
