@@ -12,6 +12,7 @@ use std::io;
 use std::path::PathBuf;
 
 use nalgebra::Point2;
+use wheelchair_core::controller::PlannedPath;
 use wheelchair_core::geometry::Pose;
 use wheelchair_core::goals::Goal;
 use wheelchair_core::map::OccupancyGrid;
@@ -79,6 +80,21 @@ pub trait Recorder {
         let _ = scene;
         self.tick(record)
     }
+
+    /// How often a caller that reads the planned path down the fields
+    /// ([`crate::sim::Simulator::run`]) should hand it to [`Recorder::path`], Hz; `None`, the
+    /// default, for recorders that do not draw it (reading a whole path costs more than a tick
+    /// needs, so nobody reads it for a recorder that would drop it).
+    fn path_rate_hz(&self) -> Option<f64> {
+        None
+    }
+
+    /// The path the chair plans at tick `tick`, time `t` (SPEC §11 `path`), `None` when it has
+    /// none; ignored by default.
+    fn path(&mut self, t: f64, tick: u64, path: Option<&PlannedPath>) -> io::Result<()> {
+        let _ = (t, tick, path);
+        Ok(())
+    }
 }
 
 /// What does not change during a run, for recorders that draw it.
@@ -139,6 +155,19 @@ impl<A: Recorder, B: Recorder> Recorder for Fanout<A, B> {
     fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
         self.first.tick_with(record, scene)?;
         self.second.tick_with(record, scene)
+    }
+
+    /// The faster of the two rates.
+    fn path_rate_hz(&self) -> Option<f64> {
+        match (self.first.path_rate_hz(), self.second.path_rate_hz()) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    fn path(&mut self, t: f64, tick: u64, path: Option<&PlannedPath>) -> io::Result<()> {
+        self.first.path(t, tick, path)?;
+        self.second.path(t, tick, path)
     }
 }
 
@@ -201,6 +230,14 @@ impl<R: Recorder> Recorder for Option<R> {
 
     fn tick_with(&mut self, record: &TickRecord, scene: &TickScene) -> io::Result<()> {
         self.as_mut().map_or(Ok(()), |r| r.tick_with(record, scene))
+    }
+
+    fn path_rate_hz(&self) -> Option<f64> {
+        self.as_ref().and_then(Recorder::path_rate_hz)
+    }
+
+    fn path(&mut self, t: f64, tick: u64, path: Option<&PlannedPath>) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |r| r.path(t, tick, path))
     }
 }
 

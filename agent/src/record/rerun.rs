@@ -2,55 +2,67 @@
 //! from the same lines as the JSONL recording (put it beside a [`super::JsonlWriter`] in a
 //! [`super::Fanout`]).
 //!
-//! Timelines: `sim_time` (a duration, the simulator's virtual clock, s) and `tick` (the
-//! controller's tick number, a sequence); the SDK adds `log_time` (wall clock) by itself.
-//! Events and the summary are logged at their own `t` on `sim_time` and at the latest tick.
+//! Every recording carries a blueprint ([`blueprint`]): opened in the Rerun viewer, it shows a
+//! top-down map of the run (north up), one plot of every goal's belief, the user's commands
+//! against the sent ones, the interventions and the events, on the `sim_time` timeline.
 //!
-//! Entities (map frame, metres and radians; everything on the ground plane `z = 0`):
+//! Timelines: `sim_time` (a duration, the simulator's virtual clock, s; the agent's clock since
+//! it started when it drives a robot) and `tick` (the controller's tick number, a sequence);
+//! the SDK adds `log_time` (wall clock) by itself. Events and the summary are logged at their
+//! own `t` on `sim_time` and at the latest tick.
+//!
+//! Entities (map frame, metres and radians):
 //!
 //! | path | archetype | when |
 //! | --- | --- | --- |
-//! | `world` | `ViewCoordinates` (right-handed, z up) | static |
-//! | `world/map` | `GridMap` (L/U8, ROS values, RViz map colours) | static |
+//! | `world` | `Transform3D`: scale (1, −1, 1) | static |
+//! | `world/map` | `Image` (RGB, the dashboard's colours for free, occupied and unknown cells, its top row the grid's last), placed by a `Transform3D` (the grid's origin and cell size) | static |
 //! | `world/chair` | `Transform3D` (chair pose) | every tick |
-//! | `world/chair/footprint` | `LineStrips3D` (unpadded footprint, chair frame) | static |
-//! | `world/goals` | `Points3D` with the goal ids as labels | start, and when the goals change |
-//! | `world/emergency/simulated` | `LineStrips3D`: footprints at the forward-simulated poses | every tick |
-//! | `world/emergency/safe_pose` | `LineStrips3D`: footprint at the safe pose, green | every tick (empty when none) |
-//! | `world/emergency/collision_pose` | `LineStrips3D`: footprint at the first pose in collision, red | every tick (empty when none) |
-//! | `world/laser` | `Points3D`: the returns, in the map frame | ticks with a scan |
-//! | `world/pedestrians` | `Points3D` with radii | every tick, when there are any |
+//! | `world/chair/footprint` | `LineStrips2D` (unpadded footprint, chair frame) | static |
+//! | `world/goals` | `Points2D` with the goal ids as labels | start, and when the goals change |
+//! | `world/emergency/simulated` | `LineStrips2D`: footprints at the forward-simulated poses | every tick |
+//! | `world/emergency/safe_pose` | `LineStrips2D`: footprint at the safe pose, green | every tick (empty when none) |
+//! | `world/emergency/collision_pose` | `LineStrips2D`: footprint at the first pose in collision, red | every tick (empty when none) |
+//! | `world/laser` | `Points2D`: the returns, in the map frame | ticks with a scan |
+//! | `world/pedestrians` | `Points2D` with radii | every tick, when there are any |
+//! | `world/path` | `LineStrips2D`: the path the chair plans (SPEC §11 `path`), labelled with its goal and kind | at the path rate (empty when none) |
 //! | `belief/<goal id>` | `Scalars` (nothing while indeterminate) | every tick |
 //! | `cmd/{user,assisted,safe}/{v,w}` | `Scalars`, m/s and rad/s | every tick |
 //! | `velocity/{v,w}`, `joystick/{forward,turn}` | `Scalars` | every tick |
 //! | `safety/clearance_m`, `safety/intervention` (0 none, 1 slow, 2 stop) | `Scalars` | every tick |
 //! | `events` | `TextLog`, one line per event and the summary | as they happen |
 //!
-//! Why 3D archetypes on a plane rather than the 2D ones: Rerun's 2D view draws y downwards
-//! (image convention), which would mirror the map and turn left turns into right turns, and the
-//! `GridMap` archetype — the occupancy grid shown as the ROS tools show it — is drawn by the 3D
-//! view only. Seen from above, the 3D view shows the map the right way round.
+//! Why 2D archetypes under a mirror: the map is a plane, and the viewer's 2D view shows it
+//! flat and top-down, where its 3D view shows a small tilted plane. But the 2D view draws y
+//! downwards (image convention, and it ignores `ViewCoordinates`), which would put north at the
+//! bottom and turn left turns into right turns; the static `Transform3D` at `world` mirrors y,
+//! so that everything under it is logged in the map frame (y up) and drawn north up, as the
+//! dashboard draws it. (The viewer's hover read-outs are in the view's frame: y negated.) The
+//! `GridMap` archetype of earlier recordings is drawn by the 3D view only, so the map is an
+//! image instead.
 //!
 //! Errors of the SDK come back as `io::Error`s, as a [`Recorder`]'s do.
+
+pub mod blueprint;
 
 use std::io;
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
 use std::time::Duration;
 
-use nalgebra::Point2;
-use rerun::components::{Colormap, ImageFormat};
+use nalgebra::{Point2, Rotation2, Vector2};
+use rerun::components::Radius;
 use rerun::datatypes::Angle;
 use rerun::external::re_uri;
 use rerun::log::ChunkBatcherConfig;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{
-    ChannelDatatype, ColorModel, GridMap, LineStrips3D, Points3D, RecordingStream,
-    RecordingStreamBuilder, Rgba32, RotationAxisAngle, Scalars, SeriesLines, TextLog, Transform3D,
-    ViewCoordinates,
+    Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Rgba32,
+    RotationAxisAngle, Scalars, SeriesLines, TextLog, Transform3D,
 };
+use wheelchair_core::controller::{PathKind, PlannedPath};
 use wheelchair_core::geometry::Pose;
 use wheelchair_core::goals::Goal;
-use wheelchair_core::map::OccupancyGrid;
+use wheelchair_core::map::{GridGeometry, OccupancyGrid};
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{EventRecord, InterventionKind, SummaryRecord, TickRecord};
 
@@ -61,6 +73,11 @@ pub const APPLICATION_ID: &str = "wheelchair";
 
 /// The longest [`RerunRecorder::finish`] waits for the data to reach the file or the viewer.
 pub const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// How often [`crate::sim::Simulator::run`] hands the recorder the planned path: the default
+/// `path_hz` of `[telemetry]`, the rate at which the agent publishes it (and hands it to its
+/// recorder, whatever `path_hz` says).
+pub const PATH_RATE_HZ: f64 = 10.0;
 
 /// Batching for a file only: the SDK's default cuts a chunk per entity every 200 ms of wall
 /// clock, which for a simulation running many times faster than real time means many small
@@ -79,9 +96,20 @@ const RED: Rgba32 = Rgba32::from_rgb(230, 40, 40);
 const AMBER: Rgba32 = Rgba32::from_rgb(240, 170, 30);
 const BLUE: Rgba32 = Rgba32::from_rgb(60, 120, 230);
 const GREY: Rgba32 = Rgba32::from_rgb(150, 150, 150);
+/// the dashboard's colour of the planned path
+const PURPLE: Rgba32 = Rgba32::from_rgb(130, 80, 223);
 
-/// Line width of drawn footprints, m.
-const FOOTPRINT_LINE_RADIUS_M: f32 = 0.01;
+/// The map's cells as the dashboard draws them: free, occupied (65 and above), unknown.
+const MAP_FREE: [u8; 3] = [250, 251, 252];
+const MAP_OCCUPIED: [u8; 3] = [45, 54, 64];
+const MAP_UNKNOWN: [u8; 3] = [201, 206, 212];
+/// The occupancy from which a cell is drawn occupied (the dashboard's threshold).
+const MAP_OCCUPIED_FROM: i8 = 65;
+
+/// Line width of drawn footprints, UI points (the same on screen at any zoom).
+const FOOTPRINT_LINE_RADIUS_PT: f32 = 1.0;
+/// Line width of the planned path, UI points.
+const PATH_LINE_RADIUS_PT: f32 = 2.0;
 /// Size of a laser return, m.
 const LASER_POINT_RADIUS_M: f32 = 0.02;
 /// Size of a goal marker, m.
@@ -100,7 +128,9 @@ pub struct RerunRecorder {
 }
 
 impl RerunRecorder {
-    /// Opens the sinks. `recording_name` names the recording in the viewer (the scenario).
+    /// Opens the sinks and sends the review layout ([`blueprint::review`]) first, so that the
+    /// file or the viewer opens on it. `recording_name` names the recording in the viewer
+    /// (the scenario).
     pub fn create(sinks: &RerunSinks, recording_name: &str) -> io::Result<Self> {
         let mut outputs: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = &sinks.rrd {
@@ -120,8 +150,9 @@ impl RerunRecorder {
             check_listening(&uri, url)?;
             outputs.push(Box::new(GrpcSink::new(uri)));
         }
-        let mut builder =
-            RecordingStreamBuilder::new(APPLICATION_ID).recording_name(recording_name);
+        let mut builder = RecordingStreamBuilder::new(APPLICATION_ID)
+            .recording_name(recording_name)
+            .with_blueprint(blueprint::review());
         if sinks.connect_url.is_none() {
             builder = builder.batcher_config(FILE_BATCHING);
         }
@@ -129,7 +160,7 @@ impl RerunRecorder {
         Ok(Self::with_stream(stream))
     }
 
-    /// Draws into a stream made elsewhere (tests use a memory sink).
+    /// Draws into a stream made elsewhere (tests use a memory sink); sends no blueprint.
     pub fn with_stream(stream: RecordingStream) -> Self {
         Self {
             stream,
@@ -167,11 +198,11 @@ impl RerunRecorder {
     }
 
     /// The footprint at `pose` as one closed strip in the map frame.
-    fn footprint_at(&self, pose: &Pose) -> Vec<[f32; 3]> {
+    fn footprint_at(&self, pose: &Pose) -> Vec<[f32; 2]> {
         let (sin, cos) = pose.theta.sin_cos();
         closed(&self.footprint_in_chair)
             .map(|p| {
-                to_ground(Point2::new(
+                to_plane(Point2::new(
                     pose.x + cos * p.x - sin * p.y,
                     pose.y + sin * p.x + cos * p.y,
                 ))
@@ -180,25 +211,25 @@ impl RerunRecorder {
     }
 
     fn log_footprint(&self, path: &str, pose: Option<[f64; 3]>, color: Rgba32) -> io::Result<()> {
-        let strips: Vec<Vec<[f32; 3]>> = pose
+        let strips: Vec<Vec<[f32; 2]>> = pose
             .map(|[x, y, theta]| self.footprint_at(&Pose::new(x, y, theta)))
             .into_iter()
             .collect();
         self.log(
             path,
-            &LineStrips3D::new(strips)
+            &LineStrips2D::new(strips)
                 .with_colors([color])
-                .with_radii([FOOTPRINT_LINE_RADIUS_M]),
+                .with_radii([Radius::new_ui_points(FOOTPRINT_LINE_RADIUS_PT)]),
         )
     }
 
     fn log_goals(&self, goals: &[Goal]) -> io::Result<()> {
         self.log(
             "world/goals",
-            &Points3D::new(
+            &Points2D::new(
                 goals
                     .iter()
-                    .map(|g| to_ground(Point2::new(g.pose.x, g.pose.y))),
+                    .map(|g| to_plane(Point2::new(g.pose.x, g.pose.y))),
             )
             .with_labels(goals.iter().map(|g| g.id.clone()))
             .with_radii([GOAL_POINT_RADIUS_M])
@@ -207,8 +238,12 @@ impl RerunRecorder {
         )
     }
 
-    fn log_series_style(&self, path: &str, name: &str) -> io::Result<()> {
-        self.log_static(path, &SeriesLines::new().with_names([name]))
+    fn log_series_style(&self, path: &str, name: &str, color: Option<Rgba32>) -> io::Result<()> {
+        let mut style = SeriesLines::new().with_names([name]);
+        if let Some(color) = color {
+            style = style.with_colors([color]);
+        }
+        self.log_static(path, &style)
     }
 }
 
@@ -245,33 +280,36 @@ impl Recorder for RerunRecorder {
 
     fn world(&mut self, world: &WorldView<'_>) -> io::Result<()> {
         self.footprint_in_chair = world.footprint_in_chair.to_vec();
-        self.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP())?;
-        self.log_static("world/map", &grid_map(world.grid)?)?;
-        let outline: Vec<[f32; 3]> = closed(&self.footprint_in_chair).map(to_ground).collect();
+        self.log_static("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
+        let (image, placement) = map_image(world.grid)?;
+        self.log_static("world/map", &placement)?;
+        self.log_static("world/map", &image)?;
+        let outline: Vec<[f32; 2]> = closed(&self.footprint_in_chair).map(to_plane).collect();
         self.log_static(
             "world/chair/footprint",
-            &LineStrips3D::new([outline])
+            &LineStrips2D::new([outline])
                 .with_colors([BLUE])
-                .with_radii([FOOTPRINT_LINE_RADIUS_M]),
+                .with_radii([Radius::new_ui_points(FOOTPRINT_LINE_RADIUS_PT)]),
         )?;
-        for (path, name) in [
-            ("cmd/user/v", "user v (m/s)"),
-            ("cmd/user/w", "user w (rad/s)"),
-            ("cmd/assisted/v", "assisted v (m/s)"),
-            ("cmd/assisted/w", "assisted w (rad/s)"),
-            ("cmd/safe/v", "safe v (m/s)"),
-            ("cmd/safe/w", "safe w (rad/s)"),
-            ("velocity/v", "velocity v (m/s)"),
-            ("velocity/w", "velocity w (rad/s)"),
-            ("joystick/forward", "joystick forward"),
-            ("joystick/turn", "joystick turn"),
-            ("safety/clearance_m", "clearance (m)"),
+        for (path, name, color) in [
+            ("cmd/user/v", "user v (m/s)", Some(BLUE)),
+            ("cmd/user/w", "user w (rad/s)", Some(BLUE)),
+            ("cmd/assisted/v", "assisted v (m/s)", Some(AMBER)),
+            ("cmd/assisted/w", "assisted w (rad/s)", Some(AMBER)),
+            ("cmd/safe/v", "sent v (m/s)", Some(GREEN)),
+            ("cmd/safe/w", "sent w (rad/s)", Some(GREEN)),
+            ("velocity/v", "velocity v (m/s)", None),
+            ("velocity/w", "velocity w (rad/s)", None),
+            ("joystick/forward", "joystick forward", None),
+            ("joystick/turn", "joystick turn", None),
+            ("safety/clearance_m", "clearance (m)", None),
             (
                 "safety/intervention",
                 "intervention (0 none, 1 slow, 2 stop)",
+                Some(RED),
             ),
         ] {
-            self.log_series_style(path, name)?;
+            self.log_series_style(path, name, color)?;
         }
         self.set_time(0.0, 0);
         self.log_goals(world.goals)
@@ -289,23 +327,23 @@ impl Recorder for RerunRecorder {
                 RotationAxisAngle::new([0.0, 0.0, 1.0], Angle::from_radians(theta as f32)),
             ),
         )?;
-        let simulated: Vec<Vec<[f32; 3]>> = scene
+        let simulated: Vec<Vec<[f32; 2]>> = scene
             .simulated
             .iter()
             .map(|p| self.footprint_at(p))
             .collect();
         self.log(
             "world/emergency/simulated",
-            &LineStrips3D::new(simulated)
+            &LineStrips2D::new(simulated)
                 .with_colors([AMBER])
-                .with_radii([FOOTPRINT_LINE_RADIUS_M * 0.5]),
+                .with_radii([Radius::new_ui_points(FOOTPRINT_LINE_RADIUS_PT * 0.5)]),
         )?;
         self.log_footprint("world/emergency/safe_pose", record.safe_pose, GREEN)?;
         self.log_footprint("world/emergency/collision_pose", record.collision_pose, RED)?;
         if let Some(scan) = &scene.scan {
             self.log(
                 "world/laser",
-                &Points3D::new(laser_points(scan))
+                &Points2D::new(laser_points(scan))
                     .with_radii([LASER_POINT_RADIUS_M])
                     .with_colors([RED]),
             )?;
@@ -313,7 +351,7 @@ impl Recorder for RerunRecorder {
         if !scene.pedestrians.is_empty() {
             self.log(
                 "world/pedestrians",
-                &Points3D::new(scene.pedestrians.iter().map(|d| to_ground(d.centre)))
+                &Points2D::new(scene.pedestrians.iter().map(|d| to_plane(d.centre)))
                     .with_radii(scene.pedestrians.iter().map(|d| d.radius_m as f32))
                     .with_colors([GREY]),
             )?;
@@ -325,7 +363,7 @@ impl Recorder for RerunRecorder {
         for (id, probability) in &record.belief {
             let path = format!("belief/{id}");
             if !self.belief_series.contains(id) {
-                self.log_series_style(&path, &format!("P({id})"))?;
+                self.log_series_style(&path, &format!("P({id})"), None)?;
                 self.belief_series.push(id.clone());
             }
             if let Some(p) = probability {
@@ -351,6 +389,37 @@ impl Recorder for RerunRecorder {
                 InterventionKind::Slow => 1.0,
                 InterventionKind::Stop => 2.0,
             },
+        )
+    }
+
+    fn path_rate_hz(&self) -> Option<f64> {
+        Some(PATH_RATE_HZ)
+    }
+
+    /// The planned path as one strip labelled "goal (predicted)" or "goal (followed)"; no
+    /// path clears the strip.
+    fn path(&mut self, t: f64, tick: u64, path: Option<&PlannedPath>) -> io::Result<()> {
+        self.set_time(t, tick);
+        let strips: Vec<Vec<[f32; 2]>> = path
+            .map(|p| p.path.points.iter().copied().map(to_plane).collect())
+            .into_iter()
+            .collect();
+        let labels: Vec<String> = path
+            .map(|p| {
+                let kind = match p.kind {
+                    PathKind::Predicted => "predicted",
+                    PathKind::Followed => "followed",
+                };
+                format!("{} ({kind})", p.goal)
+            })
+            .into_iter()
+            .collect();
+        self.log(
+            "world/path",
+            &LineStrips2D::new(strips)
+                .with_labels(labels)
+                .with_colors([PURPLE])
+                .with_radii([Radius::new_ui_points(PATH_LINE_RADIUS_PT)]),
         )
     }
 }
@@ -383,12 +452,14 @@ fn closed(vertices: &[Point2<f64>]) -> impl Iterator<Item = Point2<f64>> + '_ {
     vertices.iter().chain(vertices.first()).copied()
 }
 
-fn to_ground(p: Point2<f64>) -> [f32; 3] {
-    [p.x as f32, p.y as f32, 0.0]
+/// A point of the map frame as the 2D archetypes take it (the mirror at `world` turns it
+/// north up on screen).
+fn to_plane(p: Point2<f64>) -> [f32; 2] {
+    [p.x as f32, p.y as f32]
 }
 
 /// The returns of a scan in the map frame (beams without a hit are left out).
-fn laser_points(scan: &LaserScan) -> Vec<[f32; 3]> {
+fn laser_points(scan: &LaserScan) -> Vec<[f32; 2]> {
     let sensor = scan.sensor_pose;
     scan.ranges
         .iter()
@@ -396,7 +467,7 @@ fn laser_points(scan: &LaserScan) -> Vec<[f32; 3]> {
         .filter(|(_, r)| scan.is_hit(**r))
         .map(|(i, r)| {
             let bearing_rad = sensor.theta + scan.beam_angle(i);
-            to_ground(Point2::new(
+            to_plane(Point2::new(
                 sensor.x + r * bearing_rad.cos(),
                 sensor.y + r * bearing_rad.sin(),
             ))
@@ -404,10 +475,12 @@ fn laser_points(scan: &LaserScan) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// The occupancy grid as a `GridMap`: one byte per cell with the ROS values (0 free, 100
-/// occupied, 255 = −1 unknown), image row 0 at the top (the grid's last row), placed by the
-/// grid's origin.
-fn grid_map(grid: &OccupancyGrid) -> io::Result<GridMap> {
+/// The occupancy grid as an RGB image in the dashboard's colours, its row 0 the grid's top
+/// row (its last), and the transform that lays it on the map frame: image pixel (u, v), v
+/// counted downwards, covers the cell of column u and row `height − 1 − v`, i.e. the map
+/// point origin + R(θ)·(u·res, (height − v)·res) — a scale (res, −res) after a translation to
+/// the grid's top-left corner.
+fn map_image(grid: &OccupancyGrid) -> io::Result<(Image, Transform3D)> {
     let g = grid.geometry;
     let too_big = |_| {
         io::Error::other(format!(
@@ -417,25 +490,36 @@ fn grid_map(grid: &OccupancyGrid) -> io::Result<GridMap> {
     };
     let width = u32::try_from(g.width).map_err(too_big)?;
     let height = u32::try_from(g.height).map_err(too_big)?;
-    Ok(GridMap::new(
-        grid_bytes_top_row_first(grid),
-        ImageFormat::from_color_model([width, height], ColorModel::L, ChannelDatatype::U8),
-        g.resolution_m as f32,
-    )
-    .with_translation([g.origin.x as f32, g.origin.y as f32, 0.0])
-    .with_rotation_axis_angle(RotationAxisAngle::new(
-        [0.0, 0.0, 1.0],
-        Angle::from_radians(g.origin.theta as f32),
-    ))
-    .with_colormap(Colormap::RvizMap))
+    let image = Image::from_rgb24(grid_rgb_top_row_first(grid), [width, height]);
+    let res = g.resolution_m;
+    let top_left = map_top_left(&g);
+    let placement = Transform3D::from_translation_rotation_scale(
+        [top_left.x as f32, top_left.y as f32, 0.0],
+        RotationAxisAngle::new([0.0, 0.0, 1.0], Angle::from_radians(g.origin.theta as f32)),
+        [res as f32, -(res as f32), 1.0],
+    );
+    Ok((image, placement))
 }
 
-/// The cells as bytes (−1 becomes 255, as in ROS), the grid's top row (its last) first, as
-/// images are stored.
-fn grid_bytes_top_row_first(grid: &OccupancyGrid) -> Vec<u8> {
-    let mut bytes = Vec::with_capacity(grid.data.len());
+/// The map point of the grid's top-left corner (the far corner of its last row's first cell):
+/// the origin plus the grid's height along its rotated y axis.
+fn map_top_left(g: &GridGeometry) -> Vector2<f64> {
+    Vector2::new(g.origin.x, g.origin.y)
+        + Rotation2::new(g.origin.theta) * Vector2::new(0.0, g.height as f64 * g.resolution_m)
+}
+
+/// The cells as RGB pixels in the dashboard's colours (unknown: any negative value), the
+/// grid's top row (its last) first, as images are stored.
+fn grid_rgb_top_row_first(grid: &OccupancyGrid) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(grid.data.len() * 3);
     for row in grid.data.chunks(grid.geometry.width.max(1)).rev() {
-        bytes.extend(row.iter().map(|&v| v.to_ne_bytes()[0]));
+        for &v in row {
+            bytes.extend(match v {
+                ..0 => MAP_UNKNOWN,
+                MAP_OCCUPIED_FROM.. => MAP_OCCUPIED,
+                _ => MAP_FREE,
+            });
+        }
     }
     bytes
 }

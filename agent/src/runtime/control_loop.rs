@@ -21,7 +21,7 @@ use super::AgentStatus;
 use super::goals_store::{GoalsStore, SaveJob};
 use super::health::TickTiming;
 use super::motor::MotorCommand;
-use super::recording::{Line, RecorderThread};
+use super::recording::{Line, PathLine, RecorderThread};
 use super::tick::AgentTick;
 use crate::bus::config::AgentConfig;
 use crate::bus::node::{ControlMsg, Outgoing};
@@ -329,6 +329,14 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 let planned = tick.controller.planned_path(&last.inputs.pose);
                 let msg = telemetry::path(t, n, &out.mode, planned.as_ref(), agent.path_points);
                 outbox.send(Topic::Path, &msg);
+                // the same path, moved to the Rerun recorder's thread
+                if let Some(r) = &mut recorder {
+                    r.send(Line::Path(Box::new(PathLine {
+                        t,
+                        tick: n,
+                        path: planned,
+                    })));
+                }
             }
             if agent.footprints.is_due(n) {
                 let msg = telemetry::footprints(t, &tick.controller, out, agent.footprint_poses);

@@ -2,11 +2,15 @@
 //! the same drawing as `wheelchair sim --rrd`, written on its own thread so that logging never
 //! costs the tick. The loop hands each tick's line and scene over a bounded channel with
 //! `try_send`; when the recorder falls behind, lines are dropped and counted, never waited for.
+//! The planned path goes the same way, on the ticks the loop reads it for the `path` topic
+//! (the `path_hz` of `[telemetry]`): the drawing reuses that path and costs the tick nothing
+//! more than a move into the channel.
 
 use std::io;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
+use wheelchair_core::controller::PlannedPath;
 use wheelchair_schemas::{EventRecord, TickRecord};
 
 use crate::record::{Recorder, RerunRecorder, RerunSinks, TickScene, WorldView};
@@ -19,6 +23,16 @@ const QUEUE: usize = 100;
 pub enum Line {
     Tick(Box<(TickRecord, TickScene)>),
     Event(EventRecord),
+    /// the planned path of tick `tick` at time `t`, `None` when there is none
+    Path(Box<PathLine>),
+}
+
+/// The planned path as the loop read it for the `path` topic.
+#[derive(Debug)]
+pub struct PathLine {
+    pub t: f64,
+    pub tick: u64,
+    pub path: Option<PlannedPath>,
 }
 
 /// The recorder thread and the loop's end of its channel.
@@ -29,6 +43,8 @@ pub struct RecorderThread {
     pub dropped_ticks: u64,
     /// event lines dropped because the recorder was behind
     pub dropped_events: u64,
+    /// planned paths dropped because the recorder was behind
+    pub dropped_paths: u64,
     thread: JoinHandle<io::Result<()>>,
 }
 
@@ -46,6 +62,7 @@ impl RecorderThread {
             lines,
             dropped_ticks: 0,
             dropped_events: 0,
+            dropped_paths: 0,
             thread,
         })
     }
@@ -56,6 +73,7 @@ impl RecorderThread {
             Ok(()) => {}
             Err(TrySendError::Full(Line::Tick(_))) => self.dropped_ticks += 1,
             Err(TrySendError::Full(Line::Event(_))) => self.dropped_events += 1,
+            Err(TrySendError::Full(Line::Path(_))) => self.dropped_paths += 1,
             // the thread ended on an error; `finish` reports it
             Err(TrySendError::Disconnected(_)) => {}
         }
@@ -75,6 +93,7 @@ fn draw(mut recorder: RerunRecorder, lines: &Receiver<Line>) -> io::Result<()> {
         match line {
             Line::Tick(tick) => recorder.tick_with(&tick.0, &tick.1)?,
             Line::Event(event) => recorder.event(&event)?,
+            Line::Path(line) => recorder.path(line.t, line.tick, line.path.as_ref())?,
         }
     }
     recorder.finish()

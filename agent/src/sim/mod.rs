@@ -50,7 +50,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 use wheelchair_core::config::Config;
-use wheelchair_core::controller::{Controller, ControllerEvent, Inputs, JoystickSample, Outputs};
+use wheelchair_core::controller::{
+    Controller, ControllerEvent, Inputs, JoystickSample, Outputs, PlannedPath,
+};
 use wheelchair_core::costmap::layered::LayeredCostmap;
 use wheelchair_core::geometry::{Pose, angle_diff};
 use wheelchair_core::goals::Goal;
@@ -159,6 +161,12 @@ pub trait ControlTick {
     fn goal_list(&self) -> &[Goal] {
         &[]
     }
+
+    /// The path the chair plans from `pose`, for recordings that draw it (none by default).
+    fn planned_path(&self, pose: &Pose) -> Option<PlannedPath> {
+        let _ = pose;
+        None
+    }
 }
 
 impl ControlTick for Controller {
@@ -200,6 +208,10 @@ impl ControlTick for Controller {
 
     fn goal_list(&self) -> &[Goal] {
         self.goals().goals()
+    }
+
+    fn planned_path(&self, pose: &Pose) -> Option<PlannedPath> {
+        Controller::planned_path(self, pose)
     }
 }
 
@@ -711,13 +723,28 @@ impl<C: ControlTick> Simulator<C> {
     }
 
     /// Runs until `duration_s` or success, writing every line to `recorder`: the start event,
-    /// each tick followed by its events, and the summary last.
+    /// each tick followed by its events, and the summary last. A recorder that draws the
+    /// planned path ([`Recorder::path_rate_hz`]) also gets it after the tick line, read at the
+    /// tick's pose once the tick ran (as the agent publishes it), from tick 0 every
+    /// `control_rate_hz / path_rate_hz` ticks (rounded, at least 1). Reading it changes
+    /// nothing: the run is the same with or without it.
     pub fn run(&mut self, recorder: &mut dyn Recorder) -> std::io::Result<SummaryRecord> {
+        let path_every = recorder
+            .path_rate_hz()
+            .filter(|hz| *hz > 0.0)
+            .map(|hz| ((self.config.control_rate_hz / hz).round() as u64).max(1));
         recorder.world(&self.world_view())?;
         recorder.event(&self.start_event())?;
         while !self.is_finished() {
             let out = self.step();
             recorder.tick_with(&out.record, &out.scene)?;
+            if let Some(every) = path_every
+                && out.record.tick.is_multiple_of(every)
+            {
+                let [x, y, theta] = out.record.pose;
+                let path = self.controller.planned_path(&Pose::new(x, y, theta));
+                recorder.path(out.record.t, out.record.tick, path.as_ref())?;
+            }
             for event in &out.events {
                 recorder.event(event)?;
             }

@@ -98,9 +98,11 @@ fn rows_of(entities: &BTreeMap<String, BTreeMap<String, u64>>, path: &str, colum
 }
 
 /// What SPEC §13 asks of every recording, checked by the independent reader: it verifies; the
-/// map, the chair pose and footprint, the forward-simulated footprints, goals, a belief series
-/// per goal of `goals`, commands, laser points and events are there; one chair transform and
-/// one `cmd/safe` sample per tick (`ticks`); the `sim_time`, `tick` and `log_time` timelines.
+/// map (an image under the mirror that turns it north up), the chair pose and footprint, the
+/// forward-simulated footprints, goals, the planned path, a belief series per goal of `goals`,
+/// commands, interventions, laser points and events are there, drawn with 2D archetypes; one
+/// chair transform and one `cmd/safe` sample per tick (`ticks`); the `sim_time`, `tick` and
+/// `log_time` timelines.
 fn assert_spec13_entities(rrd: &str, goals: &[&str], ticks: u64) {
     let (verified, verify) = run_rerun(&["rrd", "verify", rrd]);
     assert!(verified, "`rerun rrd verify` failed:\n{verify}");
@@ -111,16 +113,19 @@ fn assert_spec13_entities(rrd: &str, goals: &[&str], ticks: u64) {
     let rows = |path: &str, column: &str| rows_of(&entities, path, column);
     let beliefs: Vec<String> = goals.iter().map(|g| format!("/belief/{g}")).collect();
     let mut expected: Vec<(&str, &str)> = vec![
-        ("/world", "ViewCoordinates:xyz"),
-        ("/world/map", "GridMap:data"),
+        ("/world", "Transform3D:scale"),
+        ("/world/map", "Image:buffer"),
+        ("/world/map", "Transform3D:scale"),
         ("/world/chair", "Transform3D:translation"),
-        ("/world/chair/footprint", "LineStrips3D:strips"),
-        ("/world/goals", "Points3D:labels"),
-        ("/world/emergency/simulated", "LineStrips3D:strips"),
-        ("/world/emergency/safe_pose", "LineStrips3D:strips"),
-        ("/world/emergency/collision_pose", "LineStrips3D:strips"),
-        ("/world/laser", "Points3D:positions"),
-        ("/world/pedestrians", "Points3D:positions"),
+        ("/world/chair/footprint", "LineStrips2D:strips"),
+        ("/world/goals", "Points2D:labels"),
+        ("/world/emergency/simulated", "LineStrips2D:strips"),
+        ("/world/emergency/safe_pose", "LineStrips2D:strips"),
+        ("/world/emergency/collision_pose", "LineStrips2D:strips"),
+        ("/world/laser", "Points2D:positions"),
+        ("/world/pedestrians", "Points2D:positions"),
+        ("/world/path", "LineStrips2D:strips"),
+        ("/world/path", "LineStrips2D:labels"),
         ("/cmd/user/v", "Scalars:scalars"),
         ("/cmd/user/w", "Scalars:scalars"),
         ("/cmd/assisted/v", "Scalars:scalars"),
@@ -128,6 +133,7 @@ fn assert_spec13_entities(rrd: &str, goals: &[&str], ticks: u64) {
         ("/cmd/safe/v", "Scalars:scalars"),
         ("/cmd/safe/w", "Scalars:scalars"),
         ("/safety/clearance_m", "Scalars:scalars"),
+        ("/safety/intervention", "Scalars:scalars"),
         ("/events", "TextLog:text"),
     ];
     expected.extend(beliefs.iter().map(|b| (b.as_str(), "Scalars:scalars")));
@@ -166,6 +172,263 @@ fn assert_spec13_entities(rrd: &str, goals: &[&str], ticks: u64) {
             "timeline {timeline} missing; the reader found {timelines:?}"
         );
     }
+}
+
+/// One chunk of `rerun rrd print -vvv`: its entity and the rows of its table, as column name
+/// → cell text.
+#[derive(Debug)]
+struct PrintedChunk {
+    entity: String,
+    rows: Vec<BTreeMap<String, String>>,
+}
+
+/// The cells of a table line of `rerun rrd print -vvv` (`│ │ a ┆ b ┆ c │ │`), or `None`.
+fn table_cells(line: &str) -> Option<Vec<String>> {
+    let inner = line.trim().strip_prefix("│ │")?.strip_suffix("│ │")?;
+    Some(inner.split('┆').map(|c| c.trim().to_owned()).collect())
+}
+
+/// The chunks of `rerun rrd print -vvv`: after each `Chunk(…) … - /entity - …` line, the first
+/// table line whose first cell is `RowId` names the columns and the lines whose first cell is
+/// a row id (`row_…`) are the rows.
+fn chunks_of(print: &str) -> Vec<PrintedChunk> {
+    let mut chunks: Vec<PrintedChunk> = Vec::new();
+    let mut columns: Option<Vec<String>> = None;
+    for line in print.lines() {
+        if line.starts_with("Chunk(") {
+            let entity = line
+                .split(" - ")
+                .nth(1)
+                .unwrap_or_else(|| panic!("no entity in {line:?}"));
+            chunks.push(PrintedChunk {
+                entity: entity.trim().to_owned(),
+                rows: Vec::new(),
+            });
+            columns = None;
+        } else if let Some(cells) = table_cells(line) {
+            match (&columns, cells.first().map(String::as_str)) {
+                (None, Some("RowId")) => columns = Some(cells),
+                (Some(names), Some(first)) if first.starts_with("row_") => {
+                    if let Some(chunk) = chunks.last_mut() {
+                        chunk.rows.push(names.iter().cloned().zip(cells).collect());
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    chunks
+}
+
+/// A printed list cell (`[a, b]`) as its items. The reader cuts cells of more than about 100
+/// characters short (`[a, b, c…`): that fails here, and the layout keeps its lists short.
+fn list_items(cell: &str) -> Vec<String> {
+    let inner = cell
+        .strip_prefix('[')
+        .and_then(|c| c.strip_suffix(']'))
+        .unwrap_or_else(|| panic!("not a list: {cell:?}"));
+    inner
+        .split(", ")
+        .filter(|i| !i.is_empty())
+        .map(str::to_owned)
+        .collect()
+}
+
+/// A UUID printed as its 16 bytes (`[[61, 224, …]]`) in the usual 8-4-4-4-12 hex form.
+fn uuid_of_bytes(cell: &str) -> String {
+    let bytes: Vec<u8> = cell
+        .trim_matches(|c| c == '[' || c == ']')
+        .split(", ")
+        .map(|b| b.parse().unwrap_or_else(|e| panic!("{cell:?}: {e}")))
+        .collect();
+    assert_eq!(bytes.len(), 16, "not a UUID: {cell:?}");
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    format!(
+        "{}-{}-{}-{}-{}",
+        &hex[..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..]
+    )
+}
+
+/// A view of the blueprint as the file holds it.
+#[derive(Debug, Default, Clone)]
+struct ReadView {
+    class: String,
+    origin: String,
+    contents: Vec<String>,
+}
+
+/// The blueprint of a recording as `rerun rrd print -vvv` shows it: the views by name, the
+/// views and containers the viewport's root container reaches, the timeline of the time
+/// panel, and whether the blueprint is activated.
+#[derive(Debug, Default)]
+struct ReadBlueprint {
+    views: BTreeMap<String, ReadView>,
+    reached: BTreeSet<String>,
+    timeline: Option<String>,
+    activated: bool,
+}
+
+fn blueprint_of(print: &str) -> ReadBlueprint {
+    let chunks = chunks_of(print);
+    // the last value of a column of an entity
+    let cell = |entity: &str, column: &str| -> Option<String> {
+        chunks
+            .iter()
+            .filter(|c| c.entity == entity)
+            .flat_map(|c| &c.rows)
+            .filter_map(|row| row.get(column).cloned())
+            .next_back()
+    };
+    let mut names: BTreeMap<String, String> = BTreeMap::new(); // view path → name
+    let mut views = BTreeMap::new();
+    for chunk in &chunks {
+        let path = chunk.entity.trim_start_matches('/');
+        if path.starts_with("view/") && !path.contains("/ViewContents") {
+            let name = cell(&chunk.entity, "ViewBlueprint:display_name")
+                .map(|n| list_items(&n).join(", "))
+                .unwrap_or_default();
+            if views.contains_key(&name) {
+                continue;
+            }
+            let view = ReadView {
+                class: cell(&chunk.entity, "ViewBlueprint:class_identifier")
+                    .map(|c| list_items(&c).join(", "))
+                    .unwrap_or_default(),
+                origin: cell(&chunk.entity, "ViewBlueprint:space_origin")
+                    .map(|o| list_items(&o).join(", "))
+                    .unwrap_or_default(),
+                contents: cell(
+                    &format!("{}/ViewContents", chunk.entity),
+                    "ViewContents:query",
+                )
+                .map(|q| list_items(&q))
+                .unwrap_or_default(),
+            };
+            names.insert(path.to_owned(), name.clone());
+            views.insert(name, view);
+        }
+    }
+    // walk the containers from the viewport's root
+    let mut reached = BTreeSet::new();
+    let mut todo: Vec<String> = cell("/viewport", "ViewportBlueprint:root_container")
+        .map(|root| vec![format!("container/{}", uuid_of_bytes(&root))])
+        .unwrap_or_default();
+    while let Some(path) = todo.pop() {
+        if let Some(name) = names.get(&path) {
+            reached.insert(name.clone());
+        } else if let Some(contents) = cell(&format!("/{path}"), "ContainerBlueprint:contents") {
+            // the Rust SDK writes `/view/…`, the Python one `view/…`
+            todo.extend(
+                list_items(&contents)
+                    .iter()
+                    .map(|c| c.trim_start_matches('/').to_owned()),
+            );
+        }
+    }
+    ReadBlueprint {
+        views,
+        reached,
+        timeline: cell("/time_panel", "TimePanelBlueprint:timeline")
+            .and_then(|t| list_items(&t).into_iter().next()),
+        activated: print.lines().any(|l| {
+            l.starts_with("BlueprintActivationCommand(StoreId(Blueprint,")
+                && l.contains("make_active: true")
+        }),
+    }
+}
+
+/// The review layout of issue 13 (item 3), read back from the file by the independent reader:
+/// an activated blueprint whose root container reaches the 2D map view of `/world/**`, one plot
+/// of every belief, the user's against the sent forward and turn commands, the interventions
+/// and the events log, with the time panel on `sim_time`; and every view has data of the
+/// recording to show (`entities`, from `rerun rrd print`).
+fn assert_review_blueprint(rrd: &str) {
+    let (printed, print) = run_rerun(&["rrd", "print", "-vvv", rrd]);
+    assert!(printed, "`rerun rrd print -vvv` failed:\n{print}");
+    let read = blueprint_of(&print);
+    assert!(
+        read.activated,
+        "no activated blueprint in the .rrd: {read:?}"
+    );
+    let (_, summary) = run_rerun(&["rrd", "print", rrd]);
+    let entities = entities_of(&summary);
+    // name, view class, origin, queries that must be among its contents, an entity with data
+    // it shows
+    let expected: [(&str, &str, &str, &[&str], &str); 6] = [
+        (blueprint::MAP_VIEW, "2D", "/", &["/world/**"], "/world/map"),
+        (
+            blueprint::BELIEF_VIEW,
+            "TimeSeries",
+            "/belief",
+            &["$origin/**"],
+            "/belief/door",
+        ),
+        (
+            blueprint::FORWARD_VIEW,
+            "TimeSeries",
+            "/cmd",
+            &["/cmd/user/v", "/cmd/safe/v"],
+            "/cmd/safe/v",
+        ),
+        (
+            blueprint::TURN_VIEW,
+            "TimeSeries",
+            "/cmd",
+            &["/cmd/user/w", "/cmd/safe/w"],
+            "/cmd/safe/w",
+        ),
+        (
+            blueprint::INTERVENTIONS_VIEW,
+            "TimeSeries",
+            "/safety",
+            &["/safety/intervention"],
+            "/safety/intervention",
+        ),
+        (
+            blueprint::EVENTS_VIEW,
+            "TextLog",
+            "/events",
+            &["$origin/**"],
+            "/events",
+        ),
+    ];
+    for (name, class, origin, queries, shown) in expected {
+        let view = read
+            .views
+            .get(name)
+            .unwrap_or_else(|| panic!("no view {name:?} in the blueprint: {read:?}"));
+        assert_eq!(
+            (view.class.as_str(), view.origin.as_str()),
+            (class, origin),
+            "view {name:?}: {view:?}"
+        );
+        for query in queries {
+            assert!(
+                view.contents.iter().any(|c| c == query),
+                "view {name:?} does not show {query}: {view:?}"
+            );
+        }
+        assert!(
+            read.reached.contains(name),
+            "view {name:?} is not in the viewport's layout: reached {:?}",
+            read.reached
+        );
+        assert!(
+            entities
+                .get(shown)
+                .is_some_and(|columns| !columns.is_empty()),
+            "view {name:?} would show {shown}, which has no data in the recording"
+        );
+    }
+    assert_eq!(
+        read.timeline.as_deref(),
+        Some(blueprint::TIMELINE),
+        "time panel: {read:?}"
+    );
 }
 
 /// `wheelchair agent --rrd`: the agent's recording, drawn on its own thread while the loop runs
@@ -243,6 +506,7 @@ fn agent_rrd_read_back_by_the_rerun_cli_has_the_entities_and_timelines() {
         &["door", "window"],
         status.tick - status.dropped_recording_lines[0],
     );
+    assert_review_blueprint(rrd);
 }
 
 /// Runs a scenario to a JSONL file and an .rrd file at once, as `wheelchair sim --rrd` does.
@@ -296,6 +560,7 @@ fn spec13_rrd_read_back_by_the_rerun_cli_has_the_entities_and_timelines() {
         .count() as u64;
 
     assert_spec13_entities(rrd, &["door", "window"], ticks);
+    assert_review_blueprint(rrd);
     // every event line and the summary are text lines
     let (_, print) = run_rerun(&["rrd", "print", rrd]);
     assert_eq!(
@@ -305,8 +570,87 @@ fn spec13_rrd_read_back_by_the_rerun_cli_has_the_entities_and_timelines() {
     );
 }
 
+/// `--rerun-connect`: a live viewer gets the same review layout. The viewer here is the
+/// `rerun` tool saving what it receives over gRPC to a file (`rerun --port P --save FILE`),
+/// read back once the run's last line (the summary) is in it.
 #[test]
-fn the_map_image_starts_with_the_grids_top_row_and_unknown_is_255() {
+fn a_live_viewer_gets_the_review_blueprint() {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+
+    run_rerun(&["--version"]);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let saved = dir.path().join("live.rrd");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    let viewer = Command::new(rerun_cli())
+        .args(["--port", &port.to_string(), "--bind", "127.0.0.1", "--save"])
+        .arg(&saved)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("`rerun --save` starts");
+    // kills the viewer however the test ends
+    struct Kill(std::process::Child);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut viewer = Kill(viewer);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let address = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+    while std::net::TcpStream::connect_timeout(&address, Duration::from_secs(1)).is_err() {
+        assert!(
+            viewer.0.try_wait().expect("viewer status").is_none(),
+            "`rerun --save` exited before listening"
+        );
+        assert!(
+            Instant::now() < deadline,
+            "no viewer on port {port} after 30 s"
+        );
+        std::thread::sleep(Duration::from_millis(50)); // polling interval
+    }
+
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/demo.toml");
+    let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let config = ConfigSource::built_in()
+        .config_with_overrides(&scenario.config_overrides, &scenario.file)
+        .expect("valid config");
+    let sinks = RerunSinks {
+        rrd: None,
+        connect_url: Some(format!("rerun+http://127.0.0.1:{port}/proxy")),
+    };
+    let mut simulator = Simulator::new(scenario, config).expect("scenario runs");
+    let mut recorders = Fanout {
+        first: crate::record::MemoryRecorder::default(),
+        second: RerunRecorder::create(&sinks, &simulator.scenario().name).expect("viewer"),
+    };
+    simulator.run(&mut recorders).expect("streamed");
+    recorders.second.finish().expect("stream flushed");
+    let text_lines = recorders.first.events().count() as u64 + 1;
+
+    let saved = saved.to_str().expect("utf-8 path");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let (_, print) = run_rerun(&["rrd", "print", "--continue-on-error=true", saved]);
+        if rows_of(&entities_of(&print), "/events", "TextLog:text") == text_lines {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the viewer's file did not get the whole run within 30 s:\n{print}"
+        );
+        std::thread::sleep(Duration::from_millis(100)); // polling interval
+    }
+    assert_review_blueprint(saved);
+}
+
+#[test]
+fn the_map_image_starts_with_the_grids_top_row_in_the_dashboards_colours() {
     // 2 × 2 grid, row 0 (bottom) = [free, occupied], row 1 (top) = [unknown, 50]
     let grid = OccupancyGrid {
         geometry: GridGeometry {
@@ -317,7 +661,33 @@ fn the_map_image_starts_with_the_grids_top_row_and_unknown_is_255() {
         },
         data: vec![0, 100, -1, 50],
     };
-    assert_eq!(grid_bytes_top_row_first(&grid), vec![255, 50, 0, 100]);
+    let expected: Vec<u8> = [MAP_UNKNOWN, MAP_FREE, MAP_FREE, MAP_OCCUPIED].concat();
+    assert_eq!(grid_rgb_top_row_first(&grid), expected);
+}
+
+#[test]
+fn the_map_image_hangs_from_the_grids_top_left_corner() {
+    // 4 × 3 cells of 0.5 m, origin (1, 2) turned a quarter left: the grid's y axis is −x
+    let g = GridGeometry {
+        width: 4,
+        height: 3,
+        resolution_m: 0.5,
+        origin: Pose::new(1.0, 2.0, std::f64::consts::FRAC_PI_2),
+    };
+    let corner = map_top_left(&g);
+    assert!(
+        (corner.x - -0.5).abs() < 1e-12 && (corner.y - 2.0).abs() < 1e-12,
+        "{corner:?}"
+    );
+    let unturned = GridGeometry {
+        origin: Pose::new(1.0, 2.0, 0.0),
+        ..g
+    };
+    let corner = map_top_left(&unturned);
+    assert!(
+        (corner.x - 1.0).abs() < 1e-12 && (corner.y - 3.5).abs() < 1e-12,
+        "{corner:?}"
+    );
 }
 
 #[test]
@@ -333,7 +703,7 @@ fn laser_returns_land_in_the_map_frame() {
     };
     let points = laser_points(&scan);
     // −90° of +y is +x: (2, 2); +90° of +y is −x: 2 m → (−1, 2)
-    let expected = [[2.0_f32, 2.0, 0.0], [-1.0, 2.0, 0.0]];
+    let expected = [[2.0_f32, 2.0], [-1.0, 2.0]];
     assert_eq!(points.len(), expected.len(), "{points:?}");
     for (p, e) in points.iter().zip(expected) {
         assert!(
