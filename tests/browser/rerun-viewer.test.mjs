@@ -8,6 +8,7 @@
 // half: a desk, a pillar and the longer half of the middle wall), and keeps the screenshot as
 // tests/browser/artefacts/rerun-viewer.png. That the layout holds the right views is checked
 // from the file itself (agent/src/record/rerun/tests.rs); this is what it looks like.
+// Not yet in `npm test`: run it with `node --test rerun-viewer.test.mjs` (unverified end to end).
 //
 //   WHEELCHAIR_BIN  the binary (default: $CARGO_TARGET_DIR or ../../target, /debug/wheelchair)
 //   RERUN_CLI       the `rerun` tool (default: `rerun` on PATH; pip install rerun-sdk==0.36.3)
