@@ -204,9 +204,12 @@ pub fn now_rfc3339() -> String {
 mod tests {
     use super::*;
 
+    /// A line of fixed length: `now_rfc3339` drops trailing zeros of the fraction of a second,
+    /// so lines stamped now vary by a few bytes and the rotation test's arithmetic would not
+    /// hold.
     fn record(n: usize) -> AuditRecord {
         AuditRecord {
-            time: now_rfc3339(),
+            time: "2026-12-19T21:40:00.123456789Z".into(),
             user: format!("user-{n}"),
             role: "clinician".into(),
             chair: None,
