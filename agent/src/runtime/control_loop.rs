@@ -364,13 +364,16 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 let planned = tick.controller.planned_path(&last.inputs.pose);
                 let msg = telemetry::path(t, n, &out.mode, planned.as_ref(), agent.path_points);
                 outbox.send(Topic::Path, &msg);
-                // the same path, moved to the Rerun recorder's thread
-                if let Some(r) = &mut recorder {
-                    r.send(Line::Path(Box::new(PathLine {
-                        t,
-                        tick: n,
-                        path: planned,
-                    })));
+                // the same path, moved to the Rerun recorders' threads
+                let line = |path| Box::new(PathLine { t, tick: n, path });
+                match (&mut recorder, sessions.as_ref().filter(|s| s.rrd)) {
+                    (Some(r), Some(s)) => {
+                        s.send(SessionLine::Path(line(planned.clone())));
+                        r.send(Line::Path(line(planned)));
+                    }
+                    (Some(r), None) => r.send(Line::Path(line(planned))),
+                    (None, Some(s)) => s.send(SessionLine::Path(line(planned))),
+                    (None, None) => {}
                 }
             }
             if agent.footprints.is_due(n) {

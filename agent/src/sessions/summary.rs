@@ -14,92 +14,110 @@ use wheelchair_schemas::{EventKind, RecordLine};
 
 use crate::record::metrics::{run_metrics, sample_of, task_of};
 
-/// The summary of the JSONL file at `path` (an absent file is an empty session).
+/// The summary of the JSONL file at `path` (an absent file is an empty session), read one line
+/// at a time.
 pub fn summarize(path: &Path) -> io::Result<SessionSummary> {
+    let mut summary = Summarizer::default();
     let mut reader = match File::open(path) {
         Ok(f) => BufReader::with_capacity(1 << 16, f),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Ok(summarize_lines::<Vec<u8>>(&[]));
-        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(summary.finish()),
         Err(e) => return Err(e),
     };
-    let mut all = Vec::new();
     let mut line = Vec::new();
     loop {
         line.clear();
         if reader.read_until(b'\n', &mut line)? == 0 {
             break;
         }
-        all.push(std::mem::take(&mut line));
+        summary.line(&line);
     }
-    Ok(summarize_lines(&all))
+    Ok(summary.finish())
 }
 
 /// The summary of these lines (each one JSON object, with or without its newline).
 pub fn summarize_lines<L: AsRef<[u8]>>(lines: &[L]) -> SessionSummary {
-    let mut samples = Vec::new();
-    let mut start: Option<EventKind> = None;
-    let mut first_t: Option<f64> = None;
-    let mut last: Option<(f64, String, [f64; 3])> = None;
-    let mut distance_m = 0.0;
-    let mut time_in_mode_s: BTreeMap<String, f64> = BTreeMap::new();
-    let mut interventions_by_reason: BTreeMap<String, u64> = BTreeMap::new();
-    let mut collision_events = 0;
-    let mut ignored_lines = 0;
+    let mut summary = Summarizer::default();
     for line in lines {
-        let bytes = line.as_ref();
+        summary.line(line.as_ref());
+    }
+    summary.finish()
+}
+
+/// A summary being read, line by line.
+#[derive(Default)]
+struct Summarizer {
+    samples: Vec<metrics::Sample>,
+    start: Option<EventKind>,
+    first_t: Option<f64>,
+    /// the last tick's time, mode and pose
+    last: Option<(f64, String, [f64; 3])>,
+    distance_m: f64,
+    time_in_mode_s: BTreeMap<String, f64>,
+    interventions_by_reason: BTreeMap<String, u64>,
+    collision_events: u64,
+    ignored_lines: u64,
+}
+
+impl Summarizer {
+    fn line(&mut self, bytes: &[u8]) {
         if bytes.iter().all(u8::is_ascii_whitespace) {
-            continue;
+            return;
         }
         let Ok(parsed) = serde_json::from_slice::<RecordLine>(bytes) else {
-            ignored_lines += 1;
-            continue;
+            self.ignored_lines += 1;
+            return;
         };
         match parsed {
             RecordLine::Tick(tick) => {
-                first_t.get_or_insert(tick.t);
-                if let Some((t, mode, pose)) = &last {
+                self.first_t.get_or_insert(tick.t);
+                if let Some((t, mode, pose)) = &self.last {
                     let dt = tick.t - t;
                     if dt.is_finite() && dt > 0.0 {
-                        *time_in_mode_s.entry(mode.clone()).or_default() += dt;
+                        *self.time_in_mode_s.entry(mode.clone()).or_default() += dt;
                     }
                     let d = (tick.pose[0] - pose[0]).hypot(tick.pose[1] - pose[1]);
                     if d.is_finite() {
-                        distance_m += d;
+                        self.distance_m += d;
                     }
                 }
-                last = Some((tick.t, tick.mode.clone(), tick.pose));
-                samples.push(sample_of(&tick));
+                self.samples.push(sample_of(&tick));
+                self.last = Some((tick.t, tick.mode, tick.pose));
             }
             RecordLine::Event(event) => match event.kind {
-                EventKind::Start { .. } if start.is_none() => start = Some(event.kind),
+                EventKind::Start { .. } if self.start.is_none() => self.start = Some(event.kind),
                 EventKind::Intervention { reason, .. } => {
-                    *interventions_by_reason
+                    *self
+                        .interventions_by_reason
                         .entry(reason.unwrap_or_else(|| "none".into()))
                         .or_default() += 1;
                 }
-                EventKind::Collision { .. } => collision_events += 1,
+                EventKind::Collision { .. } => self.collision_events += 1,
                 _ => {}
             },
             RecordLine::Summary(_) => {}
         }
     }
-    let metrics = (!samples.is_empty()).then(|| {
-        let m = metrics::compute(&samples, &task_of(start.as_ref()), None);
-        Box::new(run_metrics(&m))
-    });
-    SessionSummary {
-        duration_s: match (first_t, &last) {
-            (Some(a), Some((b, _, _))) => (b - a).max(0.0),
-            _ => 0.0,
-        },
-        ticks: samples.len() as u64,
-        distance_m,
-        time_in_mode_s,
-        interventions_by_reason,
-        collisions: metrics.as_ref().map_or(collision_events, |m| m.collisions),
-        hard_stops: metrics.as_ref().map_or(0, |m| m.hard_stops),
-        metrics,
-        ignored_lines,
+
+    fn finish(self) -> SessionSummary {
+        let metrics = (!self.samples.is_empty()).then(|| {
+            let m = metrics::compute(&self.samples, &task_of(self.start.as_ref()), None);
+            Box::new(run_metrics(&m))
+        });
+        SessionSummary {
+            duration_s: match (self.first_t, &self.last) {
+                (Some(a), Some((b, _, _))) => (b - a).max(0.0),
+                _ => 0.0,
+            },
+            ticks: self.samples.len() as u64,
+            distance_m: self.distance_m,
+            time_in_mode_s: self.time_in_mode_s,
+            interventions_by_reason: self.interventions_by_reason,
+            collisions: metrics
+                .as_ref()
+                .map_or(self.collision_events, |m| m.collisions),
+            hard_stops: metrics.as_ref().map_or(0, |m| m.hard_stops),
+            metrics,
+            ignored_lines: self.ignored_lines,
+        }
     }
 }

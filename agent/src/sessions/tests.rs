@@ -33,7 +33,7 @@ fn candidate(
 
 #[test]
 fn the_budget_deletes_driverless_sessions_oldest_first_then_those_with_a_driver() {
-    // 100 MB in all, budget 60 MB
+    // 100 MB in all, budget 65 MB
     let sessions = [
         candidate("a-driver-old", 1, 10, true, false, true),
         candidate("b-auto-old", 2, 10, true, false, false),
@@ -42,9 +42,9 @@ fn the_budget_deletes_driverless_sessions_oldest_first_then_those_with_a_driver(
         candidate("e-driver-new", 5, 15, true, false, true),
         candidate("f-current", 6, 30, false, false, false),
     ];
-    // 100 → 90 (b) → 75 (d) → 65 (a) → 50 (e would not be needed)
+    // 100 → 90 (b) → 75 (d) → 65 (a): within budget, e stays
     assert_eq!(
-        plan_eviction(&sessions, 60_000_000),
+        plan_eviction(&sessions, 65_000_000),
         ["b-auto-old", "d-auto-new", "a-driver-old"]
     );
     // within budget: nothing
@@ -397,7 +397,7 @@ fn a_session_cut_by_a_crash_is_recovered_with_its_flushed_lines() {
     assert_eq!(meta.state, SessionState::Crashed);
     assert_eq!(meta.end_reason.as_deref(), Some("crash"));
     assert!(meta.ended_unix_ms.is_some());
-    assert_eq!(store.pending_summaries(), [id.clone()]);
+    assert_eq!(store.pending_summaries(), std::slice::from_ref(&id));
     let summary = summarize(&store.file_path(&id, SessionFile::Jsonl)).expect("readable");
     assert_eq!(summary.ticks, 50);
     assert_eq!(summary.ignored_lines, 1);

@@ -34,7 +34,7 @@ use super::store::{SessionStore, now_unix_ms};
 use super::summary::summarize;
 use crate::bus::requests::{parse_body, requester};
 use crate::record::{RerunSinks, TickScene, WorldView};
-use crate::runtime::recording::{Line, RecorderThread};
+use crate::runtime::recording::{Line, PathLine, RecorderThread};
 
 /// The JSONL is flushed at least this often.
 pub const FLUSH_PERIOD: Duration = Duration::from_millis(500);
@@ -54,6 +54,8 @@ const REQUEST: &str = "ctl/session";
 pub enum SessionLine {
     Tick(Box<(TickRecord, TickScene)>),
     Event(EventRecord),
+    /// the planned path, for the session's Rerun recording
+    Path(Box<PathLine>),
     /// a `ctl/session` body at controller time `t`, and where its reply goes
     Request {
         body: Vec<u8>,
@@ -89,6 +91,8 @@ pub struct SessionThread {
     lines: SyncSender<SessionLine>,
     /// lines dropped because the writer was behind (also counted into the session's metadata)
     pub dropped: Arc<AtomicU64>,
+    /// whether each session also has a Rerun recording (which wants the planned path)
+    pub rrd: bool,
     events: Receiver<EventRecord>,
     thread: JoinHandle<()>,
 }
@@ -104,6 +108,7 @@ impl SessionThread {
         let (lines, rx) = sync_channel(QUEUE);
         let (events_tx, events) = std::sync::mpsc::channel();
         let dropped = Arc::new(AtomicU64::new(0));
+        let rrd = rrd && cfg!(feature = "rerun");
         let metrics = MetricsWorker::spawn(Arc::clone(&store))?;
         for id in store.pending_summaries() {
             metrics.compute(id);
@@ -112,7 +117,7 @@ impl SessionThread {
             store,
             world,
             start,
-            rrd: rrd && cfg!(feature = "rerun"),
+            rrd,
             current: None,
             last_t: 0.0,
             events: events_tx,
@@ -128,6 +133,7 @@ impl SessionThread {
         Ok(Self {
             lines,
             dropped,
+            rrd,
             events,
             thread,
         })
@@ -235,6 +241,11 @@ impl Writer {
             SessionLine::Event(event) => {
                 self.last_t = event.t;
                 self.record(&event);
+            }
+            SessionLine::Path(path) => {
+                if let Some(r) = self.current.as_mut().and_then(|open| open.rrd.as_mut()) {
+                    r.send(Line::Path(path));
+                }
             }
             SessionLine::Request { body, t, reply } => {
                 self.last_t = t;

@@ -225,17 +225,37 @@ async fn a_session_is_started_driven_ended_listed_and_fetched_in_chunks() {
         "a refused name is never written down"
     );
 
-    // the Rerun recording (default features), and refused chunk requests
-    if let Some(rrd_bytes) = entry.rrd_bytes {
-        assert!(rrd_bytes > 0);
-        let c = chunk(
-            &clinician,
-            &format!("wheelchair/{CHAIR}/sessions/{}?file=rrd;len=16", meta.id),
-        )
-        .await
-        .expect("rrd chunk");
-        assert_eq!(c.len, 16);
-        assert_eq!(c.total, rrd_bytes);
+    // the Rerun recording (the `rerun` feature is on by default), whole, in 256 KiB chunks:
+    // the `rerun` CLI reads it back, with the chair, the commands and the planned path in it
+    let rrd_bytes = entry.rrd_bytes.expect("a session .rrd");
+    let (rrd, _) = fetch(&clinician, &meta.id, "rrd", 262_144).await;
+    assert_eq!(rrd.len() as u64, rrd_bytes);
+    let saved = dir.path().join("fetched.rrd");
+    std::fs::write(&saved, &rrd).expect("write");
+    let cli = std::env::var("RERUN_CLI").unwrap_or_else(|_| "rerun".into());
+    let out = std::process::Command::new(&cli)
+        .args(["rrd", "print"])
+        .arg(&saved)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("cannot run `{cli}` (pip install rerun-sdk==0.36.3, or set RERUN_CLI): {e}")
+        });
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for entity in [
+        "/world/chair ",
+        "/cmd/user/v ",
+        "/cmd/safe/v ",
+        "/world/path ",
+    ] {
+        assert!(
+            printed.contains(entity),
+            "no {entity} in the session's .rrd:\n{printed}"
+        );
     }
     for (selector, expected) in [
         (format!("{}?file=passwd", meta.id), "`file`"),
@@ -306,7 +326,7 @@ async fn tick_time_with_and_without_the_session_store() {
                 serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
             // every tenth message (tick a multiple of 500): disjoint 10 s windows, the first
             // (the start) left out
-            if msg.tick >= 1000 && msg.tick % 500 == 0 {
+            if msg.tick >= 1000 && msg.tick.is_multiple_of(500) {
                 p99.push(msg.tick_time.p99_ms);
             }
             if msg.uptime_s >= seconds as f64 && !p99.is_empty() {
