@@ -665,7 +665,8 @@ pub fn dashboard_api() -> Target {
     )
 }
 
-/// A session writer on a store of its own (renewed when sessions pile up).
+/// A session writer on a store of its own (renewed when sessions pile up), which holds one
+/// closed session, `19700101-000000`, for the seeds to pin and annotate.
 struct SessionRig {
     _dir: tempfile::TempDir,
     store: Arc<wheelchair_agent::sessions::store::SessionStore>,
@@ -678,6 +679,10 @@ impl SessionRig {
         use wheelchair_agent::sessions::writer::{OwnedWorld, SessionStart, SessionThread};
         let dir = tempfile::tempdir().expect("tempdir");
         let (store, _) = SessionStore::open(dir.path(), "chair-1", 1 << 40).expect("store");
+        let closed = store
+            .begin(Some("P-1".into()), "fuzz".into(), String::new(), 0)
+            .expect("a session");
+        store.end(&closed.id, "request", 0, 1000).expect("ended");
         let store = Arc::new(store);
         let grid = OccupancyGrid::filled(
             GridGeometry {
@@ -713,7 +718,18 @@ impl SessionRig {
     }
 }
 
+impl Drop for SessionRig {
+    /// The writer ends its session before the folder goes.
+    fn drop(&mut self) {
+        if let Some(w) = self.writer.take() {
+            w.finish().expect("the writer finishes");
+        }
+    }
+}
+
 /// The metadata of every session, without the files' sizes (which grow).
+/// The current session and every session's metadata, less the summaries: those the metrics
+/// thread fills in on its own, after a session closed, whatever request comes next.
 fn session_metas(
     store: &wheelchair_agent::sessions::store::SessionStore,
 ) -> (
@@ -723,7 +739,13 @@ fn session_metas(
     let list = store.list(0);
     (
         list.current,
-        list.sessions.into_iter().map(|e| e.meta).collect(),
+        list.sessions
+            .into_iter()
+            .map(|e| wheelchair_schemas::sessions::SessionMeta {
+                summary: None,
+                ..e.meta
+            })
+            .collect(),
     )
 }
 
@@ -736,8 +758,9 @@ pub fn ctl_session() -> Target {
             r#"{"op": "start", "driver": "P-014", "purpose": "WST task 3", "notes": "n", "by": "ana"}"#,
             r#"{"op": "start"}"#,
             r#"{"op": "end", "by": "ana"}"#,
-            r#"{"op": "pin", "id": "20000101-000000"}"#,
-            r#"{"op": "annotate", "id": "x", "notes": "y"}"#,
+            r#"{"op": "pin", "id": "19700101-000000"}"#,
+            r#"{"op": "unpin", "id": "19700101-000000"}"#,
+            r#"{"op": "annotate", "id": "19700101-000000", "notes": "y"}"#,
         ]
         .iter()
         .map(|s| s.as_bytes().to_vec())
@@ -758,9 +781,6 @@ pub fn ctl_session() -> Target {
                 Err(poisoned) => poisoned.into_inner(),
             };
             if rig.store.list(0).sessions.len() > 40 {
-                if let Some(w) = rig.writer.take() {
-                    w.finish().expect("the writer finishes");
-                }
                 *rig = SessionRig::new();
             }
             let before = session_metas(&rig.store);
