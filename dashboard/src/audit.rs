@@ -1,6 +1,6 @@
-//! The audit log: one JSON line per sign-in, sign-out, lockout, session expiry and request that
-//! would change something (accepted, refused by the agent, refused here for a missing role),
-//! appended to `audit_log`.
+//! The audit log: one JSON line per sign-in, sign-out, lockout, session expiry, request that
+//! would change something (accepted, refused by the agent, refused here for a missing role) and
+//! export of a recorded session's file, appended to `audit_log`.
 //!
 //! Durable: each line is written with one `write` call on a file opened for appending and
 //! `fdatasync`ed before the request's reply goes (so a reply the client saw has its line on
@@ -24,12 +24,13 @@ pub struct AuditRecord {
     pub role: String,
     /// the chair the request was for (`null` for sign-in and sign-out)
     pub chair: Option<String>,
-    /// `ctl/goals` | `ctl/mode` | `ctl/stop` | `login` | `logout` | `lockout` | `expired`
+    /// `ctl/goals` | `ctl/mode` | `ctl/stop` | `ctl/session` | `export` (a recorded session's
+    /// file downloaded) | `login` | `logout` | `lockout` | `expired`
     pub action: String,
-    /// the request body as sent to the agent
+    /// the request body as sent to the agent; for `export`, `{"id", "file", "bytes"}`
     pub request: serde_json::Value,
     /// `accepted` | `refused` (by the agent, or a wrong password) | `forbidden` (role) |
-    /// `failed` (no reply) | `locked` (lockout begins) | `expired` (idle session)
+    /// `failed` (no reply, or for `export` no such session or file) | `locked` (lockout begins) | `expired` (idle session)
     pub outcome: String,
     pub error: Option<String>,
     /// the client's address (sign-ins and lockouts)

@@ -69,6 +69,17 @@ pub struct ChairSummary {
     pub intervention: Option<String>,
 }
 
+/// Why [`Bus::query`] got no payload.
+#[derive(Debug, Clone, PartialEq)]
+pub enum QueryError {
+    /// the query could not be sent
+    Send(String),
+    /// nobody answered in time
+    Timeout(String),
+    /// the answer was an error reply: its payload
+    Refused(Vec<u8>),
+}
+
 /// The Zenoh session and the per-chair caches.
 #[derive(Debug, Clone)]
 pub struct Bus {
@@ -252,6 +263,11 @@ impl Bus {
         chairs.get(chair).is_some_and(|c| c.alive)
     }
 
+    /// How long a request waits for the chair's reply.
+    pub fn request_timeout(&self) -> Duration {
+        self.request_timeout
+    }
+
     /// Every cached frame of `chair`, map first, then the events in order.
     pub fn snapshot(&self, chair: &str) -> Vec<Arc<str>> {
         let chairs = match self.chairs.read() {
@@ -269,6 +285,31 @@ impl Bus {
         out
     }
 
+    /// Asks `selector` (a key and, after `?`, its parameters) and returns the first reply's
+    /// payload, within the request timeout.
+    pub async fn query(&self, selector: &str) -> Result<Vec<u8>, QueryError> {
+        let replies = self
+            .session
+            .get(selector)
+            .timeout(self.request_timeout)
+            .await
+            .map_err(|e| QueryError::Send(format!("cannot send the query {selector}: {e}")))?;
+        let wait = self.request_timeout + Duration::from_millis(500);
+        let reply = match tokio::time::timeout(wait, replies.recv_async()).await {
+            Ok(Ok(r)) => r,
+            _ => {
+                return Err(QueryError::Timeout(format!(
+                    "{selector}: no answer within {} s",
+                    self.request_timeout.as_secs_f64()
+                )));
+            }
+        };
+        match reply.result() {
+            Ok(sample) => Ok(sample.payload().to_bytes().to_vec()),
+            Err(e) => Err(QueryError::Refused(e.payload().to_bytes().to_vec())),
+        }
+    }
+
     /// Sends `body` to `wheelchair/<chair>/<ctl suffix>` and returns the agent's reply.
     pub async fn request(
         &self,
@@ -276,21 +317,34 @@ impl Bus {
         ctl_suffix: &str,
         body: Vec<u8>,
     ) -> Result<ControlReply, String> {
+        self.request_within(chair, ctl_suffix, body, self.request_timeout)
+            .await
+    }
+
+    /// [`Bus::request`] with a timeout of its own (`ctl/session` may take the chair up to
+    /// 5 s: it closes and opens files).
+    pub async fn request_within(
+        &self,
+        chair: &ChairId,
+        ctl_suffix: &str,
+        body: Vec<u8>,
+        timeout: Duration,
+    ) -> Result<ControlReply, String> {
         let k = key(chair, ctl_suffix);
         let replies = self
             .session
             .get(&k)
             .payload(body)
-            .timeout(self.request_timeout)
+            .timeout(timeout)
             .await
             .map_err(|e| format!("cannot send the request: {e}"))?;
-        let wait = self.request_timeout + Duration::from_millis(500);
+        let wait = timeout + Duration::from_millis(500);
         let reply = match tokio::time::timeout(wait, replies.recv_async()).await {
             Ok(Ok(r)) => r,
             _ => {
                 return Err(format!(
                     "chair {chair} did not answer within {} s",
-                    self.request_timeout.as_secs_f64()
+                    timeout.as_secs_f64()
                 ));
             }
         };

@@ -89,6 +89,9 @@ pub struct RawConfig {
     /// how long to wait for an agent's reply to a request, s
     #[serde(default = "default_timeout")]
     pub request_timeout_s: f64,
+    /// bytes asked per chunk of a recorded session's file (at most the agent's 262144)
+    #[serde(default = "default_chunk")]
+    pub session_chunk_bytes: u64,
 }
 
 /// `[sign_in]` as written (see `limits.rs`).
@@ -163,6 +166,9 @@ fn default_audit() -> PathBuf {
 fn default_timeout() -> f64 {
     3.0
 }
+fn default_chunk() -> u64 {
+    wheelchair_schemas::sessions::MAX_CHUNK_BYTES
+}
 
 /// A user who may sign in.
 #[derive(Debug, Clone)]
@@ -189,6 +195,7 @@ pub struct Config {
     pub audit_keep: u32,
     pub sign_in: LimitConfig,
     pub request_timeout_s: f64,
+    pub session_chunk_bytes: u64,
 }
 
 impl Config {
@@ -260,6 +267,13 @@ impl Config {
         if !(raw.request_timeout_s.is_finite() && raw.request_timeout_s > 0.0) {
             return Err("request_timeout_s: must be > 0".into());
         }
+        let max_chunk = wheelchair_schemas::sessions::MAX_CHUNK_BYTES;
+        if !(1..=max_chunk).contains(&raw.session_chunk_bytes) {
+            return Err(format!(
+                "session_chunk_bytes: must be 1 to {max_chunk}, got {}",
+                raw.session_chunk_bytes
+            ));
+        }
         Ok(Self {
             users,
             allowed_origins: raw.allowed_origins,
@@ -273,6 +287,7 @@ impl Config {
             audit_keep: raw.audit_keep,
             sign_in,
             request_timeout_s: raw.request_timeout_s,
+            session_chunk_bytes: raw.session_chunk_bytes,
         })
     }
 }

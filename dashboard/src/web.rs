@@ -1,4 +1,6 @@
-//! The HTTP side: the page, sign-in, the state-changing API and the WebSocket.
+//! The HTTP side: the page, sign-in, the state-changing API, the recorded sessions of driving
+//! (list and replay for everyone signed in; start, end, pin, annotate and export for clinicians,
+//! see [`crate::drives`]) and the WebSocket.
 //!
 //! Protection, in the order it is checked on every state-changing request: the `Origin`
 //! header must be one of the allowed origins; the session must be signed in; the
@@ -28,10 +30,12 @@ use tower_sessions::cookie::SameSite;
 use tower_sessions::{Expiry, MemoryStore, Session, SessionManagerLayer};
 use wheelchair_schemas::bus::{GoalRequest, ModeRequestMsg, StopRequest};
 use wheelchair_schemas::keys::{ChairId, suffix};
+use wheelchair_schemas::sessions::{PSEUDONYM_RULE, SessionRequest, is_pseudonym};
 
 use crate::audit::{AuditLog, AuditOptions, AuditRecord, now_rfc3339};
 use crate::bus::Bus;
 use crate::config::{Config, Role, verify_password};
+use crate::drives::{self, DriveError, FileStream};
 use crate::limits::{SignInLimits, Subject};
 use crate::sessions::{CLOSE_SIGNED_OUT, Sessions};
 use crate::tls::ClientAddr;
@@ -46,6 +50,8 @@ pub const CSRF_HEADER: &str = "x-csrf-token";
 pub const SESSION_COOKIE: &str = "wheelchair_session";
 
 const KEY_USER: &str = "user";
+/// `ctl/session` waits at least this long for the chair (which answers within 5 s).
+const SESSION_REQUEST_TIMEOUT: Duration = Duration::from_secs(6);
 /// Password checks run at once (each Argon2 check holds 19 MiB while it runs).
 const VERIFY_AT_ONCE: usize = 2;
 
@@ -232,6 +238,16 @@ pub fn router(state: AppState) -> Router {
         .route("/api/chairs/{chair}/goals", post(ctl_goals))
         .route("/api/chairs/{chair}/mode", post(ctl_mode))
         .route("/api/chairs/{chair}/stop", post(ctl_stop))
+        .route("/api/chairs/{chair}/session", post(ctl_session))
+        .route("/api/chairs/{chair}/sessions", get(drive_list))
+        .route(
+            "/api/chairs/{chair}/sessions/{id}/replay",
+            get(drive_replay),
+        )
+        .route(
+            "/api/chairs/{chair}/sessions/{id}/download/{file}",
+            get(drive_download),
+        )
         .route("/api/ws", get(websocket))
         .layer(sessions)
         .layer(axum::middleware::map_response_with_state(
@@ -594,7 +610,13 @@ async fn control(
         obj.insert("by".into(), serde_json::Value::String(who.user.clone()));
     }
     let bytes = serde_json::to_vec(&request).unwrap_or_default();
-    match state.0.bus.request(&id, ctl, bytes).await {
+    let timeout = if ctl == suffix::CTL_SESSION {
+        // the chair answers once the session's files are closed and opened: up to 5 s
+        state.0.bus.request_timeout().max(SESSION_REQUEST_TIMEOUT)
+    } else {
+        state.0.bus.request_timeout()
+    };
+    match state.0.bus.request_within(&id, ctl, bytes, timeout).await {
         Ok(reply) => {
             let status = if reply.ok {
                 audit("accepted", request, None).await;
@@ -654,6 +676,192 @@ async fn ctl_stop(
     };
     let request = as_value(parse_body::<StopRequest>(&body));
     control(state, session, headers, chair, suffix::CTL_STOP, request).await
+}
+
+/// `ctl/session` (start, end, pin, unpin, annotate a recorded session). The body is checked
+/// here first: a driver that is not a pseudonym is refused before it reaches the chair or the
+/// audit log, and ids must be session ids.
+async fn ctl_session(
+    State(state): State<AppState>,
+    session: Session,
+    headers: HeaderMap,
+    Path(chair): Path<String>,
+    body: Bytes,
+) -> Result<Response, ApiError> {
+    let request = parse_body::<SessionRequest>(&body).and_then(|r| {
+        match &r {
+            SessionRequest::Start { driver, .. } => {
+                if driver.as_deref().is_some_and(|d| !is_pseudonym(d)) {
+                    // the refused value is not quoted: it may be a name
+                    return Err(err(
+                        StatusCode::BAD_REQUEST,
+                        format!("`driver`: must be {PSEUDONYM_RULE}"),
+                    ));
+                }
+            }
+            SessionRequest::End {} => {}
+            SessionRequest::Pin { id }
+            | SessionRequest::Unpin { id }
+            | SessionRequest::Annotate { id, .. } => {
+                drives::check_id(id).map_err(drive_err)?;
+            }
+        }
+        Ok(r)
+    });
+    control(
+        state,
+        session,
+        headers,
+        chair,
+        suffix::CTL_SESSION,
+        as_value(request),
+    )
+    .await
+}
+
+fn drive_err(e: DriveError) -> ApiError {
+    ApiError(e.0, e.1)
+}
+
+/// Signed in (any role) and a live chair: who, and the chair's id.
+async fn drive_reader(
+    state: &AppState,
+    session: &Session,
+    chair: &str,
+) -> Result<(Identity, ChairId), ApiError> {
+    let who = identity(state, session)
+        .await?
+        .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
+    let id = live_chair(state, chair)?;
+    Ok((who, id))
+}
+
+fn live_chair(state: &AppState, chair: &str) -> Result<ChairId, ApiError> {
+    let id = ChairId::parse(chair).map_err(|e| err(StatusCode::NOT_FOUND, e))?;
+    if !state.0.bus.is_alive(id.as_str()) {
+        return Err(err(
+            StatusCode::NOT_FOUND,
+            format!("no live chair with id {chair:?}"),
+        ));
+    }
+    Ok(id)
+}
+
+/// The sessions a chair keeps (viewers and clinicians).
+async fn drive_list(
+    State(state): State<AppState>,
+    session: Session,
+    Path(chair): Path<String>,
+) -> Result<Response, ApiError> {
+    let (_, id) = drive_reader(&state, &session, &chair).await?;
+    let list = drives::list(&state.0.bus, &id).await.map_err(drive_err)?;
+    Ok(axum::Json(serde_json::json!({"ok": true, "list": list})).into_response())
+}
+
+/// A session's JSONL for the page's replay (viewers and clinicians), chunk by chunk.
+async fn drive_replay(
+    State(state): State<AppState>,
+    session: Session,
+    Path((chair, sid)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    let (_, id) = drive_reader(&state, &session, &chair).await?;
+    drives::check_id(&sid).map_err(drive_err)?;
+    let file = FileStream::open(
+        &state.0.bus,
+        &id,
+        &sid,
+        wheelchair_schemas::sessions::SessionFile::Jsonl,
+        state.0.config.session_chunk_bytes,
+    )
+    .await
+    .map_err(drive_err)?;
+    let total = file.total();
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/x-ndjson".to_string()),
+            (header::CONTENT_LENGTH, total.to_string()),
+        ],
+        axum::body::Body::from_stream(file.into_stream()),
+    )
+        .into_response())
+}
+
+/// A session's `.jsonl` or `.rrd` as a download (clinicians only), chunk by chunk; every
+/// export, and every refused one, is an audit line, on disk before the first byte goes.
+async fn drive_download(
+    State(state): State<AppState>,
+    session: Session,
+    Path((chair, sid, file)): Path<(String, String, String)>,
+) -> Result<Response, ApiError> {
+    let who = identity(&state, &session)
+        .await?
+        .ok_or_else(|| err(StatusCode::UNAUTHORIZED, "not signed in"))?;
+    let audit = |outcome: &str, request: serde_json::Value, error: Option<String>| {
+        state.audit(AuditRecord {
+            time: now_rfc3339(),
+            user: who.user.clone(),
+            role: who.role.as_str().into(),
+            chair: Some(chair.chars().take(64).collect()),
+            action: "export".into(),
+            request,
+            outcome: outcome.into(),
+            error,
+            address: None,
+        })
+    };
+    let short = |s: &str| -> String { s.chars().take(64).collect() };
+    let request = serde_json::json!({"id": short(&sid), "file": short(&file)});
+    if !who.role.may_control() {
+        let msg = format!(
+            "{} is signed in as a viewer: only a clinician may export a session",
+            who.user
+        );
+        audit("forbidden", request, Some(msg.clone())).await;
+        return Err(err(StatusCode::FORBIDDEN, msg));
+    }
+    let opened = async {
+        let id = live_chair(&state, &chair)?;
+        drives::check_id(&sid).map_err(drive_err)?;
+        let kind = drives::parse_file(&file).map_err(drive_err)?;
+        let stream = FileStream::open(
+            &state.0.bus,
+            &id,
+            &sid,
+            kind,
+            state.0.config.session_chunk_bytes,
+        )
+        .await
+        .map_err(drive_err)?;
+        Ok::<_, ApiError>((id, kind, stream))
+    }
+    .await;
+    let (id, kind, stream) = match opened {
+        Ok(o) => o,
+        Err(e) => {
+            audit("failed", request, Some(e.1.clone())).await;
+            return Err(e);
+        }
+    };
+    let total = stream.total();
+    let request = serde_json::json!({"id": sid, "file": drives::file_ext(kind), "bytes": total});
+    audit("accepted", request, None).await;
+    let content_type = match kind {
+        wheelchair_schemas::sessions::SessionFile::Jsonl => "application/x-ndjson",
+        wheelchair_schemas::sessions::SessionFile::Rrd => "application/octet-stream",
+    };
+    let name = format!("{id}-{sid}.{}", drives::file_ext(kind));
+    Ok((
+        [
+            (header::CONTENT_TYPE, content_type.to_string()),
+            (header::CONTENT_LENGTH, total.to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{name}\""),
+            ),
+        ],
+        axum::body::Body::from_stream(stream.into_stream()),
+    )
+        .into_response())
 }
 
 async fn websocket(

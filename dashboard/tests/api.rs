@@ -978,3 +978,343 @@ async fn over_https_replies_carry_hsts_and_the_cookie_is_secure() {
     );
     server.abort();
 }
+
+// ---------------------------------------------------------------- recorded sessions of driving
+
+async fn sim_agent_keeping_sessions(
+    chair: &str,
+    zenoh: zenoh::Config,
+    dir: &Path,
+) -> wheelchair_agent::runtime::AgentHandle {
+    use wheelchair_agent::config_file::ConfigSource;
+    use wheelchair_agent::runtime::{AgentOptions, SourceSpec};
+    use wheelchair_agent::scenario::Scenario;
+    let root = repo_root();
+    let scenario =
+        Scenario::load(&root.join("config/scenarios/demo_collaborative.toml")).expect("scenario");
+    let source = ConfigSource::read(&root.join("config/agent.toml")).expect("agent.toml");
+    let config = source
+        .config_with_overrides(&scenario.config_overrides, &scenario.file)
+        .expect("config");
+    let mut agent = source
+        .agent_config(config.control_rate_hz)
+        .expect("agent config");
+    agent.sessions.dir = Some(dir.to_path_buf());
+    let options = AgentOptions {
+        chair: wheelchair_schemas::keys::ChairId::parse(chair).expect("id"),
+        config,
+        agent,
+        source: SourceSpec::Sim(Box::new(scenario)),
+        duration: None,
+        zenoh,
+        rerun: Default::default(),
+        goals_file: None,
+    };
+    within(
+        20.0,
+        "the agent to start",
+        wheelchair_agent::runtime::start(options),
+    )
+    .await
+    .expect("agent starts")
+}
+
+struct RawReply {
+    status: StatusCode,
+    headers: axum::http::HeaderMap,
+    bytes: Vec<u8>,
+}
+
+async fn get_raw(app: &Router, uri: &str, cookie: &str) -> RawReply {
+    let req = Request::builder()
+        .method("GET")
+        .uri(uri)
+        .header(header::COOKIE, cookie)
+        .body(Body::empty())
+        .expect("request");
+    let res = within(30.0, uri, app.clone().oneshot(req))
+        .await
+        .expect("infallible");
+    let status = res.status();
+    let headers = res.headers().clone();
+    let bytes = within(
+        30.0,
+        "the body",
+        axum::body::to_bytes(res.into_body(), 64 << 20),
+    )
+    .await
+    .expect("the whole body");
+    RawReply {
+        status,
+        headers,
+        bytes: bytes.to_vec(),
+    }
+}
+
+async fn wait_live(app: &Router, cookie: &str, chair: &str) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let r = call(app, "GET", "/api/chairs", None, Some(cookie), None, "").await;
+        if r.body["chairs"]
+            .as_array()
+            .is_some_and(|c| c.iter().any(|c| c["id"] == chair))
+        {
+            return;
+        }
+        assert!(Instant::now() < deadline, "{chair} never appeared");
+        tokio::time::sleep(Duration::from_millis(100)).await; // polling interval
+    }
+}
+
+/// The list as the dashboard serves it.
+async fn session_list(app: &Router, cookie: &str, chair: &str) -> serde_json::Value {
+    let r = call(
+        app,
+        "GET",
+        &format!("/api/chairs/{chair}/sessions"),
+        None,
+        Some(cookie),
+        None,
+        "",
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    assert_eq!(r.body["ok"], true);
+    r.body["list"].clone()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn recorded_sessions_are_started_listed_replayed_and_exported_by_role_with_audit_lines() {
+    let port = free_port();
+    // small chunks, so every file takes several
+    let app = app("session_chunk_bytes = 4096", zenoh_config(Some(port), None)).await;
+    let store = tempfile::tempdir().expect("tempdir");
+    let agent =
+        sim_agent_keeping_sessions("chair-8", zenoh_config(None, Some(port)), store.path()).await;
+    let (clara, csrf) = sign_in(&app.router, "clara", "clara-pw").await;
+    let (victor, victor_csrf) = sign_in(&app.router, "victor", "victor-pw").await;
+    wait_live(&app.router, &clara, "chair-8").await;
+    let post = |cookie: &str, csrf: &str, body: &str| {
+        let (router, cookie, csrf, body) = (
+            app.router.clone(),
+            cookie.to_string(),
+            csrf.to_string(),
+            body.to_string(),
+        );
+        async move {
+            call(
+                &router,
+                "POST",
+                "/api/chairs/chair-8/session",
+                Some(ORIGIN),
+                Some(&cookie),
+                Some(&csrf),
+                &body,
+            )
+            .await
+        }
+    };
+    let start = r#"{"op": "start", "driver": "P-014", "purpose": "WST task 3", "notes": "first"}"#;
+
+    // a viewer may not start one: 403, an audit line, nothing changed
+    let r = post(&victor, &victor_csrf, start).await;
+    assert_eq!(r.status, StatusCode::FORBIDDEN, "{}", r.body);
+    assert!(error_of(&r).contains("viewer"), "{}", r.body);
+    let before = session_list(&app.router, &victor, "chair-8").await;
+    let automatic = before["current"]
+        .as_str()
+        .expect("a current session")
+        .to_string();
+
+    // a name is refused here, never sent on, never written down
+    let r = post(
+        &clara,
+        &csrf,
+        r#"{"op": "start", "driver": "Maria", "purpose": "x"}"#,
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST, "{}", r.body);
+    assert!(error_of(&r).contains("pseudonym"), "{}", r.body);
+    assert!(!error_of(&r).contains("Maria"), "{}", r.body);
+    for bad in [
+        r#"{"op": "pin", "id": "../x"}"#,
+        r#"{"op": "pin"}"#,
+        r#"{"op": "launch"}"#,
+    ] {
+        let r = post(&clara, &csrf, bad).await;
+        assert_eq!(r.status, StatusCode::BAD_REQUEST, "{bad}: {}", r.body);
+        assert!(!error_of(&r).is_empty(), "{bad}");
+    }
+    let audit_text = std::fs::read_to_string(&app.audit).expect("audit");
+    assert!(!audit_text.contains("Maria"), "{audit_text}");
+    let after = session_list(&app.router, &victor, "chair-8").await;
+    assert_eq!(after["current"].as_str(), Some(automatic.as_str()));
+
+    // a clinician starts one
+    let r = post(&clara, &csrf, start).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    let id = r.body["session"]["id"].as_str().expect("id").to_string();
+    assert_eq!(r.body["session"]["driver"], "P-014");
+    assert_ne!(id, automatic);
+    let audit = audit_lines(&app.audit);
+    assert!(
+        audit
+            .iter()
+            .any(|a| a.action == "ctl/session" && a.user == "victor" && a.outcome == "forbidden"),
+        "{audit:?}"
+    );
+    assert!(
+        audit.iter().any(|a| a.action == "ctl/session"
+            && a.outcome == "accepted"
+            && a.request["by"] == "clara"
+            && a.request["driver"] == "P-014"),
+        "{audit:?}"
+    );
+
+    // drive until its JSONL takes several chunks, then end it
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let list = session_list(&app.router, &clara, "chair-8").await;
+        let bytes = list["sessions"]
+            .as_array()
+            .and_then(|s| s.iter().find(|e| e["meta"]["id"] == id.as_str()))
+            .and_then(|e| e["jsonl_bytes"].as_u64())
+            .unwrap_or(0);
+        if bytes > 5 * 4096 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the session never grew: {list}");
+        tokio::time::sleep(Duration::from_millis(200)).await; // polling interval
+    }
+    let r = post(&clara, &csrf, r#"{"op": "end"}"#).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    let r = post(&clara, &csrf, &format!(r#"{{"op": "pin", "id": "{id}"}}"#)).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.body);
+    assert_eq!(r.body["session"]["pinned"], true);
+
+    // everyone signed in sees the list and replays
+    let list = session_list(&app.router, &victor, "chair-8").await;
+    let entry = list["sessions"]
+        .as_array()
+        .and_then(|s| s.iter().find(|e| e["meta"]["id"] == id.as_str()))
+        .expect("the session is listed")
+        .clone();
+    assert_eq!(entry["meta"]["state"], "ended", "{entry}");
+    assert_eq!(entry["meta"]["purpose"], "WST task 3");
+    let on_disk = std::fs::read(store.path().join(&id).join("session.jsonl")).expect("jsonl");
+    assert!(on_disk.len() > 5 * 4096);
+    let replay = get_raw(
+        &app.router,
+        &format!("/api/chairs/chair-8/sessions/{id}/replay"),
+        &victor,
+    )
+    .await;
+    assert_eq!(replay.status, StatusCode::OK);
+    assert_eq!(replay.bytes, on_disk, "the replay is the whole JSONL");
+    let replays: Vec<_> = audit_lines(&app.audit)
+        .into_iter()
+        .filter(|a| a.action == "export")
+        .collect();
+    assert!(replays.is_empty(), "a replay is not an export: {replays:?}");
+
+    // a viewer cannot export: 403, no data, an audit line
+    for file in ["rrd", "jsonl"] {
+        let r = get_raw(
+            &app.router,
+            &format!("/api/chairs/chair-8/sessions/{id}/download/{file}"),
+            &victor,
+        )
+        .await;
+        assert_eq!(r.status, StatusCode::FORBIDDEN);
+        assert!(r.headers.get(header::CONTENT_DISPOSITION).is_none());
+        let body: serde_json::Value = serde_json::from_slice(&r.bytes).expect("a JSON refusal");
+        assert_eq!(body["ok"], false);
+        assert!(r.bytes.len() < 200, "{body}");
+    }
+    // a clinician exports, chunk by chunk, each export an audit line
+    for (file, name) in [("jsonl", "session.jsonl"), ("rrd", "session.rrd")] {
+        let r = get_raw(
+            &app.router,
+            &format!("/api/chairs/chair-8/sessions/{id}/download/{file}"),
+            &clara,
+        )
+        .await;
+        assert_eq!(r.status, StatusCode::OK, "{file}");
+        let disposition = r.headers[header::CONTENT_DISPOSITION]
+            .to_str()
+            .expect("ascii");
+        assert_eq!(
+            disposition,
+            format!("attachment; filename=\"chair-8-{id}.{file}\"")
+        );
+        let disk = std::fs::read(store.path().join(&id).join(name)).expect("file");
+        assert!(r.bytes.len() > 4096, "{file}: {} bytes", r.bytes.len());
+        assert_eq!(r.bytes, disk[..r.bytes.len()], "{file}");
+        if file == "jsonl" {
+            assert_eq!(r.bytes.len(), disk.len());
+        }
+    }
+    let exports: Vec<_> = audit_lines(&app.audit)
+        .into_iter()
+        .filter(|a| a.action == "export")
+        .collect();
+    let forbidden = exports
+        .iter()
+        .filter(|a| a.user == "victor" && a.outcome == "forbidden")
+        .count();
+    assert_eq!(forbidden, 2, "{exports:?}");
+    for file in ["jsonl", "rrd"] {
+        assert!(
+            exports.iter().any(|a| a.user == "clara"
+                && a.outcome == "accepted"
+                && a.chair.as_deref() == Some("chair-8")
+                && a.request["id"] == id.as_str()
+                && a.request["file"] == file
+                && a.request["bytes"].as_u64().is_some_and(|b| b > 4096)),
+            "{file}: {exports:?}"
+        );
+    }
+
+    // bad requests: clear 4xx errors
+    for (uri, status, words) in [
+        (
+            format!("/api/chairs/chair-8/sessions/{id}/download/txt"),
+            StatusCode::NOT_FOUND,
+            "jsonl and an rrd",
+        ),
+        (
+            "/api/chairs/chair-8/sessions/20000101-000000/download/rrd".into(),
+            StatusCode::NOT_FOUND,
+            "no session",
+        ),
+        (
+            "/api/chairs/chair-8/sessions/20000101-000000/replay".into(),
+            StatusCode::NOT_FOUND,
+            "no session",
+        ),
+        (
+            "/api/chairs/chair-8/sessions/a*b/replay".into(),
+            StatusCode::BAD_REQUEST,
+            "session id",
+        ),
+        (
+            "/api/chairs/chair-9/sessions".into(),
+            StatusCode::NOT_FOUND,
+            "no live chair",
+        ),
+    ] {
+        let r = get_raw(&app.router, &uri, &clara).await;
+        assert_eq!(r.status, status, "{uri}");
+        let body: serde_json::Value = serde_json::from_slice(&r.bytes).expect("JSON");
+        let error = body["error"].as_str().unwrap_or_default();
+        assert!(error.contains(words), "{uri}: {error}");
+    }
+    let failed = audit_lines(&app.audit)
+        .into_iter()
+        .filter(|a| a.action == "export" && a.outcome == "failed")
+        .count();
+    assert_eq!(failed, 2, "the two refused exports are audit lines too");
+    let r = get_raw(&app.router, "/api/chairs/chair-8/sessions", "").await;
+    assert_eq!(r.status, StatusCode::UNAUTHORIZED);
+    agent.stop();
+}

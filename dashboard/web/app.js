@@ -1,6 +1,9 @@
 // The clinician dashboard page: plain JS, one canvas. Telemetry arrives over the WebSocket as
 // {"type":"msg","chair","topic","msg"}; actions go to /api/chairs/<id>/{goals,mode,stop} with the
 // session's CSRF token, and the agent's reply (accepted, or why not) is shown to whoever asked.
+// The Sessions view lists the sessions of driving each chair keeps (/api/chairs/<id>/sessions)
+// and replays one on the same map: `S.live` is the watched chair as it is now, `S.data` what
+// the map and the panels show (the live chair, or the replay's frame at the timeline's time).
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -8,7 +11,7 @@ const S = {
   me: null, ws: null, chairs: [], watched: null, data: null,
   view: { cx: 0, cy: 0, scale: 40, fitted: false }, placing: false, selected: null,
   dirty: true, stats: { frames: 0, drawMs: 0, msgs: 0 }, pointers: new Map(), gesture: null,
-  goalSeq: 1, lastReply: null,
+  goalSeq: 1, lastReply: null, live: null, replay: null, view_: "live",
 };
 window.__dash = S;
 
@@ -97,7 +100,10 @@ function connect() {
   };
 }
 function watch(id, again) {
-  if (S.watched !== id || !again) { S.watched = id; S.data = fresh(); S.view.fitted = false; S.selected = null; renderGoals(); $("events").textContent = ""; }
+  if (S.watched !== id || !again) {
+    if (S.replay) closeReplay(false);
+    S.watched = id; S.live = S.data = fresh(); S.view.fitted = false; S.selected = null; renderGoals(); $("events").textContent = "";
+  }
   if (S.ws && S.ws.readyState === 1) S.ws.send(JSON.stringify({ watch: id }));
   renderChairs(); S.dirty = true;
 }
@@ -110,19 +116,21 @@ function onMessage(m) {
     if (c && m.topic === "state") { c.mode = m.msg.mode; c.speed_mps = m.msg.velocity[0]; c.intervention = m.msg.intervention; }
     return;
   }
-  const d = S.data, msg = m.msg;
+  // while a replay is shown, the live chair is still followed, but only the map, the costmap
+  // and the goal set reach the screen (the replay draws on them)
+  const d = S.live, msg = m.msg, shown = !S.replay;
   switch (m.topic) {
-    case "state": d.state = msg; updateMode(); break;
-    case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); break;
+    case "state": d.state = msg; if (shown) updateMode(); break;
+    case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); if (!shown) Object.assign(S.data, { map: d.map, mapImg: d.mapImg }); break;
     case "costmap": d.costGeom = msg.geometry; d.cost = b64(msg.cells_base64); d.costImg = gridImage(msg, costColour, d.cost); break;
     case "footprints": d.footprints = msg; break;
     case "goals": setGoals(msg); break;
-    case "belief": d.belief = msg; renderGoals(); break;
+    case "belief": d.belief = msg; if (shown) renderGoals(); break;
     case "cmd/user": d.cmdUser = msg; break;
-    case "cmd/safe": d.cmdSafe = msg; renderCmds(); break;
+    case "cmd/safe": d.cmdSafe = msg; if (shown) renderCmds(); break;
     case "scan": d.scan = scanPoints(msg); break;
-    case "events": addEvent(msg); break;
-    case "path": d.path = msg; renderPathLegend(); break;
+    case "events": d.events.push(msg); if (d.events.length > 80) d.events.shift(); if (shown) addEvent(msg); break;
+    case "path": d.path = msg; if (shown) renderPathLegend(); break;
   }
   S.dirty = true;
 }
@@ -290,8 +298,8 @@ canvas.addEventListener("pointerdown", (e) => {
   const r = canvas.getBoundingClientRect(), px = e.clientX - r.left, py = e.clientY - r.top;
   S.pointers.set(e.pointerId, [px, py]);
   if (S.pointers.size === 2) { const [a, b] = [...S.pointers.values()]; S.gesture = { kind: "pinch", d: Math.hypot(a[0] - b[0], a[1] - b[1]) }; return; }
-  const [wx, wy] = S2W(px, py), g = goalAt(px, py);
-  if (S.placing) S.gesture = { kind: "place", start: [px, py], pose: [wx, wy, 0] };
+  const [wx, wy] = S2W(px, py), g = S.replay ? null : goalAt(px, py);
+  if (S.placing && !S.replay) S.gesture = { kind: "place", start: [px, py], pose: [wx, wy, 0] };
   else if (g) S.gesture = { kind: "move", id: g.id, start: [px, py], pose: [...g.pose], moved: false };
   else S.gesture = { kind: "pan", last: [px, py] };
   S.dirty = true;
@@ -366,7 +374,11 @@ function renderChairs() {
     b.append(name, sub); b.onclick = () => watch(c.id); nav.append(b);
   }
 }
-function setGoals(msg) { if (!S.data) return; if (S.data.goalsVersion != null && msg.version < S.data.goalsVersion) return; S.data.goalsVersion = msg.version; S.data.goals = msg.goals; renderGoals(); }
+function setGoals(msg) {
+  const d = S.live; if (!d) return; if (d.goalsVersion != null && msg.version < d.goalsVersion) return;
+  d.goalsVersion = msg.version; d.goals = msg.goals;
+  if (S.replay) S.data.goals = msg.goals; renderGoals();
+}
 function renderPathLegend() {
   const p = S.data.path, el = $("path-legend");
   const text = !p || !p.goal ? "no path" : p.kind === "followed" ? `path it follows to ${p.goal}` : `path to the likeliest goal (${p.goal})`;
@@ -457,6 +469,267 @@ function addEvent(e) {
   li.append(ts, m, n);
   ol.prepend(li); while (ol.children.length > 80) ol.lastChild.remove();
 }
+
+// ---------------------------------------------------------------- the Sessions view
+// The sessions of driving a chair keeps (docs/sessions.md): listed per chair, filtered per
+// driver; a clinician starts, ends, pins and annotates them and downloads their files.
+const SV = { list: null, chair: null, open: null };
+S.sessions = SV;
+function showView(which) {
+  S.view_ = which;
+  $("tab-live").classList.toggle("on", which === "live"); $("tab-sessions").classList.toggle("on", which === "sessions");
+  document.querySelector(".main").hidden = which !== "live"; $("sessions-view").hidden = which !== "sessions";
+  if (which === "live") resize(); else loadSessions();
+}
+$("tab-live").onclick = () => showView("live");
+$("tab-sessions").onclick = () => showView("sessions");
+$("sess-refresh").onclick = () => loadSessions();
+$("sess-chair").onchange = () => { SV.chair = $("sess-chair").value; loadSessions(); };
+$("sess-driver").onchange = () => renderSessions();
+const chairPath = (c) => `/api/chairs/${encodeURIComponent(c)}`;
+function sessError(text) { $("sess-error").textContent = text || ""; }
+async function loadSessions() {
+  const sel = $("sess-chair"), ids = S.chairs.map((c) => c.id);
+  if (!SV.chair || !ids.includes(SV.chair)) SV.chair = S.watched || ids[0] || null;
+  sel.textContent = "";
+  for (const id of ids) { const o = document.createElement("option"); o.value = id; o.textContent = id; sel.append(o); }
+  if (SV.chair) sel.value = SV.chair;
+  if (!SV.chair) { SV.list = null; sessError("No chair is online: the sessions are kept on the chairs."); renderSessions(); return; }
+  const r = await api(`${chairPath(SV.chair)}/sessions`);
+  if (!r.data.ok) { SV.list = null; sessError(r.data.error); renderSessions(); return; }
+  sessError(""); SV.list = r.data.list; renderSessions();
+}
+const fmtS = (s) => s == null ? "—" : s >= 3600 ? `${Math.floor(s / 3600)} h ${Math.round(s % 3600 / 60)} min` : s >= 60 ? `${Math.floor(s / 60)} min ${Math.round(s % 60)} s` : `${s.toFixed(1)} s`;
+const fmtN = (v, d = 2) => v == null ? "—" : Number(v).toFixed(d);
+const when = (ms) => new Date(ms).toLocaleString(undefined, { dateStyle: "medium", timeStyle: "short" });
+function interventionsPer100m(sum) {
+  const n = Object.entries(sum.interventions_by_reason).reduce((a, [, v]) => a + v, 0);
+  return sum.distance_m > 0.5 ? (100 * n / sum.distance_m).toFixed(1) : "—";
+}
+function renderSessions() {
+  const list = SV.list, box = $("sess-list"), dsel = $("sess-driver"), keep = dsel.value;
+  box.textContent = "";
+  const drivers = [...new Set((list ? list.sessions : []).map((e) => e.meta.driver || ""))].sort();
+  dsel.textContent = "";
+  for (const [v, t] of [["*", "every driver"], ...drivers.map((d) => [d, d || "no driver"])]) {
+    const o = document.createElement("option"); o.value = v; o.textContent = t; dsel.append(o);
+  }
+  dsel.value = [...dsel.options].some((o) => o.value === keep) ? keep : "*";
+  if (!list) { $("sess-current").textContent = ""; $("sess-usage").textContent = ""; return; }
+  const cur = list.sessions.find((e) => e.meta.id === list.current);
+  $("sess-current").textContent = cur ? `Recording now: ${cur.meta.id} · ${cur.meta.driver || "no driver"} · ${cur.meta.purpose}` : "Not recording";
+  $("sess-usage").textContent = `${(list.used_bytes / 1e6).toFixed(1)} of ${(list.budget_bytes / 1e6).toFixed(0)} MB kept on ${list.chair}`;
+  const shown = list.sessions.filter((e) => dsel.value === "*" || (e.meta.driver || "") === dsel.value).reverse();
+  if (!shown.length) { const p = document.createElement("p"); p.className = "muted"; p.textContent = "No sessions."; box.append(p); }
+  const clin = S.me && S.me.role === "clinician";
+  for (const e of shown) {
+    const m = e.meta, sum = m.summary, card = document.createElement("article");
+    card.className = "sess"; card.dataset.session = m.id;
+    const h = document.createElement("h3");
+    const title = document.createElement("span"); title.textContent = `${when(m.started_unix_ms)} · ${m.driver || "no driver"}`;
+    const st = document.createElement("span"); st.className = "st " + m.state; st.textContent = m.state + (m.pinned ? " · pinned" : "");
+    h.append(title, st);
+    const dl = document.createElement("dl");
+    const row = (k, v) => { const dt = document.createElement("dt"), dd = document.createElement("dd"); dt.textContent = k; dd.textContent = v; dd.dataset.k = k; dl.append(dt, dd); };
+    row("purpose", m.purpose); row("id", m.id);
+    row("duration", fmtS(sum ? sum.duration_s : e.wall_duration_s));
+    if (sum) {
+      const mt = sum.metrics;
+      row("distance", `${sum.distance_m.toFixed(1)} m`);
+      row("time per mode", Object.entries(sum.time_in_mode_s).filter(([, v]) => v > 0).map(([k, v]) => `${k} ${fmtS(v)}`).join(" · ") || "—");
+      const iv = Object.entries(sum.interventions_by_reason);
+      row("interventions", iv.length ? iv.map(([k, v]) => `${k.replace(/_/g, " ")} ${v}`).join(" · ") : "none");
+      row("per 100 m", interventionsPer100m(sum));
+      row("collisions", String(sum.collisions)); row("hard stops", String(sum.hard_stops));
+      if (mt) {
+        row("time ratio", fmtN(mt.time_ratio)); row("inputs / min", fmtN(mt.inputs_per_min, 1));
+        row("entropy", mt.entropy_pct == null ? "—" : `${mt.entropy_pct.toFixed(0)} %`);
+        row("fights · stalls", `${mt.fights == null ? "—" : mt.fights} · ${mt.stalls == null ? "—" : mt.stalls}`);
+        row("prediction", mt.prediction_accuracy == null ? "—" : `${(mt.prediction_accuracy * 100).toFixed(0)} %`);
+      }
+    } else row("summary", m.state === "open" ? "when it ends" : "being computed");
+    if (m.notes) row("notes", m.notes);
+    const acts = document.createElement("div"); acts.className = "acts";
+    const btn = (text, cls, f) => { const b = document.createElement("button"); b.textContent = text; b.className = cls; b.onclick = f; acts.append(b); return b; };
+    btn("▶ Replay", "primary replay", () => openReplay(SV.chair, e));
+    if (clin) {
+      btn(m.pinned ? "Unpin" : "Pin", "pin", () => sessionOp({ op: m.pinned ? "unpin" : "pin", id: m.id }));
+      btn("Notes…", "notes", () => {
+        if (card.querySelector("textarea")) return;
+        const ta = document.createElement("textarea"); ta.value = m.notes; ta.maxLength = 2000; ta.setAttribute("aria-label", "Notes");
+        const save = document.createElement("button"); save.textContent = "Save notes"; save.className = "primary";
+        save.onclick = () => sessionOp({ op: "annotate", id: m.id, notes: ta.value });
+        card.append(ta, save); ta.focus();
+      });
+      for (const f of ["rrd", "jsonl"]) {
+        if (f === "rrd" && e.rrd_bytes == null) continue;
+        const a = document.createElement("a"); a.className = "download " + f; a.textContent = `⤓ .${f}`;
+        a.href = `${chairPath(SV.chair)}/sessions/${encodeURIComponent(m.id)}/download/${f}`; a.setAttribute("download", "");
+        acts.append(a);
+      }
+    }
+    card.append(h, dl, acts); box.append(card);
+  }
+}
+async function sessionOp(body) {
+  if (!SV.chair) return null;
+  const r = await api(`${chairPath(SV.chair)}/session`, body);
+  await loadSessions();
+  if (r.data.ok) toast(`Session ${body.op}: accepted`, false); else sessError(`${body.op}: ${r.data.error}`);
+  return r;
+}
+$("sess-start").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const body = { op: "start" }, drv = $("sess-driver-in").value.trim(), pur = $("sess-purpose").value.trim(), notes = $("sess-notes").value.trim();
+  if (drv) body.driver = drv; if (pur) body.purpose = pur; if (notes) body.notes = notes;
+  const r = await sessionOp(body);
+  if (r && r.data.ok) for (const id of ["sess-driver-in", "sess-purpose", "sess-notes"]) $(id).value = "";
+});
+$("sess-end-btn").onclick = () => sessionOp({ op: "end" });
+
+// ---------------------------------------------------------------- replay
+// A session's JSONL (ticks and events, SPEC §17) played on the live view's map with the live
+// view's drawing: each frame is a `fresh()` data set filled from the tick at the timeline's time.
+async function openReplay(chair, entry) {
+  sessError("Loading the session…");
+  const t0 = performance.now();
+  let text;
+  try {
+    const res = await fetch(`${chairPath(chair)}/sessions/${encodeURIComponent(entry.meta.id)}/replay`, { credentials: "same-origin" });
+    if (!res.ok) { const d = await res.json().catch(() => ({ error: res.statusText })); sessError(d.error); return; }
+    text = await res.text();
+  } catch (e) { sessError("the session could not be loaded: " + e); return; }
+  const ticks = [], events = [];
+  for (const line of text.split("\n")) {
+    if (!line) continue;
+    let v; try { v = JSON.parse(line); } catch (e) { continue; } // a last line cut by a crash
+    if (v.event) events.push(v); else if (typeof v.tick === "number") ticks.push(v);
+  }
+  if (!ticks.length) { sessError(`session ${entry.meta.id} has no ticks to replay`); return; }
+  sessError("");
+  if (S.watched !== chair) watch(chair);
+  const goalIds = [...new Set(ticks.flatMap((k) => Object.keys(k.belief)))].sort();
+  const R = { chair, entry, ticks, events, goalIds, i: 0, t: ticks[0].t, playing: false, speed: 1, last: 0,
+    loadMs: performance.now() - t0, data: fresh(), shownEvents: -1 };
+  R.data.map = S.live.map; R.data.mapImg = S.live.mapImg; R.data.goals = S.live.goals;
+  S.replay = R; S.data = R.data;
+  document.body.classList.add("replaying");
+  $("replay-bar").hidden = false; $("plots-panel").hidden = false;
+  $("replay-title").textContent = `Replay ${entry.meta.id} · ${entry.meta.driver || "no driver"} · ${entry.meta.purpose}`;
+  const sc = $("replay-scrub"); sc.max = String(ticks.length - 1); sc.value = "0";
+  $("path-legend").textContent = "no path (replay)";
+  showView("live");
+  preparePlots(R); setReplayIndex(0);
+}
+function closeReplay(back) {
+  const R = S.replay; if (!R) return;
+  R.playing = false; S.replay = null; S.data = S.live;
+  document.body.classList.remove("replaying");
+  $("replay-bar").hidden = true; $("plots-panel").hidden = true;
+  $("events").textContent = ""; if (S.live) { for (const e of S.live.events) addEvent(e); if (S.live.state) updateMode(); if (S.live.cmdSafe) renderCmds(); renderPathLegend(); }
+  renderGoals(); S.dirty = true;
+  if (back) showView("sessions");
+}
+$("replay-close").onclick = () => closeReplay(true);
+function tickAt(R, t) { // the last tick at or before t
+  let lo = 0, hi = R.ticks.length - 1;
+  if (t <= R.ticks[0].t) return 0;
+  while (lo < hi) { const mid = (lo + hi + 1) >> 1; if (R.ticks[mid].t <= t + 1e-9) lo = mid; else hi = mid - 1; }
+  return lo;
+}
+function setReplayTime(t) { const R = S.replay; if (!R) return; R.t = t; setReplayIndex(tickAt(R, t), true); }
+function setReplayIndex(i, keepT) {
+  const R = S.replay, k = R.ticks[i], d = R.data; R.i = i; if (!keepT) R.t = k.t;
+  const fp = S.live.footprints && S.live.footprints.footprint.length ? S.live.footprints.footprint : [];
+  d.state = { t: k.t, mode: k.mode, pose: k.pose, velocity: k.velocity, intervention: k.intervention, reason: k.reason };
+  d.footprints = { footprint: fp, simulated: [], safe_pose: k.safe_pose, collision_pose: k.collision_pose };
+  let best = null;
+  const goals = R.goalIds.map((id) => { const p = k.belief[id]; if (p != null && (!best || p > best.p)) best = { id, p }; return { id, probability: p, indeterminate: p == null }; });
+  d.belief = { goals, predicted_goal: best ? best.id : null };
+  d.cmdUser = { cmd: k.cmd_user }; d.cmdSafe = { cmd: k.cmd_safe };
+  // the events up to now, in the events panel
+  const n = R.events.filter((e) => e.t <= k.t + 1e-9).length;
+  if (n !== R.shownEvents) {
+    R.shownEvents = n; $("events").textContent = ""; d.lastIntervention = null;
+    for (const e of R.events.slice(Math.max(0, n - 80), n)) addEvent(e);
+  }
+  $("replay-scrub").value = String(i);
+  const rel = k.t - R.ticks[0].t, len = R.ticks[R.ticks.length - 1].t - R.ticks[0].t;
+  $("replay-time").textContent = `${rel.toFixed(1)} / ${len.toFixed(1)} s`;
+  updateMode(); renderGoals(); renderCmds(); drawPlots(); S.dirty = true;
+}
+$("replay-scrub").oninput = () => { if (S.replay) { S.replay.playing = false; playLabel(); setReplayIndex(Number($("replay-scrub").value)); } };
+$("replay-speed").onchange = () => { if (S.replay) S.replay.speed = Number($("replay-speed").value); };
+function playLabel() { $("replay-play").textContent = S.replay && S.replay.playing ? "❚❚ Pause" : "▶ Play"; }
+$("replay-play").onclick = () => {
+  const R = S.replay; if (!R) return;
+  if (!R.playing && R.i >= R.ticks.length - 1) setReplayIndex(0);
+  R.playing = !R.playing; R.last = performance.now(); R.speed = Number($("replay-speed").value); playLabel();
+  if (R.playing) requestAnimationFrame(playStep);
+};
+function playStep(now) {
+  const R = S.replay; if (!R || !R.playing) return;
+  const t = R.t + (now - R.last) / 1000 * R.speed; R.last = now;
+  const end = R.ticks[R.ticks.length - 1].t;
+  if (t >= end) { setReplayIndex(R.ticks.length - 1); R.playing = false; playLabel(); return; }
+  setReplayTime(t); requestAnimationFrame(playStep);
+}
+function jumpNext(pred) {
+  const R = S.replay; if (!R) return;
+  const cur = R.ticks[R.i].t, e = R.events.find((e) => e.t > cur + 1e-9 && pred(e));
+  if (!e) { toast("Nothing further in this session", false); return; }
+  R.playing = false; playLabel(); setReplayTime(e.t);
+}
+$("replay-next-int").onclick = () => jumpNext((e) => e.event === "intervention" && e.intervention !== "none");
+$("replay-next-ev").onclick = () => jumpNext(() => true);
+
+// plots over time: user against sent speed and turn; the belief of each goal. The curves are
+// drawn once per replay into a background canvas; the cursor on top at every frame.
+const PLOT_COLOURS = ["#1f6feb", "#bf8700", "#1a7f37", "#8250df", "#cf222e", "#0a7ea4", "#6e7781", "#d63384"];
+function preparePlots(R) { R.plotBg = {}; drawPlots(true); }
+function drawPlots(rebuild) {
+  const R = S.replay; if (!R) return;
+  for (const [id, kind] of [["plot-cmd", "cmd"], ["plot-belief", "belief"]]) {
+    const cv = $(id), r = cv.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(r.width * dpr)), h = Math.max(1, Math.round(r.height * dpr));
+    let bgc = R.plotBg[kind];
+    if (rebuild || !bgc || bgc.width !== w || bgc.height !== h) { bgc = R.plotBg[kind] = plotBackground(R, kind, w, h, dpr); }
+    cv.width = w; cv.height = h;
+    const c = cv.getContext("2d"); c.drawImage(bgc, 0, 0);
+    const t0 = R.ticks[0].t, len = Math.max(1e-6, R.ticks[R.ticks.length - 1].t - t0);
+    const x = (R.ticks[R.i].t - t0) / len * w;
+    c.strokeStyle = "#cf222e"; c.lineWidth = 2 * dpr; c.beginPath(); c.moveTo(x, 0); c.lineTo(x, h); c.stroke();
+  }
+}
+function plotBackground(R, kind, w, h, dpr) {
+  const cv = document.createElement("canvas"); cv.width = w; cv.height = h;
+  const c = cv.getContext("2d"), T = R.ticks, t0 = T[0].t, len = Math.max(1e-6, T[T.length - 1].t - t0);
+  c.fillStyle = "#f6f8fa"; c.fillRect(0, 0, w, h);
+  const step = Math.max(1, Math.floor(T.length / w)); // about a point per pixel
+  const line = (val, lo, hi, colour, dash) => {
+    c.strokeStyle = colour; c.lineWidth = 1.5 * dpr; c.setLineDash(dash ? [4 * dpr, 3 * dpr] : []); c.beginPath();
+    let pen = false;
+    for (let i = 0; i < T.length; i += step) {
+      const v = val(T[i]); if (v == null) { pen = false; continue; }
+      const x = (T[i].t - t0) / len * w, y = h - (Math.max(lo, Math.min(hi, v)) - lo) / (hi - lo) * h;
+      if (pen) c.lineTo(x, y); else { c.moveTo(x, y); pen = true; }
+    }
+    c.stroke(); c.setLineDash([]);
+  };
+  c.font = `${11 * dpr}px system-ui`; c.fillStyle = "#66707c";
+  if (kind === "cmd") {
+    c.strokeStyle = "#c0c8d0"; c.lineWidth = dpr; c.beginPath(); c.moveTo(0, h / 2); c.lineTo(w, h / 2); c.stroke();
+    line((k) => k.cmd_user[0], -1.2, 1.2, "#9aa6b2"); line((k) => k.cmd_safe[0], -1.2, 1.2, "#1f6feb");
+    line((k) => k.cmd_user[1], -1.5, 1.5, "#9aa6b2", true); line((k) => k.cmd_safe[1], -1.5, 1.5, "#1f6feb", true);
+    c.fillText("speed — · turn - -", 4 * dpr, 12 * dpr);
+  } else {
+    R.goalIds.forEach((id, n) => line((k) => k.belief[id], 0, 1, PLOT_COLOURS[n % PLOT_COLOURS.length]));
+    let x = 4 * dpr;
+    R.goalIds.forEach((id, n) => { c.fillStyle = PLOT_COLOURS[n % PLOT_COLOURS.length]; c.fillText(id, x, 12 * dpr); x += c.measureText(id).width + 8 * dpr; });
+  }
+  return cv;
+}
+window.addEventListener("resize", () => { if (S.replay) drawPlots(); });
 
 // for the browser tests: feed a message as if it came over the WebSocket, and draw at once
 window.__dashMessage = (m) => onMessage(m);

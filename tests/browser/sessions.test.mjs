@@ -1,0 +1,277 @@
+// End-to-end tests of the Sessions view (issue 13) in headless Chromium (Debian's chromium,
+// driven by playwright-core): a Zenoh router, a simulated chair keeping its sessions on board
+// (`wheelchair agent --sim … --sessions DIR`) and `wheelchair-dashboard`, all on loopback over
+// plain TCP and HTTP (the TLS set-up is dashboard.test.mjs's). A clinician starts a session on
+// the page, the simulated chair drives, the session ends, is listed with its metrics, is
+// replayed and scrubbed to an intervention, and its .rrd is downloaded and read back with the
+// `rerun` command line; a viewer replays but cannot export. Every wait polls with a deadline.
+// Screenshots go to tests/browser/artefacts/ (gitignored).
+//
+//   WHEELCHAIR_BIN, DASHBOARD_BIN  the binaries (default: $CARGO_TARGET_DIR or ../../target, /debug/)
+//   CHROMIUM                       the browser (default /usr/bin/chromium)
+//   RERUN_CLI                      the `rerun` tool (default `rerun`; pip install rerun-sdk==0.36.3)
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn, execFileSync } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import net from "node:net";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, "../..");
+const target = process.env.CARGO_TARGET_DIR || path.join(root, "target");
+const WHEELCHAIR = process.env.WHEELCHAIR_BIN || path.join(target, "debug/wheelchair");
+const DASHBOARD = process.env.DASHBOARD_BIN || path.join(target, "debug/wheelchair-dashboard");
+const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
+const RERUN = process.env.RERUN_CLI || "rerun";
+const ARTEFACTS = path.join(here, "artefacts");
+// a scenario with people and narrow passages: the chair is slowed or stopped now and then
+const SCENARIO = "config/scenarios/demo_collaborative.toml";
+
+for (const [what, file] of [["wheelchair", WHEELCHAIR], ["wheelchair-dashboard", DASHBOARD], ["chromium", CHROMIUM]]) {
+  if (!fs.existsSync(file)) throw new Error(`${what} not found at ${file}`);
+}
+
+const procs = [];
+let tmp, dashUrl, browser, store, clinician;
+const creds = { clinician: ["clara", "clinician-" + Math.random().toString(36).slice(2)], viewer: ["victor", "viewer-" + Math.random().toString(36).slice(2)] };
+const shared = {}; // what one test leaves for the next: the session's id, its JSONL
+
+async function until(what, secs, fn) {
+  const deadline = Date.now() + secs * 1000;
+  let last;
+  for (;;) {
+    try { last = await fn(); if (last) return last; } catch (e) { last = e; }
+    if (Date.now() > deadline) throw new Error(`timed out after ${secs} s waiting for ${what} (last: ${last})`);
+    await new Promise((r) => setTimeout(r, 100)); // polling interval, not synchronisation
+  }
+}
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => resolve(p)); }); s.on("error", reject);
+  });
+}
+
+function start(name, file, args, ready, secs = 60) {
+  return new Promise((resolve, reject) => {
+    const p = spawn(file, args, { cwd: root, stdio: ["ignore", "pipe", "pipe"] });
+    procs.push(p);
+    let out = "";
+    const timer = setTimeout(() => reject(new Error(`${name} did not become ready within ${secs} s; output:\n${out}`)), secs * 1000);
+    const onData = (d) => {
+      out += d.toString();
+      const m = out.match(ready);
+      if (m) { clearTimeout(timer); p.stdout.off("data", onData); p.stderr.off("data", onData); p.stdout.resume(); p.stderr.resume(); resolve({ p, match: m }); }
+    };
+    p.stdout.on("data", onData); p.stderr.on("data", onData);
+    p.on("exit", (code) => { clearTimeout(timer); reject(new Error(`${name} exited with ${code}:\n${out}`)); });
+  });
+}
+
+function zenohConfig(name, config) {
+  const file = path.join(tmp, `zenoh-${name}.json5`);
+  fs.writeFileSync(file, JSON.stringify({ scouting: { multicast: { enabled: false } }, ...config }));
+  return file;
+}
+
+before(async () => {
+  fs.mkdirSync(ARTEFACTS, { recursive: true });
+  tmp = fs.mkdtempSync(path.join(os.tmpdir(), "sessions-e2e-"));
+  store = path.join(tmp, "sessions");
+  const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
+  fs.writeFileSync(path.join(tmp, "dashboard.toml"), [
+    `audit_log = ${JSON.stringify(path.join(tmp, "audit.jsonl"))}`,
+    // chunks of 64 KiB: every file of the session takes several
+    "session_chunk_bytes = 65536",
+    ...Object.entries(creds).map(([role, [name, pw]]) => `[[users]]\nname = "${name}"\nrole = "${role}"\npassword_hash = "${hash(pw)}"`),
+  ].join("\n") + "\n");
+  const port = await freePort(), endpoint = `tcp/127.0.0.1:${port}`;
+  await start("router", WHEELCHAIR, ["router", "--zenoh-config", zenohConfig("router", { mode: "router", listen: { endpoints: [endpoint] } })], /running/);
+  const client = (name) => zenohConfig(name, { mode: "client", connect: { endpoints: [endpoint] } });
+  await start("agent", WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", "chair-1", "--zenoh-config", client("agent"), "--sessions", store], /running/);
+  const d = await start("dashboard", DASHBOARD, ["--bind", "127.0.0.1:0", "--config", path.join(tmp, "dashboard.toml"), "--zenoh-config", client("dashboard")], /dashboard listening on (http:\/\/\S+)/);
+  dashUrl = d.match[1];
+  browser = await chromium.launch({
+    executablePath: CHROMIUM, headless: true, timeout: 60000,
+    args: ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  });
+  clinician = await signIn("clinician");
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  for (const p of procs.reverse()) { p.removeAllListeners("exit"); p.kill("SIGINT"); }
+  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
+});
+
+async function signIn(role, viewport = { width: 1280, height: 800 }) {
+  const context = await browser.newContext({ viewport, hasTouch: true, acceptDownloads: true });
+  const page = await context.newPage();
+  page.setDefaultTimeout(15000);
+  await page.goto(dashUrl);
+  await page.fill("#login-user", creds[role][0]);
+  await page.fill("#login-password", creds[role][1]);
+  await page.click("#login-submit");
+  await page.waitForFunction(() => window.__dash.data && window.__dash.data.map && window.__dash.data.state);
+  return page;
+}
+
+/** The list as the API serves it, fetched by the page (its cookie). */
+const list = (page) => page.evaluate(async () => (await (await fetch("/api/chairs/chair-1/sessions")).json()).list);
+
+async function screenshots(page, name) {
+  for (const [width, height] of [[1024, 600], [1280, 800]]) {
+    await page.setViewportSize({ width, height });
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.screenshot({ path: path.join(ARTEFACTS, `${name}-${width}x${height}.png`) });
+  }
+}
+
+test("a clinician starts a session on the page, the chair drives, it ends and is listed with its metrics", async () => {
+  const page = clinician;
+  await page.click("#tab-sessions");
+  await until("the current automatic session", 20, async () => /Recording now/.test(await page.textContent("#sess-current")));
+  // a name is refused on the page, and nothing starts
+  await page.fill("#sess-driver-in", "Maria");
+  await page.click("#sess-start-btn");
+  await until("the refusal", 10, async () => /pseudonym/.test(await page.textContent("#sess-error")));
+  assert.match(await page.textContent("#sess-current"), /automatic/);
+  await page.fill("#sess-driver-in", "P-101");
+  await page.fill("#sess-purpose", "kitchen practice");
+  await page.fill("#sess-notes", "browser test");
+  await page.click("#sess-start-btn");
+  const started = await until("the new session", 20, async () => {
+    const l = await list(page);
+    const cur = l && l.sessions.find((e) => e.meta.id === l.current);
+    return cur && cur.meta.driver === "P-101" ? cur : null;
+  });
+  shared.id = started.meta.id;
+  assert.equal(started.meta.purpose, "kitchen practice");
+  // let the simulated chair drive until the session holds an intervention and a few chunks
+  await until("an intervention in the session being recorded", 120, async () => {
+    const l = await list(page), e = l.sessions.find((e) => e.meta.id === shared.id);
+    if (e.wall_duration_s < 10 || e.jsonl_bytes < 3 * 65536) return false;
+    const text = await page.evaluate(async (id) => (await fetch(`/api/chairs/chair-1/sessions/${id}/replay`)).text(), shared.id);
+    return text.split("\n").some((l) => l.includes('"event":"intervention"') && !l.includes('"intervention":"none"'));
+  });
+  await page.click("#sess-end-btn");
+  const ended = await until("the session's summary", 30, async () => {
+    await page.click("#sess-refresh");
+    const l = await list(page), e = l.sessions.find((e) => e.meta.id === shared.id);
+    return e.meta.state === "ended" && e.meta.summary ? e : null;
+  });
+  const card = `.sess[data-session="${shared.id}"]`;
+  await until("the card with its metrics", 10, async () => (await page.$(`${card} dd[data-k="distance"]`)) !== null);
+  const shown = await page.$$eval(`${card} dd`, (dds) => Object.fromEntries(dds.map((d) => [d.dataset.k, d.textContent])));
+  const sum = ended.meta.summary;
+  assert.equal(shown.distance, `${sum.distance_m.toFixed(1)} m`);
+  assert.ok(sum.distance_m > 0.5, `the chair drove ${sum.distance_m} m`);
+  assert.notEqual(shown.interventions, "none");
+  for (const k of ["duration", "time per mode", "collisions", "hard stops", "time ratio", "inputs / min", "entropy", "per 100 m"]) {
+    assert.ok(shown[k] !== undefined && shown[k] !== "", `${k} is shown: ${JSON.stringify(shown)}`);
+  }
+  assert.match(await page.textContent(card), /P-101/);
+  // per driver: the filter keeps this driver's sessions only
+  await page.selectOption("#sess-driver", "P-101");
+  const drivers = await page.$$eval(".sess h3 span:first-child", (s) => s.map((e) => e.textContent));
+  assert.ok(drivers.length >= 1 && drivers.every((d) => d.includes("P-101")), drivers.join(" | "));
+  await page.selectOption("#sess-driver", "*");
+  // pin and annotate
+  await page.click(`${card} button.pin`);
+  await until("pinned", 10, async () => /pinned/.test(await page.textContent(`${card} .st`)));
+  await page.click(`${card} button.notes`);
+  await page.fill(`${card} textarea`, "went well");
+  await page.click(`${card} button.primary:has-text("Save notes")`);
+  await until("the notes", 10, async () => (await page.textContent(`${card} dd[data-k="notes"]`).catch(() => "")) === "went well");
+  await screenshots(page, "sessions-view");
+});
+
+test("the session replays on the map: scrubbed to an intervention, the chair is where the JSONL puts it", async () => {
+  const page = clinician;
+  assert.ok(shared.id, "the first test made a session");
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await page.click(`.sess[data-session="${shared.id}"] button.replay`);
+  await page.waitForFunction(() => window.__dash.replay && !document.getElementById("replay-bar").hidden);
+  // the test's own reading of the JSONL
+  const text = await page.evaluate(async (id) => (await fetch(`/api/chairs/chair-1/sessions/${id}/replay`)).text(), shared.id);
+  const lines = text.split("\n").filter(Boolean).map((l) => JSON.parse(l));
+  const ticks = lines.filter((l) => typeof l.tick === "number"), events = lines.filter((l) => l.event);
+  const first = events.find((e) => e.event === "intervention" && e.intervention !== "none");
+  assert.ok(first, "the session holds an intervention");
+  let expected = ticks[0];
+  for (const k of ticks) if (k.t <= first.t + 1e-9) expected = k;
+  const loadMs = await page.evaluate(() => window.__dash.replay.loadMs);
+  console.log(`# replay: ${ticks.length} ticks, ${text.length} bytes loaded in ${loadMs.toFixed(0)} ms`);
+  // play a little, pause
+  await page.click("#replay-play");
+  await until("the replay to advance", 10, () => page.evaluate(() => window.__dash.replay.i > 10));
+  await page.click("#replay-play");
+  // back to the start, then jump to the first intervention
+  await page.evaluate(() => { const s = document.getElementById("replay-scrub"); s.value = "0"; s.dispatchEvent(new Event("input")); });
+  await page.click("#replay-next-int");
+  const at = await page.evaluate(() => { const R = window.__dash.replay; return { i: R.i, t: R.ticks[R.i].t, pose: R.ticks[R.i].pose }; });
+  assert.equal(at.t, expected.t, "the timeline stands at the intervention's tick");
+  assert.deepEqual(at.pose, expected.pose);
+  // the chair is drawn there: the pixel just behind its axle centre is the chair's blue
+  await page.evaluate(() => window.__dashDraw());
+  const px = await page.evaluate((pose) => {
+    const S = window.__dash, c = document.getElementById("map"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    const x = pose[0] - 0.2 * Math.cos(pose[2]), y = pose[1] - 0.2 * Math.sin(pose[2]);
+    const [sx, sy] = S.worldToScreen(x, y);
+    const d = c.getContext("2d").getImageData(Math.round((sx - r.left) * dpr), Math.round((sy - r.top) * dpr), 1, 1).data;
+    return [d[0], d[1], d[2]];
+  }, expected.pose);
+  const blue = [0x1f, 0x6f, 0xeb];
+  assert.ok(px.every((v, i) => Math.abs(v - blue[i]) < 40), `pixel at the chair is ${px}, not the chair's ${blue}`);
+  // the banner and the events panel say what the JSONL says
+  assert.equal(await page.evaluate(() => window.__dash.data.state.intervention), expected.intervention);
+  assert.match(await page.textContent("#events"), new RegExp(first.message.replace(/[.*+?^${}()|[\]\\]/g, "\\$&").slice(0, 30)));
+  await page.click("#replay-next-ev");
+  assert.ok(await page.evaluate((t) => window.__dash.replay.ticks[window.__dash.replay.i].t >= t, first.t));
+  await screenshots(page, "replay");
+  await page.click("#replay-close");
+  await page.waitForFunction(() => !window.__dash.replay && !document.getElementById("sessions-view").hidden);
+});
+
+test("a clinician downloads the .rrd, the rerun command line reads it, and the export is an audit line", async () => {
+  const page = clinician;
+  const card = `.sess[data-session="${shared.id}"]`;
+  const [download] = await Promise.all([page.waitForEvent("download"), page.click(`${card} a.download.rrd`)]);
+  assert.equal(download.suggestedFilename(), `chair-1-${shared.id}.rrd`);
+  const file = path.join(tmp, "download.rrd");
+  await download.saveAs(file);
+  const onDisk = fs.readFileSync(path.join(store, shared.id, "session.rrd"));
+  const got = fs.readFileSync(file);
+  assert.ok(got.length > 65536, `${got.length} bytes: more than one chunk`);
+  assert.ok(got.equals(onDisk.subarray(0, got.length)), "the download is the chair's file");
+  const printed = execFileSync(RERUN, ["rrd", "print", file], { encoding: "utf8", maxBuffer: 64 << 20 });
+  fs.writeFileSync(path.join(ARTEFACTS, "session-rrd-print.txt"), printed);
+  const chunks = printed.split("\n").filter((l) => l.startsWith("Chunk("));
+  assert.ok(chunks.some((l) => l.includes("/world/chair")), `rerun rrd print shows the chair's pose among ${chunks.length} chunks`);
+  const audit = fs.readFileSync(path.join(tmp, "audit.jsonl"), "utf8").trim().split("\n").map((l) => JSON.parse(l));
+  assert.ok(audit.some((a) => a.action === "export" && a.user === "clara" && a.outcome === "accepted" && a.request.id === shared.id && a.request.file === "rrd"), "an audit line of the export");
+});
+
+test("a viewer sees the sessions and replays them, but cannot export", async () => {
+  const viewer = await signIn("viewer");
+  await viewer.click("#tab-sessions");
+  const card = `.sess[data-session="${shared.id}"]`;
+  await viewer.waitForSelector(card);
+  assert.equal(await viewer.$$eval(`${card} a.download, ${card} button.pin`, (a) => a.length), 0, "no export or pin for a viewer");
+  assert.ok(!(await viewer.isVisible("#sess-start")), "no start form for a viewer");
+  const r = await viewer.evaluate(async (id) => {
+    const res = await fetch(`/api/chairs/chair-1/sessions/${id}/download/rrd`);
+    return { status: res.status, body: await res.text(), disposition: res.headers.get("content-disposition") };
+  }, shared.id);
+  assert.equal(r.status, 403);
+  assert.equal(r.disposition, null);
+  assert.match(JSON.parse(r.body).error, /viewer/);
+  await viewer.click(`${card} button.replay`);
+  await viewer.waitForFunction(() => window.__dash.replay && window.__dash.replay.ticks.length > 0);
+  await viewer.context().close();
+});
