@@ -127,6 +127,7 @@ const list = (page) => page.evaluate(async () => (await (await fetch("/api/chair
 async function screenshots(page, name) {
   for (const [width, height] of [[1024, 600], [1280, 800]]) {
     await page.setViewportSize({ width, height });
+    if (await page.isVisible("#zoom-fit")) await page.click("#zoom-fit");
     await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     await page.screenshot({ path: path.join(ARTEFACTS, `${name}-${width}x${height}.png`) });
   }
