@@ -347,5 +347,12 @@ mod tests {
         assert!(e.contains("colour"), "{e}");
         let e = Config::parse("allowed_origins = [\"example.org\"]").expect_err("origin");
         assert!(e.contains("allowed_origins[0]"), "{e}");
+        assert_eq!(c.session_chunk_bytes, 262_144);
+        for bad in ["session_chunk_bytes = 0", "session_chunk_bytes = 262145"] {
+            let e = Config::parse(bad).expect_err(bad);
+            assert!(e.contains("session_chunk_bytes"), "{e}");
+        }
+        let small = Config::parse("session_chunk_bytes = 4096").expect("small chunks");
+        assert_eq!(small.session_chunk_bytes, 4096);
     }
 }
