@@ -4,85 +4,13 @@
 //! kept aside, and the agent starts with the scenario's goals. Loopback only; every wait has a
 //! deadline.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+mod common;
+
 use std::time::Duration;
 
+use common::{agent, free_port, kill, router, wait_line, within};
+
 use wheelchair_schemas::bus::{ControlReply, GoalsMsg};
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("port")
-        .port()
-}
-
-/// An agent process on the demo scenario, a client of the router on `port`; its stderr lines
-/// arrive on the receiver.
-fn agent(port: u16, goals: &Path) -> (Child, mpsc::Receiver<String>) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelchair"))
-        .args([
-            "agent",
-            "--sim",
-            "config/scenarios/demo_collaborative.toml",
-            "--chair-id",
-            "chair-1",
-            "-m",
-            "client",
-            "-e",
-            &format!("tcp/127.0.0.1:{port}"),
-            "--no-multicast-scouting",
-            "--goals-file",
-        ])
-        .arg(goals)
-        .current_dir(repo_root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the agent starts");
-    let (tx, rx) = mpsc::channel();
-    let stderr = child.stderr.take().expect("stderr");
-    std::thread::Builder::new()
-        .name("agent-stderr".to_string())
-        .spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    return;
-                }
-            }
-        })
-        .expect("a thread");
-    (child, rx)
-}
-
-/// The stderr lines up to the one containing `what` (fails after 30 s).
-fn wait_line(rx: &mpsc::Receiver<String>, what: &str) -> Vec<String> {
-    let mut seen = Vec::new();
-    loop {
-        match rx.recv_timeout(Duration::from_secs(30)) {
-            Ok(line) => {
-                let found = line.contains(what);
-                seen.push(line);
-                if found {
-                    return seen;
-                }
-            }
-            Err(_) => panic!("no line with {what:?} from the agent; it said: {seen:#?}"),
-        }
-    }
-}
-
-async fn within<T>(secs: u64, what: &str, fut: impl std::future::IntoFuture<Output = T>) -> T {
-    tokio::time::timeout(Duration::from_secs(secs), fut.into_future())
-        .await
-        .unwrap_or_else(|_| panic!("timed out waiting for {what}"))
-}
 
 /// The agent's goals, from its queryable (asked again until it has declared it, for 30 s).
 async fn goals(session: &zenoh::Session) -> Vec<String> {
@@ -121,36 +49,16 @@ async fn request(session: &zenoh::Session, body: &str) -> ControlReply {
     serde_json::from_slice(&reply.result().expect("ok").payload().to_bytes()).expect("reply")
 }
 
-fn kill(mut child: Child) {
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reaped");
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn goals_come_back_after_a_kill_and_a_corrupt_file_is_set_aside() {
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join("goals-chair-1.json");
     let port = free_port();
-    let mut config = zenoh::Config::default();
-    for (k, v) in [
-        ("mode", serde_json::json!("router")),
-        ("scouting/multicast/enabled", serde_json::json!(false)),
-        (
-            "listen/endpoints",
-            serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
-        ),
-    ] {
-        config
-            .insert_json5(k, &v.to_string())
-            .expect("zenoh config");
-    }
-    let session = within(10, "the router", zenoh::open(config))
-        .await
-        .expect("router");
+    let session = router(port).await;
 
     // first run: no file, the scenario's goals; a clinician adds one and moves another
-    let (child, rx) = agent(port, &file);
-    wait_line(&rx, "running");
+    let (child, rx) = agent(port, &["--goals-file".as_ref(), file.as_ref()]);
+    wait_line(&rx, "running", 30);
     let configured = goals(&session).await;
     assert!(!configured.is_empty());
     let reply = request(
@@ -168,8 +76,8 @@ async fn goals_come_back_after_a_kill_and_a_corrupt_file_is_set_aside() {
     expected.push("kitchen".into());
 
     // second run: the same goals, and the agent says so
-    let (child, rx) = agent(port, &file);
-    let said = wait_line(&rx, "running");
+    let (child, rx) = agent(port, &["--goals-file".as_ref(), file.as_ref()]);
+    let said = wait_line(&rx, "running", 30);
     assert!(
         said.iter()
             .any(|l| l.contains(&format!("goals: {} restored", expected.len()))),
@@ -184,8 +92,8 @@ async fn goals_come_back_after_a_kill_and_a_corrupt_file_is_set_aside() {
         b"{\"version\": 1, \"chair\": \"chair-1\", \"goals\": [{\"id\"",
     )
     .expect("write");
-    let (child, rx) = agent(port, &file);
-    let said = wait_line(&rx, "running");
+    let (child, rx) = agent(port, &["--goals-file".as_ref(), file.as_ref()]);
+    let said = wait_line(&rx, "running", 30);
     assert!(
         said.iter()
             .any(|l| l.contains("cannot be used") && l.contains("kept as")),

@@ -5,88 +5,16 @@
 //! JSONL: every complete line a recording line, up to within a second of the last tick seen
 //! before the kill. Loopback only; every wait has a deadline.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+mod common;
+
 use std::time::Duration;
+
+use common::{agent, free_port, kill, router, wait_line, within};
 
 use base64::Engine as _;
 use wheelchair_schemas::RecordLine;
 use wheelchair_schemas::bus::{ControlReply, StateMsg};
 use wheelchair_schemas::sessions::{SessionChunkMsg, SessionState, SessionsMsg};
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("port")
-        .port()
-}
-
-/// An agent process on the demo scenario keeping sessions in `dir`; its stderr lines arrive on
-/// the receiver.
-fn agent(port: u16, dir: &Path) -> (Child, mpsc::Receiver<String>) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelchair"))
-        .args([
-            "agent",
-            "--sim",
-            "config/scenarios/demo_collaborative.toml",
-            "--chair-id",
-            "chair-1",
-            "-m",
-            "client",
-            "-e",
-            &format!("tcp/127.0.0.1:{port}"),
-            "--no-multicast-scouting",
-            "--sessions",
-        ])
-        .arg(dir)
-        .current_dir(repo_root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the agent starts");
-    let (tx, rx) = mpsc::channel();
-    let stderr = child.stderr.take().expect("stderr");
-    std::thread::Builder::new()
-        .name("agent-stderr".to_string())
-        .spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    return;
-                }
-            }
-        })
-        .expect("a thread");
-    (child, rx)
-}
-
-/// The stderr lines up to the one containing `what` (fails after 60 s).
-fn wait_line(rx: &mpsc::Receiver<String>, what: &str) -> Vec<String> {
-    let mut seen = Vec::new();
-    loop {
-        match rx.recv_timeout(Duration::from_secs(60)) {
-            Ok(line) => {
-                let found = line.contains(what);
-                seen.push(line);
-                if found {
-                    return seen;
-                }
-            }
-            Err(_) => panic!("no line with {what:?} from the agent; it said: {seen:#?}"),
-        }
-    }
-}
-
-async fn within<T>(secs: u64, what: &str, fut: impl std::future::IntoFuture<Output = T>) -> T {
-    tokio::time::timeout(Duration::from_secs(secs), fut.into_future())
-        .await
-        .unwrap_or_else(|_| panic!("timed out waiting for {what}"))
-}
 
 /// The one reply to a query of `selector` (asked again until the agent has declared its
 /// queryable, for 30 s), as bytes, or the error reply's bytes.
@@ -128,22 +56,7 @@ async fn a_session_cut_by_sigkill_is_kept_up_to_its_last_flushed_second() {
     let dir = tempfile::tempdir().expect("tempdir");
     let store = dir.path().join("sessions");
     let port = free_port();
-    let mut config = zenoh::Config::default();
-    for (k, v) in [
-        ("mode", serde_json::json!("router")),
-        ("scouting/multicast/enabled", serde_json::json!(false)),
-        (
-            "listen/endpoints",
-            serde_json::json!([format!("tcp/127.0.0.1:{port}")]),
-        ),
-    ] {
-        config
-            .insert_json5(k, &v.to_string())
-            .expect("zenoh config");
-    }
-    let session = within(10, "the router", zenoh::open(config))
-        .await
-        .expect("router");
+    let session = router(port).await;
     let states = within(
         5,
         "subscribe",
@@ -152,8 +65,8 @@ async fn a_session_cut_by_sigkill_is_kept_up_to_its_last_flushed_second() {
     .await
     .expect("subscriber");
 
-    let (child, rx) = agent(port, &store);
-    wait_line(&rx, "running");
+    let (child, rx) = agent(port, &["--sessions".as_ref(), store.as_ref()]);
+    wait_line(&rx, "running", 60);
     let reply = query(
         &session,
         "wheelchair/chair-1/ctl/session",
@@ -175,13 +88,11 @@ async fn a_session_cut_by_sigkill_is_kept_up_to_its_last_flushed_second() {
         seen = msg.tick;
         first.get_or_insert(seen);
     }
-    let mut child = child;
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reaped");
+    kill(child);
 
     // started again: the old session was found open, and is listed as crashed
-    let (child, rx) = agent(port, &store);
-    let said = wait_line(&rx, "running");
+    let (child, rx) = agent(port, &["--sessions".as_ref(), store.as_ref()]);
+    let said = wait_line(&rx, "running", 60);
     assert!(
         said.iter()
             .any(|l| l.contains(&id) && l.contains("ended by a crash")),
@@ -260,8 +171,6 @@ async fn a_session_cut_by_sigkill_is_kept_up_to_its_last_flushed_second() {
         "killed at tick ≥ {seen}; the session kept up to tick {last_tick} ({} ticks lost)",
         seen.saturating_sub(last_tick)
     );
-    let mut child = child;
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reaped");
+    kill(child);
     within(5, "close", session.close()).await.expect("close");
 }

@@ -83,7 +83,7 @@ pub mod suffix {
     /// (revision 2)
     pub const CTL_SESSION: &str = "ctl/session";
     /// queryable: [`crate::sessions::SessionsMsg`] (revision 2); `sessions/<id>` with
-    /// `file=jsonl|rrd&offset=N&len=M`: [`crate::sessions::SessionChunkMsg`]
+    /// `file=jsonl|rrd;offset=N;len=M`: [`crate::sessions::SessionChunkMsg`]
     pub const SESSIONS: &str = "sessions";
 }
 

@@ -4,7 +4,7 @@
 //! Keys under `wheelchair/<chair-id>/`: `ctl/session` (a queryable: [`SessionRequest`] →
 //! [`crate::bus::ControlReply`] with [`crate::bus::ControlReply::session`]), `sessions` (a
 //! queryable: [`SessionsMsg`], every session kept with its metadata and summary) and
-//! `sessions/<id>` (a queryable with parameters `file=jsonl|rrd&offset=N&len=M`:
+//! `sessions/<id>` (a queryable with parameters `file=jsonl|rrd;offset=N;len=M`:
 //! [`SessionChunkMsg`], one chunk of one file, base64 in JSON; `len` at most
 //! [`MAX_CHUNK_BYTES`]).
 //!
@@ -164,7 +164,7 @@ pub enum SessionFile {
     Rrd,
 }
 
-/// `sessions/<id>?file=…&offset=…&len=…` reply: bytes `offset .. offset + len` of the file.
+/// `sessions/<id>?file=…;offset=…;len=…` reply: bytes `offset .. offset + len` of the file.
 /// A client reads the whole file by asking again from `offset + len` until it reaches `total`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
