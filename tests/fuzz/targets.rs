@@ -822,7 +822,7 @@ pub fn session_chunk_parameters() -> Target {
                 parameters.get(k).map(str::to_string)
             }) {
                 Ok((_, _, len)) => {
-                    assert!(len >= 1 && len <= wheelchair_schemas::sessions::MAX_CHUNK_BYTES);
+                    assert!((1..=wheelchair_schemas::sessions::MAX_CHUNK_BYTES).contains(&len));
                     Outcome::Accepted
                 }
                 Err(e) => Outcome::Refused(e),
