@@ -204,7 +204,7 @@ where
             continue;
         }
         let w = weight_of(c);
-        if w > 0.0 && best_through(grid, c, value, values, &weight_of) <= value {
+        if w > 0.0 && best_through(grid, c, value, value, values, &weight_of) <= value {
             continue;
         }
         values[c] = f64::INFINITY;
@@ -242,7 +242,7 @@ where
         if c == goal || weight_of(c) <= 0.0 {
             continue;
         }
-        let best = best_through(grid, c, values[c], values, &weight_of);
+        let best = best_through(grid, c, values[c], f64::NEG_INFINITY, values, &weight_of);
         if best < values[c] {
             seeds.push((best, c));
         }
@@ -419,6 +419,18 @@ const OUTSIDE: usize = usize::MAX;
 fn around(grid: SearchGrid, c: usize) -> ([usize; 4], [(usize, usize, usize); 4]) {
     let (w, h) = (grid.width, grid.height);
     let (x, y) = (c % w, c / w);
+    if x > 0 && x + 1 < w && y > 0 && y + 1 < h {
+        // an interior cell (nearly all of them): every neighbour exists, no checks
+        return (
+            [c + 1, c - 1, c + w, c - w],
+            [
+                (c + w + 1, c + 1, c + w),
+                (c + w - 1, c - 1, c + w),
+                (c + 1 - w, c + 1, c - w),
+                (c - w - 1, c - 1, c - w),
+            ],
+        );
+    }
     let east = if x + 1 < w { c + 1 } else { OUTSIDE };
     let west = if x > 0 { c - 1 } else { OUTSIDE };
     let north = if y + 1 < h { c + w } else { OUTSIDE };
@@ -444,26 +456,50 @@ fn around(grid: SearchGrid, c: usize) -> ([usize; 4], [(usize, usize, usize); 4]
 /// The least `v(n) + step(n)` over the search's moves out of the passable cell `c` (no corner
 /// cutting), counting only neighbours below `bound` (a neighbour at or above it cannot give
 /// less than `bound`): `bound` or more when none does. `weight_of` is 0 for an impassable cell.
+/// It may stop early with any value `≤ enough` once one move gives that (the raise wave only
+/// asks whether some move supports the cell); `enough = -∞` looks at every move.
 #[inline]
-fn best_through<F>(grid: SearchGrid, c: usize, bound: f64, values: &[f64], weight_of: &F) -> f64
+fn best_through<F>(
+    grid: SearchGrid,
+    c: usize,
+    bound: f64,
+    enough: f64,
+    values: &[f64],
+    weight_of: &F,
+) -> f64
 where
     F: Fn(usize) -> f64,
 {
     let cell_size_m = grid.cell_size_m;
     let mut best = f64::INFINITY;
     let (orthogonal, diagonals) = around(grid, c);
-    for n in orthogonal {
-        if n != OUTSIDE && values[n] < bound {
+    // the orthogonal neighbours' passability, which the diagonals' side cells share (each
+    // weight read once)
+    let mut open = [false; 4];
+    for (n, is_open) in orthogonal.into_iter().zip(&mut open) {
+        if n != OUTSIDE {
             let w = weight_of(n);
-            if w > 0.0 {
+            *is_open = w > 0.0;
+            if *is_open && values[n] < bound {
                 best = best.min(values[n] + step_costs(cell_size_m, w).0);
             }
         }
     }
-    for (n, a, b) in diagonals {
-        if n != OUTSIDE && values[n] < bound {
+    if best <= enough {
+        return best;
+    }
+    // corners in `around`'s order: NE (E, N), NW (W, N), SE (E, S), SW (W, S); a corner whose
+    // two side cells are open lies inside the grid
+    let sides_open = [
+        open[0] && open[2],
+        open[1] && open[2],
+        open[0] && open[3],
+        open[1] && open[3],
+    ];
+    for ((n, _, _), sides_open) in diagonals.into_iter().zip(sides_open) {
+        if sides_open && values[n] < bound {
             let w = weight_of(n);
-            if w > 0.0 && weight_of(a) > 0.0 && weight_of(b) > 0.0 {
+            if w > 0.0 {
                 best = best.min(values[n] + step_costs(cell_size_m, w).1);
             }
         }
