@@ -39,7 +39,7 @@ use crate::planner::schedule::Replanner;
 use crate::prediction::{GoalTracker, Reachability, TargetCache};
 use crate::safety::collision::{LaserPoints, Obstacles};
 use crate::safety::emergency::{
-    EmergencyDecision, EmergencyLayer, Intervention, InterventionReason,
+    ArcMemo, EmergencyDecision, EmergencyLayer, Intervention, InterventionReason,
 };
 use crate::safety::episodes::InterventionEpisodes;
 use crate::safety::failsafe::{JoystickHealth, Watchdogs, sanitize_command};
@@ -160,8 +160,11 @@ impl Controller {
         let (pose, velocity) = (inputs.pose, inputs.velocity);
         let odometry_is_valid = pose.is_finite() && velocity.is_finite();
 
+        // The arcs the emergency layer simulates on this tick, against this tick's world: the
+        // final check below reuses the arc of a command assistance or autonomy assessed.
+        let arcs = ArcMemo::default();
         let (cmd_assisted, assisted, leg) = if odometry_is_valid {
-            self.drive(now_s, &pose, velocity, cmd_user, informative)
+            self.drive(now_s, &pose, velocity, cmd_user, informative, &arcs)
         } else {
             (Twist::ZERO, None, None)
         };
@@ -171,7 +174,7 @@ impl Controller {
         let emergency = if odometry_is_valid {
             let obstacles = obstacles(&self.costmap, &self.laser_points, &self.config);
             self.emergency
-                .check(&obstacles, &pose, velocity, limited, tick_s)
+                .check_with(&obstacles, &pose, velocity, limited, tick_s, &arcs)
         } else {
             EmergencyDecision {
                 command: Twist::ZERO,
@@ -249,6 +252,7 @@ impl Controller {
         velocity: Twist,
         cmd_user: Twist,
         informative: bool,
+        arcs: &ArcMemo,
     ) -> (Twist, Option<Assisted>, Option<Leg>) {
         // Each goal is seen once per tick (its targets are the costly part); prediction,
         // assistance and autonomous driving share what was seen.
@@ -318,11 +322,11 @@ impl Controller {
                 (braking, None, None)
             }
             Decision::Assist => {
-                let assisted = self.assist(&states, now_s, pose, velocity, cmd_user);
+                let assisted = self.assist(&states, now_s, pose, velocity, cmd_user, arcs);
                 (assisted.command, Some(assisted), None)
             }
             Decision::Drive(i) => {
-                let (command, leg) = self.drive_to(i, &fields, now_s, pose, velocity);
+                let (command, leg) = self.drive_to(i, &fields, now_s, pose, velocity, arcs);
                 self.assistance.stand_by(command);
                 (command, None, leg)
             }

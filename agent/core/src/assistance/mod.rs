@@ -39,7 +39,7 @@ use crate::geometry::{Pose, Twist};
 use crate::kinematics::transition;
 use crate::prediction::{GoalField, GoalValue};
 use crate::safety::collision::CollisionWorld;
-use crate::safety::emergency::{EmergencyLayer, Intervention, Outcome};
+use crate::safety::emergency::{ArcMemo, EmergencyLayer, Intervention, Outcome};
 use crate::sensing::joystick::Joystick;
 use candidates::{SpeedRange, dynamic_window, keep_turn_sign};
 use escape::{Escape, EscapeStep, is_moving, manoeuvres};
@@ -154,6 +154,8 @@ pub struct Situation<'a, 'g, 'f, F: GoalField + ?Sized, W: CollisionWorld> {
     pub costmap: &'a Costmap,
     pub world: &'a W,
     pub emergency: &'a EmergencyLayer,
+    /// the arcs the emergency layer simulated against `world` on this tick ([`ArcMemo`])
+    pub arcs: &'a ArcMemo,
 }
 
 /// What assistance chose on one tick, and why.
@@ -247,7 +249,7 @@ impl Assistance {
         let cost = |a: Twist| cost_of(&s.pose, s.user, s.goals, a, &weights, |p| clearance.cost(p));
         let assess = |a: Twist| {
             s.emergency
-                .assess(s.world, &s.pose, s.velocity, a, s.tick_s)
+                .assess_with(s.world, &s.pose, s.velocity, a, s.tick_s, s.arcs)
         };
 
         let chosen = self.argmin(s, &cost, &assess);

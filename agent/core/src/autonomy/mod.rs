@@ -40,7 +40,7 @@ use crate::geometry::{Pose, Twist, angle_diff};
 use crate::planner::field::CostField;
 use crate::planner::targets::pose_along;
 use crate::safety::collision::CollisionWorld;
-use crate::safety::emergency::{EmergencyLayer, Intervention};
+use crate::safety::emergency::{ArcMemo, EmergencyLayer, Intervention};
 use follow::Regulation;
 
 /// Which end of the chair leads on a leg.
@@ -120,6 +120,8 @@ pub struct Drive<'a, W: CollisionWorld> {
     pub limits: &'a Limits,
     pub world: &'a W,
     pub emergency: &'a EmergencyLayer,
+    /// the arcs the emergency layer simulated against `world` on this tick ([`ArcMemo`])
+    pub arcs: &'a ArcMemo,
 }
 
 /// What autonomous driving decided on one tick.
@@ -335,7 +337,7 @@ impl Autonomy {
     ) -> (Twist, bool) {
         let assess = |a: Twist| {
             d.emergency
-                .assess(d.world, &d.pose, d.velocity, a, d.tick_s)
+                .assess_with(d.world, &d.pose, d.velocity, a, d.tick_s, d.arcs)
         };
         let moves = |a: Twist| {
             a.v_mps.abs() >= crate::assistance::escape::MOVING_SPEED_MPS

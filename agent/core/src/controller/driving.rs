@@ -7,7 +7,7 @@ use crate::autonomy::{Drive, Leg};
 use crate::geometry::{Pose, Twist};
 use crate::planner::{CostField, FieldSet, GoalId};
 use crate::prediction::GoalState;
-use crate::safety::emergency::Intervention;
+use crate::safety::emergency::{ArcMemo, Intervention};
 use crate::supervisor::{Mode, ReachRule};
 
 impl Controller {
@@ -42,6 +42,7 @@ impl Controller {
         pose: &Pose,
         velocity: Twist,
         cmd_user: Twist,
+        arcs: &ArcMemo,
     ) -> Assisted {
         let terms: Vec<GoalTerm<'_, '_, CostField>> = states
             .iter()
@@ -68,6 +69,7 @@ impl Controller {
             costmap: self.costmap.master(),
             world: &obstacles,
             emergency: &self.emergency,
+            arcs,
         };
         self.assistance.command(&situation)
     }
@@ -81,6 +83,7 @@ impl Controller {
         now_s: f64,
         pose: &Pose,
         velocity: Twist,
+        arcs: &ArcMemo,
     ) -> (Twist, Option<Leg>) {
         let (Some(goal), Some(&key)) = (self.goals.goals().get(i), self.goal_keys.get(i)) else {
             return (Twist::ZERO, None);
@@ -101,6 +104,7 @@ impl Controller {
             limits: &self.config.robot.limits,
             world: &obstacles,
             emergency: &self.emergency,
+            arcs,
         };
         let driven = self.autonomy.drive(&drive);
         if driven.arrived && !self.reach[i].is_reached() {

@@ -103,6 +103,7 @@ impl Outcome {
 }
 
 /// The arc of one command as simulated.
+#[derive(Debug, Clone, Copy)]
 struct SimulatedArc {
     sampling: ArcSampling,
     check: ArcCheck,
@@ -125,7 +126,46 @@ pub struct EmergencyLayer {
     escape_speed_mps: f64,
 }
 
+/// The arcs the layer simulated against one world, by start pose, velocity and command, so
+/// that asking again for the same command does not simulate it again: the controller's tick
+/// assesses the candidates of assistance (or autonomous driving) and then checks the one it
+/// sends, which is usually one of them. A simulation is a pure function of the layer, the
+/// world, the pose, the velocity and the command, so a remembered arc is exactly the one a new
+/// simulation would give — **as long as the world is the same**: a memo is for one world
+/// (one tick's costmap and laser points) and one layer; make a new one when either changes.
+#[derive(Debug, Default)]
+pub struct ArcMemo {
+    arcs: std::cell::RefCell<Vec<(ArcKey, Option<SimulatedArc>)>>,
+}
+
+/// A simulation's arguments, bit for bit.
+type ArcKey = [u64; 7];
+
+impl ArcMemo {
+    /// How many arcs are remembered.
+    pub fn len(&self) -> usize {
+        self.arcs.borrow().len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+fn arc_key(pose: &Pose, velocity: Twist, incoming: Twist) -> ArcKey {
+    [
+        pose.x.to_bits(),
+        pose.y.to_bits(),
+        pose.theta.to_bits(),
+        velocity.v_mps.to_bits(),
+        velocity.w_radps.to_bits(),
+        incoming.v_mps.to_bits(),
+        incoming.w_radps.to_bits(),
+    ]
+}
+
 /// What the simulation of the commanded arc found.
+#[derive(Debug, Clone, Copy)]
 enum ArcCheck {
     /// no collision within the horizon (after coming clear, if it started in contact)
     Clear { escaping: bool },
@@ -166,8 +206,37 @@ impl EmergencyLayer {
         incoming: Twist,
         tick_s: f64,
     ) -> EmergencyDecision {
+        let arc = self.simulate(world, pose, velocity, incoming);
+        self.decision(arc, pose, velocity, incoming, tick_s)
+    }
+
+    /// [`EmergencyLayer::check`], taking the arc from `memo` when it was simulated there
+    /// already (and remembering it there otherwise). `memo` must hold only arcs simulated
+    /// against `world` (see [`ArcMemo`]); the decision is then the same as `check`'s.
+    pub fn check_with(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+        memo: &ArcMemo,
+    ) -> EmergencyDecision {
+        let arc = self.simulate_remembered(world, pose, velocity, incoming, memo);
+        self.decision(arc, pose, velocity, incoming, tick_s)
+    }
+
+    /// The decision of [`EmergencyLayer::check`] from the simulated arc.
+    fn decision(
+        &self,
+        arc: Option<SimulatedArc>,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+    ) -> EmergencyDecision {
         let pose_after_1s = Some(transition(*pose, incoming, 1.0));
-        let Some(arc) = self.simulate(world, pose, velocity, incoming) else {
+        let Some(arc) = arc else {
             return EmergencyDecision {
                 command: incoming,
                 pose_after_1s,
@@ -223,6 +292,41 @@ impl EmergencyLayer {
             Some(arc) => self.outcome_of(&arc, velocity, incoming, tick_s),
             None => Outcome::passed(incoming),
         }
+    }
+
+    /// [`EmergencyLayer::assess`], remembering the arc in `memo` (or taking it from there) for
+    /// a later [`EmergencyLayer::check_with`] of the same command against the same `world`.
+    pub fn assess_with(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+        memo: &ArcMemo,
+    ) -> Outcome {
+        match self.simulate_remembered(world, pose, velocity, incoming, memo) {
+            Some(arc) => self.outcome_of(&arc, velocity, incoming, tick_s),
+            None => Outcome::passed(incoming),
+        }
+    }
+
+    /// [`EmergencyLayer::simulate`] through `memo`.
+    fn simulate_remembered(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        memo: &ArcMemo,
+    ) -> Option<SimulatedArc> {
+        let key = arc_key(pose, velocity, incoming);
+        if let Some((_, arc)) = memo.arcs.borrow().iter().find(|(k, _)| *k == key) {
+            return *arc;
+        }
+        let arc = self.simulate(world, pose, velocity, incoming);
+        memo.arcs.borrow_mut().push((key, arc));
+        arc
     }
 
     /// The forward simulation of SPEC §9 steps 1–2; `None` when there is nothing to check (the
@@ -560,6 +664,49 @@ mod tests {
                 pose = transition(pose, velocity, dt);
                 prop_assert!(!world.is_in_collision(&footprint, &pose), "contact at {pose:?}");
             }
+        }
+
+        /// Through a memo, assessing and checking give exactly what they give without one,
+        /// whatever was assessed before (other commands, other velocities, other poses, the
+        /// same command again): a remembered arc is only ever the one of the same arguments.
+        #[test]
+        fn remembered_arcs_change_no_decision(
+            discs in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64, 0.05..0.4f64), 1..4),
+            th in -3.2..3.2f64,
+            v0 in -0.5..1.0f64, w0 in -0.8..0.8f64,
+            assessed in proptest::collection::vec((-0.5..1.0f64, -0.8..0.8f64, 0usize..4), 1..6),
+            pick in 0usize..6, v in -0.5..1.0f64, w in -0.8..0.8f64,
+        ) {
+            let (layer, config) = layer();
+            let world = Discs(discs.iter().map(|&(x, y, r)| (Point2::new(x, y), r)).collect());
+            let dt = config.tick_s();
+            let pose = Pose::new(0.0, 0.0, th);
+            let velocity = Twist::new(v0, w0);
+            let memo = ArcMemo::default();
+            // each assessed command from the tick's pose and velocity, or (variant 1) another
+            // velocity, (2) another pose, (3) the same command twice
+            let mut commands = Vec::new();
+            for &(av, aw, variant) in &assessed {
+                let a = Twist::new(av, aw);
+                let (p, vel) = match variant {
+                    1 => (pose, Twist::new(v0 * 0.5, w0)),
+                    2 => (Pose::new(0.1, 0.0, th), velocity),
+                    _ => (pose, velocity),
+                };
+                for _ in 0..if variant == 3 { 2 } else { 1 } {
+                    prop_assert_eq!(
+                        layer.assess_with(&world, &p, vel, a, dt, &memo),
+                        layer.assess(&world, &p, vel, a, dt)
+                    );
+                }
+                commands.push(a);
+            }
+            // the final check: one of the assessed commands, or a new one
+            let incoming = commands.get(pick).copied().unwrap_or(Twist::new(v, w));
+            prop_assert_eq!(
+                layer.check_with(&world, &pose, velocity, incoming, dt, &memo),
+                layer.check(&world, &pose, velocity, incoming, dt)
+            );
         }
 
         /// Whatever leaves the layer can brake (at the braking deceleration, on the same arc)
