@@ -18,6 +18,7 @@ pub mod geometry;
 pub mod goals;
 pub mod kinematics;
 pub mod map;
+pub mod mapping;
 pub mod metrics;
 pub mod planner;
 pub mod prediction;

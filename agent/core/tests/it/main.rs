@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 mod emergency;
+mod mapping;
 mod maps;
 mod planner;
 
