@@ -17,6 +17,7 @@ use nalgebra::Point2;
 use thiserror::Error;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::world::{WorldError, WorldSpec};
+use wheelchair_core::mapping::DriftRates;
 use wheelchair_core::sensing::joystick::Joystick;
 
 use crate::config_file::{self, ConfigFileError};
@@ -60,6 +61,9 @@ pub enum MapSource {
 pub struct ChairStart {
     pub pose: Pose,
     pub velocity: Twist,
+    /// `odometry_drift`: the controller is given a drifting odometry pose instead of the true
+    /// one (`None`: the true pose)
+    pub odometry_drift: Option<DriftRates>,
 }
 
 /// `[[goals]]`.
@@ -364,9 +368,28 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     check("chair.start_velocity", finite(&raw.chair.start_velocity))?;
     let [x, y, theta] = raw.chair.start;
     let [v, w] = raw.chair.start_velocity;
+    let odometry_drift = match raw.chair.odometry_drift {
+        None => None,
+        Some(d) => {
+            let rate = |value: f64, unit: &str| {
+                if value.is_finite() && (0.0..=1.0).contains(&value) {
+                    Ok(())
+                } else {
+                    Err(format!("must be in [0, 1] {unit} per √m, got {value}"))
+                }
+            };
+            check("chair.odometry_drift.translation", rate(d.translation, "m"))?;
+            check("chair.odometry_drift.rotation", rate(d.rotation, "rad"))?;
+            Some(DriftRates {
+                translation: d.translation,
+                rotation: d.rotation,
+            })
+        }
+    };
     let chair = ChairStart {
         pose: Pose::new(x, y, theta),
         velocity: Twist::new(v, w),
+        odometry_drift,
     };
 
     let mut goals: Vec<Goal> = Vec::with_capacity(raw.goals.len());

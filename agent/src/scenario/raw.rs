@@ -55,6 +55,18 @@ pub struct RawChair {
     /// v, w
     #[serde(default)]
     pub start_velocity: [f64; 2],
+    /// the odometry the controller is given drifts from the true pose (issue 14)
+    pub odometry_drift: Option<RawOdometryDrift>,
+}
+
+/// `[chair] odometry_drift = { translation = 0.02, rotation = 0.01 }`: standard deviations of
+/// the odometry's error after one metre travelled (m and rad; a random walk, see
+/// `wheelchair_core::mapping::drift`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOdometryDrift {
+    pub translation: f64,
+    pub rotation: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]

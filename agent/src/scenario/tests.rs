@@ -531,3 +531,30 @@ fn every_wst_scenario_loads_with_a_wst_table() {
     tasks.sort_unstable();
     assert_eq!(tasks, (1..=10).collect::<Vec<u8>>());
 }
+
+#[test]
+fn odometry_drift_is_read_and_bad_rates_name_their_key() {
+    let with = edited(
+        "start_velocity = [0.5, 0.1]",
+        "start_velocity = [0.5, 0.1]\nodometry_drift = { translation = 0.02, rotation = 0.01 }",
+    );
+    let s = parse(&with).expect("valid");
+    let d = s.chair.odometry_drift.expect("drift");
+    assert_eq!((d.translation, d.rotation), (0.02, 0.01));
+    assert_eq!(parse(FULL).expect("valid").chair.odometry_drift, None);
+    let bad = with.replace("translation = 0.02", "translation = -0.5");
+    assert_names(
+        &error(&bad),
+        "chair.odometry_drift.translation",
+        "must be in [0, 1] m per √m, got -0.5",
+    );
+    let bad = with.replace("rotation = 0.01", "rotation = nan");
+    assert_names(
+        &error(&bad),
+        "chair.odometry_drift.rotation",
+        "must be in [0, 1] rad per √m, got NaN",
+    );
+    let bad = with.replace("rotation = 0.01 }", "rotation = 0.01, scale = 2.0 }");
+    let err = error(&bad);
+    assert!(err.contains("scale") && err.contains(FILE), "{err}");
+}

@@ -3,7 +3,8 @@
 //!
 //! Like a real motor controller, the chair clamps what it is sent to its speed limits and reads
 //! a non-finite command as zero. Localisation is perfect: the controller is given the true pose
-//! and velocity.
+//! and velocity (with `[chair] odometry_drift` the simulator gives it a drifting odometry pose
+//! instead: see `super`).
 
 use wheelchair_core::config::Limits;
 use wheelchair_core::geometry::{Pose, Twist};

@@ -21,6 +21,11 @@
 //!    [`COLLISION_EPISODE_GAP_S`] apart are one collision (one event, one count);
 //! 6. success is checked at the new pose.
 //!
+//! With `[chair] odometry_drift` the controller's `pose`, and each scan's `sensor_pose`, come
+//! from odometry that drifts from the true pose as the chair drives
+//! (`wheelchair_core::mapping::drift`, its normals from a ChaCha8 stream of its own, so the run's
+//! other random draws stay as they were); the laser is still cast from the true pose.
+//!
 //! The tick record holds the state at `t` as the controller saw it, what it decided, the
 //! clearance at that pose, whether a contact happened during the tick and, with a simulated
 //! user, whether the user attended to driving, what it was doing (driving, backing off from a
@@ -46,8 +51,9 @@ pub mod user;
 
 use std::sync::Arc;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use thiserror::Error;
 use wheelchair_core::config::Config;
 use wheelchair_core::controller::{
@@ -59,6 +65,7 @@ use wheelchair_core::goals::Goal;
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
+use wheelchair_core::mapping::{OdometryDrift, compose};
 use wheelchair_core::metrics::{Sample, TaskFacts};
 use wheelchair_core::planner::field::CostField;
 use wheelchair_core::sensing::scan::LaserScan;
@@ -78,6 +85,9 @@ use faults::{FaultSchedule, LaserDelivery};
 use laser::Laser;
 use pedestrians::Crowd;
 use solid_map::SolidMap;
+
+/// The ChaCha8 stream of the odometry's drift (stream 0 is the run's other randomness).
+const ODOMETRY_STREAM: u64 = 1;
 
 /// Physics steps per control tick (2 at the default 50 Hz: 100 Hz physics, ≤ 1 cm per step at
 /// full speed, far below the 0.1 m walls, so nothing tunnels).
@@ -230,6 +240,9 @@ pub struct Simulator<C: ControlTick = Controller> {
     driver: Driver,
     faults: FaultSchedule,
     rng: ChaCha8Rng,
+    /// `[chair] odometry_drift`: the drifting odometry the controller is given, and its own
+    /// random stream (so that drift leaves every other random draw of a run as it was)
+    odometry: Option<(OdometryDrift, ChaCha8Rng)>,
     /// index of the next tick
     tick_index: u64,
     last_joystick: Option<JoystickSample>,
@@ -363,6 +376,11 @@ impl<C: ControlTick> Simulator<C> {
         let expected_ticks = (scenario.duration_s * config.control_rate_hz).ceil() as usize;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(scenario.seed),
+            odometry: start.odometry_drift.map(|rates| {
+                let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
+                rng.set_stream(ODOMETRY_STREAM);
+                (OdometryDrift::new(rates, start.pose), rng)
+            }),
             laser: Laser::new(config.laser),
             faults: FaultSchedule::new(&scenario.faults),
             scenario,
@@ -408,6 +426,12 @@ impl<C: ControlTick> Simulator<C> {
 
     pub fn config(&self) -> &Config {
         &self.config
+    }
+
+    /// The pose the controller is given with `[chair] odometry_drift` (`None` without: the
+    /// true pose).
+    pub fn odometry_pose(&self) -> Option<Pose> {
+        self.odometry.as_ref().map(|(odometry, _)| odometry.pose())
     }
 
     /// The virtual clock: the time of the next tick, s.
@@ -506,7 +530,11 @@ impl<C: ControlTick> Simulator<C> {
             match self.faults.laser_delivery() {
                 LaserDelivery::Fresh => {
                     self.frozen_scan = None;
-                    let scan = self.laser.scan(&self.map, &state.pose, &pedestrians_now, t);
+                    let mut scan = self.laser.scan(&self.map, &state.pose, &pedestrians_now, t);
+                    if let Some((odometry, _)) = &self.odometry {
+                        // cast from the true pose, placed where the odometry says the chair is
+                        scan.sensor_pose = compose(&odometry.pose(), &self.config.laser.mount);
+                    }
                     self.last_scan = Some(scan.clone());
                     Some(scan)
                 }
@@ -533,7 +561,7 @@ impl<C: ControlTick> Simulator<C> {
             now_s: t,
             joystick: self.last_joystick,
             scan,
-            pose: state.pose,
+            pose: self.odometry_pose().unwrap_or(state.pose),
             velocity: state.velocity,
         };
         while let Some(request) = self.scenario.requests.get(self.next_request) {
@@ -594,6 +622,10 @@ impl<C: ControlTick> Simulator<C> {
                 None => {
                     self.stats.distance_m += next.pose.distance_to(&self.chair.state().pose);
                     self.chair.commit(next);
+                    if let Some((odometry, rng)) = &mut self.odometry {
+                        let n = [(); 3].map(|()| rng.sample::<f64, _>(StandardNormal));
+                        odometry.advance(next.pose, n);
+                    }
                 }
             }
         }

@@ -23,6 +23,9 @@ struct Seen {
     joystick_stamp_s: Option<f64>,
     scan_stamp_s: Option<f64>,
     scan_min_range_m: Option<f64>,
+    /// the pose the controller was given, and the sensor pose its scan came with
+    pose: Pose,
+    scan_pose: Option<Pose>,
 }
 
 /// `D(u)` straight to the motors, remembering its inputs.
@@ -54,6 +57,8 @@ impl ControlTick for PassThrough {
                 .scan
                 .as_ref()
                 .map(|s| s.ranges.iter().copied().fold(f64::INFINITY, f64::min)),
+            pose: inputs.pose,
+            scan_pose: inputs.scan.as_ref().map(|s| s.sensor_pose),
         });
         let joystick = inputs.joystick.map_or(Joystick::CENTERED, |j| j.axes);
         let cmd = manual_command(
@@ -379,4 +384,70 @@ fn the_same_scenario_writes_the_same_bytes() {
         w.finish().expect("flush")
     };
     assert!(moving() == moving());
+}
+
+/// `[chair] odometry_drift`: the controller is given a pose that drifts from the true one as
+/// the chair drives, deterministically per seed, with the scan placed at the odometry's pose
+/// (its ranges still cast from the true pose); without the key it is the true pose.
+#[test]
+fn odometry_drift_gives_the_controller_a_drifting_pose() {
+    let drive = |drift: Option<&str>, seed: u64| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/scenarios/emergency_7a_open_room.toml");
+        let mut text = std::fs::read_to_string(&path).expect("scenario");
+        text = text.replace("seed = 7", &format!("seed = {seed}"));
+        if let Some(d) = drift {
+            text = text.replace(
+                "start_velocity = [0.0, 0.0]",
+                &format!("start_velocity = [0.0, 0.0]\nodometry_drift = {d}"),
+            );
+        }
+        let s = Scenario::from_toml(&text, &path).expect("valid");
+        let config = config_for(&s);
+        let grid = grid_of(&s);
+        let controller = PassThrough::new(&config);
+        let mut sim = Simulator::with_controller(s, config, grid, controller).expect("simulator");
+        let mut truth = Vec::new();
+        while !sim.is_finished() {
+            truth.push(sim.chair().pose);
+            sim.step();
+        }
+        let mount = sim.config().laser.mount;
+        (truth, sim.controller().seen.clone(), mount)
+    };
+    let drift = Some("{ translation = 0.02, rotation = 0.01 }");
+    let (truth, exact, _) = drive(None, 7);
+    assert!(exact.iter().zip(&truth).all(|(s, p)| s.pose == *p));
+    let (truth_drift, seen, mount) = drive(drift, 7);
+    assert_eq!(
+        truth, truth_drift,
+        "drift does not change how the chair moves"
+    );
+    let last = seen.len() - 1;
+    let error = seen[last].pose.distance_to(&truth[last]);
+    let heading = (seen[last].pose.theta - truth[last].theta).abs();
+    assert!(
+        error > 1e-3 && heading > 1e-4,
+        "drifted: {error} m, {heading} rad"
+    );
+    assert!(error < 1.0, "about 0.02·√9 m after 9 m: {error}");
+    for (s, p) in seen.iter().zip(&truth) {
+        if let Some(scan_pose) = s.scan_pose {
+            let want = wheelchair_core::mapping::compose(&s.pose, &mount);
+            assert!(
+                scan_pose.distance_to(&want) < 1e-12,
+                "{scan_pose:?} vs {want:?} at {p:?}"
+            );
+        }
+    }
+    let (_, again, _) = drive(drift, 7);
+    assert!(
+        again.iter().zip(&seen).all(|(a, b)| a.pose == b.pose),
+        "seeded"
+    );
+    let (_, other, _) = drive(drift, 8);
+    assert_ne!(
+        other[last].pose, seen[last].pose,
+        "another seed drifts otherwise"
+    );
 }

@@ -7,9 +7,9 @@
 //! poses around the odometry's guess exhaustively: headings every `δθ`, chosen so that the
 //! farthest return moves by at most one cell between two headings (Olson's rule), and for each
 //! heading every translation on the grid's own lattice within `±search_xy_m`. Because the
-//! translations are whole cells, a heading's returns are rotated and looked up once, and each
-//! translation only shifts their cell indices: the search costs one addition per return and
-//! candidate. The best candidate's score is the mean likelihood of its returns (0–1); a small
+//! translations are whole cells, a heading's returns are rotated and placed in cells once, and
+//! each return then adds the likelihoods of its window of cells to the window of candidates'
+//! scores, row by row: the search costs one (vectorised) addition per return and candidate. The best candidate's score is the mean likelihood of its returns (0–1); a small
 //! prior toward the guess (a thousandth of the score per window half-width, squared) breaks the
 //! ties of a featureless corridor in the odometry's favour. The winner is refined below one
 //! cell and one heading step by a parabola through its neighbours' scores on each axis.
@@ -129,6 +129,7 @@ pub fn match_scan(
     let (w, h) = (likelihood.width as i64, likelihood.height as i64);
     let mut scores = vec![0.0f64; (2 * m + 1) as usize * side * side];
     let mut cells: Vec<(i64, i64)> = Vec::with_capacity(points.len());
+    let mut acc = vec![0.0f32; side * side];
     let inv_count = 1.0 / points.len() as f64;
     let prior = |dx: i64, dy: i64, dt: i64| {
         let nn = (n.max(1) * n.max(1)) as f64;
@@ -147,17 +148,33 @@ pub fn match_scan(
                 floor_to_i64((y - likelihood.origin.y) / r),
             ));
         }
+        // every return adds its window of likelihoods, row by row, to the window of scores
+        acc.fill(0.0);
+        for &(cx, cy) in &cells {
+            if cx >= n && cy >= n && cx + n < w && cy + n < h {
+                for yi in 0..side {
+                    let start = ((cy - n + yi as i64) * w + cx - n) as usize;
+                    let row = &likelihood.values[start..start + side];
+                    for (a, v) in acc[yi * side..(yi + 1) * side].iter_mut().zip(row) {
+                        *a += v;
+                    }
+                }
+            } else {
+                for yi in 0..side {
+                    for xi in 0..side {
+                        let (x, y) = (cx - n + xi as i64, cy - n + yi as i64);
+                        if x >= 0 && y >= 0 && x < w && y < h {
+                            acc[yi * side + xi] += likelihood.values[(y * w + x) as usize];
+                        }
+                    }
+                }
+            }
+        }
         let block = &mut scores[ti * side * side..(ti + 1) * side * side];
         for (yi, dy) in (-n..=n).enumerate() {
             for (xi, dx) in (-n..=n).enumerate() {
-                let mut sum = 0.0f32;
-                for &(cx, cy) in &cells {
-                    let (x, y) = (cx + dx, cy + dy);
-                    if x >= 0 && y >= 0 && x < w && y < h {
-                        sum += likelihood.values[(y * w + x) as usize];
-                    }
-                }
-                block[yi * side + xi] = f64::from(sum) * inv_count - prior(dx, dy, dt);
+                block[yi * side + xi] =
+                    f64::from(acc[yi * side + xi]) * inv_count - prior(dx, dy, dt);
             }
         }
     }
