@@ -211,7 +211,7 @@ impl LogOddsGrid {
     /// Inserts a scan as if taken at `sensor_pose` (map frame; the scan's own `sensor_pose` is
     /// not used, so a corrected pose can be given). See the module docs.
     pub fn insert(&mut self, scan: &LaserScan, sensor_pose: &Pose) {
-        if !sensor_pose.is_finite() || !(scan.range_max_m.is_finite() && scan.range_max_m > 0.0) {
+        if !(sensor_pose.is_finite() && scan.range_max_m.is_finite() && scan.range_max_m > 0.0) {
             return;
         }
         let reach = scan.range_max_m + self.resolution_m;

@@ -15,9 +15,11 @@
 //! cell and one heading step by a parabola through its neighbours' scores on each axis.
 //!
 //! On willow_garage (5 cm cells, 720 beams, the default ±0.2 m × ±0.1 rad window: 9 × 9
-//! translations × 33 headings) it takes a few milliseconds per scan in a release build (the
-//! figure is measured by `mapping_time_per_scan` in the core's tests, and reported in
-//! ARCHITECTURE.md), well inside the 100 ms between two scans.
+//! translations × 33 headings) a whole [`super::Mapper::insert`] takes 1.4 ms per scan at the
+//! median, 7 ms at the 99th percentile, the match alone 0.9 ms (release build, `cargo bench -p
+//! wheelchair-core --bench mapping`, on a shared 2-core machine under load): well inside the
+//! 100 ms between two scans, though beside the 20 ms tick it belongs off the tick, as the
+//! planner is.
 
 use nalgebra::Point2;
 

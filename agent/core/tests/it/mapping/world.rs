@@ -290,8 +290,10 @@ impl Truth {
         }
         assert!(dist[goal].is_finite(), "no way from {from:?} to {to:?}");
         let mut way = vec![goal];
-        while *way.last().unwrap() != start {
-            way.push(prev[*way.last().unwrap()]);
+        let mut at = goal;
+        while at != start {
+            at = prev[at];
+            way.push(at);
         }
         way.reverse();
         way.into_iter().map(|i| g.cell(i)).collect()
