@@ -20,8 +20,8 @@ use std::time::{Duration, Instant};
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{ConnectInfo, FromRequestParts, Path, State};
-use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::extract::{ConnectInfo, FromRequestParts, Path, RawQuery, State};
+use axum::http::{HeaderMap, HeaderName, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use serde::{Deserialize, Serialize};
@@ -758,14 +758,39 @@ async fn drive_list(
     Ok(axum::Json(serde_json::json!({"ok": true, "list": list})).into_response())
 }
 
-/// A session's JSONL for the page's replay (viewers and clinicians), chunk by chunk.
+/// Whether the replay's query asks for the compact form: `compact=1`, or nothing (`compact=0`
+/// or no query: the whole JSONL). Anything else is refused, naming it.
+fn replay_compact(query: Option<&str>) -> Result<bool, ApiError> {
+    let mut compact = false;
+    for pair in query.unwrap_or("").split('&').filter(|p| !p.is_empty()) {
+        match pair {
+            "compact=1" => compact = true,
+            "compact=0" => compact = false,
+            other => {
+                return Err(err(
+                    StatusCode::BAD_REQUEST,
+                    format!(
+                        "replay parameter {}: the only one is compact=1 (or compact=0)",
+                        wheelchair_core::refusal::quote(other)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(compact)
+}
+
+/// A session's JSONL for the page's replay (viewers and clinicians), chunk by chunk; with
+/// `?compact=1` in the compact form of [`drives::Compact`].
 async fn drive_replay(
     State(state): State<AppState>,
     session: Session,
     Path((chair, sid)): Path<(String, String)>,
+    RawQuery(query): RawQuery,
 ) -> Result<Response, ApiError> {
     let (_, id) = drive_reader(&state, &session, &chair).await?;
     drives::check_id(&sid).map_err(drive_err)?;
+    let compact = replay_compact(query.as_deref())?;
     let file = FileStream::open(
         &state.0.bus,
         &id,
@@ -776,6 +801,23 @@ async fn drive_replay(
     .await
     .map_err(drive_err)?;
     let total = file.total();
+    if compact {
+        // its length is known once the whole file went through: no Content-Length
+        return Ok((
+            [
+                (header::CONTENT_TYPE, "application/x-ndjson".to_string()),
+                (
+                    HeaderName::from_static("x-session-bytes"),
+                    total.to_string(),
+                ),
+            ],
+            axum::body::Body::from_stream(drives::compact_stream(
+                file.into_stream(),
+                drives::COMPACT_EVERY_S,
+            )),
+        )
+            .into_response());
+    }
     Ok((
         [
             (header::CONTENT_TYPE, "application/x-ndjson".to_string()),

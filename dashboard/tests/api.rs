@@ -1211,6 +1211,32 @@ async fn recorded_sessions_are_started_listed_replayed_and_exported_by_role_with
     .await;
     assert_eq!(replay.status, StatusCode::OK);
     assert_eq!(replay.bytes, on_disk, "the replay is the whole JSONL");
+    // the compact form, for a long session: the file through drives::Compact, much smaller
+    let compact = get_raw(
+        &app.router,
+        &format!("/api/chairs/chair-8/sessions/{id}/replay?compact=1"),
+        &victor,
+    )
+    .await;
+    assert_eq!(compact.status, StatusCode::OK);
+    assert_eq!(
+        compact.headers["x-session-bytes"].to_str().expect("ascii"),
+        on_disk.len().to_string()
+    );
+    let mut expected = wheelchair_dashboard::drives::Compact::new(0.1);
+    let mut want = expected.feed(&on_disk);
+    want.extend(expected.finish());
+    assert_eq!(
+        String::from_utf8_lossy(&compact.bytes),
+        String::from_utf8_lossy(&want),
+        "the compact replay"
+    );
+    assert!(
+        compact.bytes.len() * 3 < on_disk.len(),
+        "compact {} bytes of {}",
+        compact.bytes.len(),
+        on_disk.len()
+    );
     let replays: Vec<_> = audit_lines(&app.audit)
         .into_iter()
         .filter(|a| a.action == "export")
@@ -1298,6 +1324,11 @@ async fn recorded_sessions_are_started_listed_replayed_and_exported_by_role_with
             "session id",
         ),
         (
+            format!("/api/chairs/chair-8/sessions/{id}/replay?compact=yes"),
+            StatusCode::BAD_REQUEST,
+            "replay parameter \"compact=yes\"",
+        ),
+        (
             "/api/chairs/chair-9/sessions".into(),
             StatusCode::NOT_FOUND,
             "no live chair",
@@ -1315,6 +1346,13 @@ async fn recorded_sessions_are_started_listed_replayed_and_exported_by_role_with
         .count();
     assert_eq!(failed, 2, "the two refused exports are audit lines too");
     let r = get_raw(&app.router, "/api/chairs/chair-8/sessions", "").await;
+    assert_eq!(r.status, StatusCode::UNAUTHORIZED);
+    let r = get_raw(
+        &app.router,
+        &format!("/api/chairs/chair-8/sessions/{id}/replay?compact=1"),
+        "",
+    )
+    .await;
     assert_eq!(r.status, StatusCode::UNAUTHORIZED);
     agent.stop();
 }

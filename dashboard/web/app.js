@@ -552,6 +552,7 @@ function renderSessions() {
     const acts = document.createElement("div"); acts.className = "acts";
     const btn = (text, cls, f) => { const b = document.createElement("button"); b.textContent = text; b.className = cls; b.onclick = f; acts.append(b); return b; };
     btn("▶ Replay", "primary replay", () => openReplay(SV.chair, e));
+    btn("Print summary", "print", () => openPrint(SV.chair, e));
     if (clin) {
       btn(m.pinned ? "Unpin" : "Pin", "pin", () => sessionOp({ op: m.pinned ? "unpin" : "pin", id: m.id }));
       btn("Notes…", "notes", () => {
@@ -570,6 +571,73 @@ function renderSessions() {
     }
     card.append(h, dl, acts); box.append(card);
   }
+  renderProgress(list, dsel.value);
+}
+
+// ---------------------------------------------------------------- progress over weeks
+// Per driver, one small plot per metric over the driver's sessions: x the session's start on a
+// real time axis, one point per session (its purpose on hover, and on tap below the title),
+// lines between them; a session without the metric is skipped, never drawn as zero.
+const PROGRESS = [
+  ["time_ratio", "time ratio", (s) => s.metrics ? s.metrics.time_ratio : null, 2],
+  ["per_100m", "interventions / 100 m", (s) => s.distance_m > 0.5 ? 100 * Object.values(s.interventions_by_reason).reduce((a, v) => a + v, 0) / s.distance_m : null, 1],
+  ["hard_stops", "hard stops", (s) => s.hard_stops, 0],
+  ["inputs_per_min", "inputs / min", (s) => s.metrics ? s.metrics.inputs_per_min : null, 1],
+  ["entropy_pct", "entropy %", (s) => s.metrics ? s.metrics.entropy_pct : null, 0],
+];
+const SVGNS = "http://www.w3.org/2000/svg";
+function svgEl(tag, attrs, text) {
+  const e = document.createElementNS(SVGNS, tag);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, String(v));
+  if (text != null) e.textContent = text;
+  return e;
+}
+const shortDate = (ms, withTime) => new Date(ms).toLocaleString(undefined, withTime ? { month: "short", day: "numeric", hour: "2-digit", minute: "2-digit" } : { month: "short", day: "numeric" });
+function timeTicks(t0, t1) { // a few round instants between t0 and t1 (ms): days or weeks, else hours
+  const H = 3600e3, D = 24 * H, span = t1 - t0;
+  const step = [H, 3 * H, 6 * H, 12 * H, D, 2 * D, 7 * D, 14 * D, 28 * D].find((s) => span / s <= 4) || 28 * D;
+  const ticks = [], off = new Date(t0).getTimezoneOffset() * 60e3; // local midnights for days
+  for (let t = Math.ceil((t0 - off) / step) * step + off; t <= t1; t += step) ticks.push(t);
+  return { ticks, withTime: step < D };
+}
+function renderProgress(list, driver) {
+  const panel = $("sess-progress"), box = $("prog-plots");
+  const mine = driver !== "*" && driver !== "" && list ? list.sessions.filter((e) => e.meta.driver === driver && e.meta.summary) : null;
+  panel.hidden = !mine; if (!mine) return;
+  $("prog-driver").textContent = driver; $("prog-info").textContent = mine.length ? "" : "No session of this driver has a summary yet.";
+  box.textContent = "";
+  const sessions = mine.slice().sort((a, b) => a.meta.started_unix_ms - b.meta.started_unix_ms);
+  let t0 = sessions.length ? sessions[0].meta.started_unix_ms : 0, t1 = sessions.length ? sessions[sessions.length - 1].meta.started_unix_ms : 0;
+  if (t1 - t0 < 3600e3) { const mid = (t0 + t1) / 2; t0 = mid - 1800e3; t1 = mid + 1800e3; } // one session, or one afternoon: an hour's width
+  const W = 360, H = 92, L = 40, R = 10, T = 8, B = 18, pw = W - L - R, ph = H - T - B;
+  const X = (ms) => L + (ms - t0) / (t1 - t0) * pw;
+  const { ticks, withTime } = timeTicks(t0, t1);
+  for (const [key, label, val, digits] of PROGRESS) {
+    const pts = sessions.map((e) => ({ e, v: val(e.meta.summary) })).filter((p) => p.v != null && Number.isFinite(p.v));
+    const fig = document.createElement("figure"); fig.className = "prog"; fig.dataset.metric = key;
+    const cap = document.createElement("figcaption"); cap.textContent = `${label}${pts.length ? ` · last ${pts[pts.length - 1].v.toFixed(digits)}` : " · no session has it"}`;
+    const svg = svgEl("svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": `${label} per session over time` });
+    let lo = Math.min(...pts.map((p) => p.v)), hi = Math.max(...pts.map((p) => p.v));
+    if (!pts.length) { lo = 0; hi = 1; } else if (hi - lo < 1e-9) { const pad = Math.max(Math.abs(hi) * 0.1, 10 ** -digits); lo -= pad; hi += pad; }
+    const Y = (v) => T + ph - (v - lo) / (hi - lo) * ph;
+    svg.append(svgEl("rect", { x: L, y: T, width: pw, height: ph, fill: "#f6f8fa" }));
+    for (const t of ticks) {
+      svg.append(svgEl("line", { x1: X(t), x2: X(t), y1: T, y2: T + ph, stroke: "#d9dee4" }));
+      svg.append(svgEl("text", { x: X(t), y: H - 4, "text-anchor": "middle", "font-size": 10, fill: "#66707c" }, shortDate(t, withTime)));
+    }
+    for (const [v, y] of [[hi, T + 9], [lo, T + ph]]) svg.append(svgEl("text", { x: L - 4, y, "text-anchor": "end", "font-size": 10, fill: "#66707c" }, v.toFixed(digits)));
+    if (pts.length > 1) svg.append(svgEl("polyline", { points: pts.map((p) => `${X(p.e.meta.started_unix_ms).toFixed(1)},${Y(p.v).toFixed(1)}`).join(" "), fill: "none", stroke: "#1f6feb", "stroke-width": 2 }));
+    for (const p of pts) {
+      const m = p.e.meta, x = X(m.started_unix_ms), y = Y(p.v), text = `${when(m.started_unix_ms)} · ${m.purpose}: ${label} ${p.v.toFixed(digits)}`;
+      const g = svgEl("g", { class: "pt", "data-session": m.id, "data-value": p.v, tabindex: 0 });
+      g.append(svgEl("title", {}, text), svgEl("circle", { cx: x.toFixed(1), cy: y.toFixed(1), r: 4, fill: "#1f6feb" }),
+        svgEl("circle", { cx: x.toFixed(1), cy: y.toFixed(1), r: 14, fill: "transparent" })); // a finger-sized target
+      const show = () => { $("prog-info").textContent = text; for (const o of panel.querySelectorAll(".pt.on")) o.classList.remove("on"); g.classList.add("on"); };
+      g.addEventListener("click", show); g.addEventListener("focus", show);
+      svg.append(g);
+    }
+    fig.append(cap, svg); box.append(fig);
+  }
 }
 async function sessionOp(body) {
   if (!SV.chair) return null;
@@ -587,30 +655,121 @@ $("sess-start").addEventListener("submit", async (e) => {
 });
 $("sess-end-btn").onclick = () => sessionOp({ op: "end" });
 
+// ---------------------------------------------------------------- printable summary
+// One A4 page for the patient's file (docs/sessions.md): what the card says, the SPEC §14
+// metrics, and the path driven drawn on the chair's map. A view of the page, not a file: who
+// may replay a session may print its summary (no new route, no export); `@media print` in
+// style.css prints this sheet alone.
+const replayUrl = (chair, id) => `${chairPath(chair)}/sessions/${encodeURIComponent(id)}/replay`;
+const el = (tag, cls, text) => { const e = document.createElement(tag); if (cls) e.className = cls; if (text != null) e.textContent = text; return e; };
+function facts(rows) {
+  const dl = el("dl", "facts");
+  for (const [k, v] of rows) { const dd = el("dd", null, v); dd.dataset.k = k; dl.append(el("dt", null, k), dd); }
+  return dl;
+}
+async function openPrint(chair, entry) {
+  const m = entry.meta, sum = m.summary, mt = sum && sum.metrics, sheet = $("print-sheet");
+  const pv = $("print-view"); pv.hidden = false; pv.dataset.session = m.id; pv.dataset.ready = "false";
+  sheet.textContent = "";
+  const head = el("header", "sheethead");
+  head.append(el("h1", null, "Driving session summary"), el("p", "muted", `${m.chair} · session ${m.id} · ${m.state}`));
+  const pct = (v) => v == null ? "—" : `${(v * 100).toFixed(0)} %`;
+  const ended = m.ended_unix_ms ? new Date(m.ended_unix_ms).toLocaleTimeString(undefined, { timeStyle: "short" }) : "still recording";
+  const rows = [["driver", m.driver || "no driver"], ["chair", m.chair], ["date", `${when(m.started_unix_ms)} – ${ended}`],
+    ["duration", fmtS(sum ? sum.duration_s : entry.wall_duration_s)], ["purpose", m.purpose], ["notes", m.notes || "—"]];
+  if (sum) {
+    const iv = Object.entries(sum.interventions_by_reason), n = iv.reduce((a, [, v]) => a + v, 0);
+    rows.push(["distance", `${sum.distance_m.toFixed(1)} m`],
+      ["time per mode", Object.entries(sum.time_in_mode_s).filter(([, v]) => v > 0).map(([k, v]) => `${k} ${fmtS(v)}`).join(" · ") || "—"],
+      ["interventions", iv.length ? `${n}: ` + iv.map(([k, v]) => `${k.replace(/_/g, " ")} ${v}`).join(" · ") : "none"],
+      ["per 100 m", interventionsPer100m(sum)], ["collisions", String(sum.collisions)], ["hard stops", String(sum.hard_stops)]);
+  } else rows.push(["summary", m.state === "open" ? "when the session ends" : "being computed"]);
+  const metrics = mt ? facts([["time ratio", fmtN(mt.time_ratio)], ["time spent", fmtS(mt.time_spent_s)], ["time optimal", fmtS(mt.time_optimal_s)],
+    ["inputs / min", fmtN(mt.inputs_per_min, 1)], ["entropy", mt.entropy_pct == null ? "—" : `${mt.entropy_pct.toFixed(0)} %`],
+    ["fights · stalls", `${mt.fights == null ? "—" : mt.fights} · ${mt.stalls == null ? "—" : mt.stalls}`],
+    ["prediction", pct(mt.prediction_accuracy)], ["neglect", pct(mt.neglect_rate)]]) : el("p", "muted", "No metrics: the session has no ticks.");
+  const fig = el("figure", "pathfig"), img = el("img"); img.alt = "The path driven"; fig.append(img, el("figcaption", "muted", "Loading the path…"));
+  sheet.append(head, facts(rows), el("h2", null, "Metrics (SPEC §14)"), metrics, el("h2", null, "Path driven"), fig,
+    el("footer", "muted", `Printed ${new Date().toLocaleString()} by ${S.me ? S.me.user : "?"} · drivers are pseudonyms, never names`));
+  $("print-status").textContent = "";
+  const poses = [];
+  try {
+    const res = await fetch(replayUrl(chair, m.id) + "?compact=1", { credentials: "same-origin" });
+    if (!res.ok) throw new Error((await res.json().catch(() => ({ error: res.statusText }))).error);
+    for (const line of (await res.text()).split("\n")) {
+      if (!line.startsWith('{"t":') || !line.includes('"tick":')) continue;
+      try { const p = JSON.parse(line).pose; if (Array.isArray(p)) poses.push(p); } catch (e) { /* a last line cut by a crash */ }
+    }
+  } catch (e) { fig.querySelector("figcaption").textContent = "The path could not be loaded: " + e.message; pv.dataset.ready = "true"; return; }
+  if (pv.dataset.session !== m.id) return; // another summary was opened meanwhile
+  const map = S.watched === chair && S.live && S.live.map ? S.live : null;
+  img.src = pathImage(poses, map);
+  fig.querySelector("figcaption").textContent = poses.length
+    ? `Blue: the path driven (${poses.length} poses), ○ start, ● end${map ? "; on the chair's map as it is now" : " (the chair's map is not loaded)"}.`
+    : "No poses: the session has no ticks.";
+  pv.dataset.ready = "true";
+}
+function pathImage(poses, live) {
+  const W = 1200, H = 640, cv = document.createElement("canvas"); cv.width = W; cv.height = H;
+  const c = cv.getContext("2d"); c.fillStyle = "#fff"; c.fillRect(0, 0, W, H);
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (const p of poses) { x0 = Math.min(x0, p[0]); x1 = Math.max(x1, p[0]); y0 = Math.min(y0, p[1]); y1 = Math.max(y1, p[1]); }
+  if (live) { const g = live.map.geometry; x0 = g.origin[0]; y0 = g.origin[1]; x1 = x0 + g.width * g.resolution_m; y1 = y0 + g.height * g.resolution_m; }
+  if (!Number.isFinite(x0)) return cv.toDataURL("image/png");
+  const pad = live ? 0 : 1, sc = Math.min(W / (x1 - x0 + 2 * pad || 1), H / (y1 - y0 + 2 * pad || 1));
+  const ox = (W - (x1 - x0) * sc) / 2, oy = (H - (y1 - y0) * sc) / 2;
+  const P = (x, y) => [ox + (x - x0) * sc, H - oy - (y - y0) * sc];
+  if (live) { c.imageSmoothingEnabled = false; c.drawImage(live.mapImg, ox, oy, (x1 - x0) * sc, (y1 - y0) * sc); }
+  c.strokeStyle = "#1f6feb"; c.lineWidth = 3; c.lineJoin = "round"; c.beginPath();
+  poses.forEach((p, i) => { const [x, y] = P(p[0], p[1]); i ? c.lineTo(x, y) : c.moveTo(x, y); }); c.stroke();
+  if (poses.length) {
+    const [sx, sy] = P(poses[0][0], poses[0][1]), [ex, ey] = P(poses[poses.length - 1][0], poses[poses.length - 1][1]);
+    c.lineWidth = 3; c.fillStyle = "#fff"; c.beginPath(); c.arc(sx, sy, 9, 0, 2 * Math.PI); c.fill(); c.stroke();
+    c.fillStyle = "#1f6feb"; c.beginPath(); c.arc(ex, ey, 9, 0, 2 * Math.PI); c.fill();
+  }
+  // a scale bar of a metre
+  c.fillStyle = "#1d2733"; c.fillRect(16, H - 22, sc, 5); c.font = "18px system-ui"; c.fillText("1 m", 22 + sc, H - 14);
+  return cv.toDataURL("image/png");
+}
+$("print-go").onclick = () => window.print();
+$("print-close").onclick = () => { $("print-view").hidden = true; $("print-sheet").textContent = ""; };
+
 // ---------------------------------------------------------------- replay
 // A session's JSONL (ticks and events, SPEC §17) played on the live view's map with the live
 // view's drawing: each frame is a `fresh()` data set filled from the tick at the timeline's time.
 async function openReplay(chair, entry) {
   sessError("Loading the session…");
   const t0 = performance.now();
-  let text;
-  try {
-    const res = await fetch(`${chairPath(chair)}/sessions/${encodeURIComponent(entry.meta.id)}/replay`, { credentials: "same-origin" });
-    if (!res.ok) { const d = await res.json().catch(() => ({ error: res.statusText })); sessError(d.error); return; }
-    text = await res.text();
-  } catch (e) { sessError("the session could not be loaded: " + e); return; }
+  // the compact form (docs/sessions.md: ticks at 10 Hz and at every change of mode or
+  // intervention, numbers to 4 decimals), parsed line by line as it arrives
   const ticks = [], events = [];
-  for (const line of text.split("\n")) {
-    if (!line) continue;
-    let v; try { v = JSON.parse(line); } catch (e) { continue; } // a last line cut by a crash
+  let loaded = 0;
+  const take = (line) => {
+    if (!line) return;
+    let v; try { v = JSON.parse(line); } catch (e) { return; } // a last line cut by a crash
     if (v.event) events.push(v); else if (typeof v.tick === "number") ticks.push(v);
-  }
+  };
+  try {
+    const res = await fetch(replayUrl(chair, entry.meta.id) + (S.fullReplay ? "" : "?compact=1"), { credentials: "same-origin" });
+    if (!res.ok) { const d = await res.json().catch(() => ({ error: res.statusText })); sessError(d.error); return; }
+    const reader = res.body.getReader(), dec = new TextDecoder();
+    let rest = "";
+    for (;;) {
+      const { done, value } = await reader.read();
+      if (done) break;
+      loaded += value.length;
+      const lines = (rest + dec.decode(value, { stream: true })).split("\n");
+      rest = lines.pop();
+      for (const line of lines) take(line);
+    }
+    take(rest + dec.decode());
+  } catch (e) { sessError("the session could not be loaded: " + e); return; }
   if (!ticks.length) { sessError(`session ${entry.meta.id} has no ticks to replay`); return; }
   sessError("");
   if (S.watched !== chair) watch(chair);
   const goalIds = [...new Set(ticks.flatMap((k) => Object.keys(k.belief)))].sort();
   const R = { chair, entry, ticks, events, goalIds, i: 0, t: ticks[0].t, playing: false, speed: 1, last: 0,
-    loadMs: performance.now() - t0, data: fresh(), shownEvents: -1 };
+    loadMs: performance.now() - t0, loadedBytes: loaded, data: fresh(), shownEvents: -1 };
   R.data.map = S.live.map; R.data.mapImg = S.live.mapImg; R.data.goals = S.live.goals;
   S.replay = R; S.data = R.data;
   document.body.classList.add("replaying");

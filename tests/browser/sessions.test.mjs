@@ -41,6 +41,35 @@ let tmp, dashUrl, browser, store, clinician;
 const creds = { clinician: ["clara", "clinician-" + Math.random().toString(36).slice(2)], viewer: ["victor", "viewer-" + Math.random().toString(36).slice(2)] };
 const shared = {}; // what one test leaves for the next: the session's id, its JSONL
 
+// Sessions of driver P-202 over four weeks, kept in the store before the agent starts (as the
+// agent leaves them: closed, with their summary): uneven gaps, so that a plot by index and a
+// plot by date differ; the second has no tick lines, so no SPEC §14 metrics and no distance.
+const P202 = [
+  { id: "20261102-090000", ms: Date.UTC(2026, 10, 2, 9, 0, 0), purpose: "WST task 1", ratio: 0.41, perMin: 31.5, entropy: 38, stops: 6, dist: 120, ivs: 9 },
+  { id: "20261109-091500", ms: Date.UTC(2026, 10, 9, 9, 15, 0), purpose: "kitchen practice", ratio: null, perMin: null, entropy: null, stops: 0, dist: 0, ivs: 0 },
+  { id: "20261130-100000", ms: Date.UTC(2026, 10, 30, 10, 0, 0), purpose: "WST task 3", ratio: 0.62, perMin: 22.0, entropy: 24, stops: 2, dist: 150, ivs: 3 },
+];
+function seedP202(dir) {
+  for (const s of P202) {
+    const metrics = s.ratio == null ? null : {
+      time_spent_s: 600, time_optimal_s: 600 * s.ratio, time_ratio: s.ratio, collisions: 0, collision_ticks: 0, hard_stops: s.stops,
+      fights: 1, stalls: 0, inputs: Math.round(s.perMin * 10), inputs_per_min: s.perMin, alpha_run: [0.1, 0.1], alpha: [0.1, 0.1],
+      alpha_source: "run", entropy: [s.entropy / 100, s.entropy / 100], entropy_pct: s.entropy, error_bins: [Array(9).fill(0), Array(9).fill(0)],
+      neglect_rate: 0.1, secondary_tasks: 2, secondary_tasks_per_min: 0.2, prediction_accuracy: 0.8, prediction_accuracy_by_decile: Array(10).fill(null),
+      joystick_samples: 6000,
+    };
+    const summary = {
+      duration_s: metrics ? 600 : 0, ticks: metrics ? 30000 : 0, distance_m: s.dist, time_in_mode_s: metrics ? { collaborative: 600 } : {},
+      interventions_by_reason: s.ivs ? { narrow_passage: s.ivs - s.stops, obstacle: s.stops } : {}, collisions: 0, hard_stops: s.stops, metrics, ignored_lines: 0,
+    };
+    const meta = { version: 1, id: s.id, chair: "chair-1", driver: "P-202", purpose: s.purpose, notes: "", started_unix_ms: s.ms,
+      ended_unix_ms: s.ms + 600e3, pinned: true, state: "ended", end_reason: "request", dropped_lines: 0, summary };
+    fs.mkdirSync(path.join(dir, s.id), { recursive: true });
+    fs.writeFileSync(path.join(dir, s.id, "session.json"), JSON.stringify(meta, null, 2));
+    fs.writeFileSync(path.join(dir, s.id, "session.jsonl"), `{"t":0.0,"event":"start","scenario":"chair-1","seed":0,"mode":"manual","max_speed_mps":1.0,"dead_band":0.1}\n`);
+  }
+}
+
 async function until(what, secs, fn) {
   const deadline = Date.now() + secs * 1000;
   let last;
@@ -83,6 +112,7 @@ before(async () => {
   fs.mkdirSync(ARTEFACTS, { recursive: true });
   tmp = fs.mkdtempSync(path.join(os.tmpdir(), "sessions-e2e-"));
   store = path.join(tmp, "sessions");
+  seedP202(store);
   const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
   fs.writeFileSync(path.join(tmp, "dashboard.toml"), [
     `audit_log = ${JSON.stringify(path.join(tmp, "audit.jsonl"))}`,
@@ -207,7 +237,7 @@ test("the session replays on the map: scrubbed to an intervention, the chair is 
   let expected = ticks[0];
   for (const k of ticks) if (k.t <= first.t + 1e-9) expected = k;
   const loadMs = await page.evaluate(() => window.__dash.replay.loadMs);
-  console.log(`# replay: ${ticks.length} ticks, ${text.length} bytes loaded in ${loadMs.toFixed(0)} ms`);
+  console.log(`# replay: ${ticks.length} ticks, ${text.length} bytes of JSONL, opened in ${loadMs.toFixed(0)} ms`);
   // play a little, pause
   await page.click("#replay-play");
   await until("the replay to advance", 10, () => page.evaluate(() => window.__dash.replay.i > 10));
@@ -216,8 +246,9 @@ test("the session replays on the map: scrubbed to an intervention, the chair is 
   await page.evaluate(() => { const s = document.getElementById("replay-scrub"); s.value = "0"; s.dispatchEvent(new Event("input")); });
   await page.click("#replay-next-int");
   const at = await page.evaluate(() => { const R = window.__dash.replay; return { i: R.i, t: R.ticks[R.i].t, pose: R.ticks[R.i].pose }; });
-  assert.equal(at.t, expected.t, "the timeline stands at the intervention's tick");
-  assert.deepEqual(at.pose, expected.pose);
+  // the page opens the compact replay: its numbers have four decimals
+  assert.ok(Math.abs(at.t - expected.t) < 1e-3, `the timeline stands at the intervention's tick: ${at.t}, not ${expected.t}`);
+  assert.ok(at.pose.every((v, i) => Math.abs(v - expected.pose[i]) < 1e-3), `${at.pose} is not ${expected.pose}`);
   // the chair is drawn there: the pixel just behind its axle centre is the chair's blue
   await page.evaluate(() => window.__dashDraw());
   const px = await page.evaluate((pose) => {
@@ -233,7 +264,9 @@ test("the session replays on the map: scrubbed to an intervention, the chair is 
   assert.equal(await page.evaluate(() => window.__dash.data.state.intervention), expected.intervention);
   assert.match(await page.textContent("#events"), new RegExp(first.message.replace(/[.*+?^${}()|[\]\\]/g, "\\$&").slice(0, 30)));
   await page.click("#replay-next-ev");
-  assert.ok(await page.evaluate((t) => window.__dash.replay.ticks[window.__dash.replay.i].t >= t, first.t));
+  assert.ok(await page.evaluate((t) => window.__dash.replay.ticks[window.__dash.replay.i].t >= t - 1e-3, first.t));
+  const loaded = await page.evaluate(() => window.__dash.replay.loadedBytes);
+  assert.ok(loaded * 3 < text.length, `the page loaded ${loaded} bytes of the ${text.length} of the JSONL: the compact form`);
   await screenshots(page, "replay");
   await page.click("#replay-close");
   await page.waitForFunction(() => !window.__dash.replay && !document.getElementById("sessions-view").hidden);
@@ -272,7 +305,88 @@ test("a viewer sees the sessions and replays them, but cannot export", async () 
   assert.equal(r.status, 403);
   assert.equal(r.disposition, null);
   assert.match(JSON.parse(r.body).error, /viewer/);
+  // a viewer may print a session's summary: it is a replay-level view, not an export
+  await viewer.click(`${card} button.print`);
+  await viewer.waitForSelector('#print-view[data-ready="true"]');
+  assert.equal(await viewer.textContent('#print-sheet dd[data-k="driver"]'), "P-101");
+  await viewer.click("#print-close");
   await viewer.click(`${card} button.replay`);
   await viewer.waitForFunction(() => window.__dash.replay && window.__dash.replay.ticks.length > 0);
   await viewer.context().close();
+});
+
+test("per driver, the metrics of their sessions over time: a plot per metric on a time axis, usable at 1024 × 600 with touch", async () => {
+  const page = await signIn("viewer", { width: 1024, height: 600 });
+  await page.click("#tab-sessions");
+  await page.waitForSelector(`.sess[data-session="${P202[0].id}"]`);
+  assert.ok(!(await page.isVisible("#sess-progress")), "no progress panel for every driver at once");
+  await page.selectOption("#sess-driver", "P-202");
+  await page.waitForSelector("#sess-progress figure.prog");
+  // the panel is on the screen, the page does not scroll
+  const box = await page.$eval("#sess-progress", (e) => { const r = e.getBoundingClientRect(); return { top: r.top, bottom: r.bottom, left: r.left, right: r.right }; });
+  assert.ok(box.top >= 0 && box.bottom <= 600 && box.right <= 1024 && box.bottom - box.top > 250, JSON.stringify(box));
+  assert.ok(await page.evaluate(() => document.documentElement.scrollHeight <= window.innerHeight && document.documentElement.scrollWidth <= window.innerWidth), "the page does not scroll");
+  const plots = await page.$$eval("#sess-progress figure.prog", (figs) => Object.fromEntries(figs.map((f) => [f.dataset.metric, {
+    pts: [...f.querySelectorAll(".pt")].map((g) => ({ id: g.dataset.session, v: Number(g.dataset.value), cx: Number(g.querySelector("circle").getAttribute("cx")), title: g.querySelector("title").textContent })),
+    line: f.querySelector("polyline") ? f.querySelector("polyline").getAttribute("points").trim().split(/\s+/).length : 0,
+  }])));
+  assert.deepEqual(Object.keys(plots), ["time_ratio", "per_100m", "hard_stops", "inputs_per_min", "entropy_pct"]);
+  const ids = (m) => plots[m].pts.map((p) => p.id);
+  // the session without metrics is skipped, not drawn as zero
+  for (const m of ["time_ratio", "per_100m", "inputs_per_min", "entropy_pct"]) assert.deepEqual(ids(m), [P202[0].id, P202[2].id], m);
+  assert.deepEqual(ids("hard_stops"), P202.map((s) => s.id));
+  assert.deepEqual(plots.time_ratio.pts.map((p) => p.v), [0.41, 0.62]);
+  assert.deepEqual(plots.per_100m.pts.map((p) => p.v), [7.5, 2]);
+  assert.deepEqual(plots.hard_stops.pts.map((p) => p.v), [6, 0, 2]);
+  for (const m of Object.keys(plots)) assert.equal(plots[m].line, plots[m].pts.length, `${m}: a line through every point`);
+  // x is the date: the second session sits a quarter of the way (one week of four), not half
+  const [a, b, c] = plots.hard_stops.pts.map((p) => p.cx);
+  const expected = (P202[1].ms - P202[0].ms) / (P202[2].ms - P202[0].ms);
+  assert.ok(Math.abs((b - a) / (c - a) - expected) < 0.01, `x at ${a}, ${b}, ${c}: ${(b - a) / (c - a)}, not ${expected}`);
+  // the purpose on hover (the point's title) and on a tap (real touch events)
+  assert.match(plots.time_ratio.pts[1].title, /WST task 3: time ratio 0\.62/);
+  const pt = await page.$(`#sess-progress figure[data-metric="hard_stops"] .pt[data-session="${P202[1].id}"] circle`);
+  const r = await pt.boundingBox();
+  await page.touchscreen.tap(r.x + r.width / 2, r.y + r.height / 2);
+  await until("the tapped session's purpose", 5, async () => /kitchen practice: hard stops 0/.test(await page.textContent("#prog-info")));
+  await page.screenshot({ path: path.join(ARTEFACTS, "progress-1024x600.png") });
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await page.screenshot({ path: path.join(ARTEFACTS, "progress-1280x800.png") });
+  await page.context().close();
+});
+
+test("a session's printable summary fits one A4 page, with its metrics and the path driven", async () => {
+  const page = clinician;
+  assert.ok(shared.id, "the first test made a session");
+  await page.setViewportSize({ width: 1280, height: 800 });
+  if (!(await page.isVisible("#sessions-view"))) await page.click("#tab-sessions");
+  await page.selectOption("#sess-driver", "*");
+  const card = `.sess[data-session="${shared.id}"]`;
+  await page.click(`${card} button.print`);
+  await page.waitForSelector('#print-view[data-ready="true"]');
+  const sheet = await page.$$eval("#print-sheet dd", (dds) => Object.fromEntries(dds.map((d) => [d.dataset.k, d.textContent])));
+  const l = await list(page), e = l.sessions.find((e) => e.meta.id === shared.id), sum = e.meta.summary;
+  assert.equal(sheet.driver, "P-101"); assert.equal(sheet.chair, "chair-1"); assert.equal(sheet.purpose, "kitchen practice");
+  assert.equal(sheet.notes, "went well");
+  assert.equal(sheet.distance, `${sum.distance_m.toFixed(1)} m`);
+  assert.equal(sheet["hard stops"], String(sum.hard_stops)); assert.equal(sheet.collisions, String(sum.collisions));
+  const n = Object.values(sum.interventions_by_reason).reduce((a, v) => a + v, 0);
+  assert.ok(sheet.interventions.startsWith(`${n}: `), sheet.interventions);
+  for (const k of ["date", "duration", "time per mode", "per 100 m", "time ratio", "inputs / min", "entropy", "fights · stalls", "prediction"]) {
+    assert.ok(sheet[k] && sheet[k] !== "", `${k} on the sheet: ${JSON.stringify(sheet)}`);
+  }
+  assert.equal(sheet["inputs / min"], sum.metrics.inputs_per_min.toFixed(1));
+  // the path: drawn from the session's poses on the chair's map
+  const fig = await page.evaluate(() => { const i = document.querySelector("#print-sheet .pathfig img"); return { w: i.naturalWidth, cap: i.nextElementSibling.textContent }; });
+  assert.ok(fig.w > 0, "the path image is drawn");
+  assert.match(fig.cap, /the path driven \((\d+) poses\).*chair's map/);
+  assert.ok(Number(fig.cap.match(/\((\d+) poses\)/)[1]) > 50, fig.cap);
+  await page.screenshot({ path: path.join(ARTEFACTS, "summary-screen-1280x800.png") });
+  // printed: exactly one A4 page
+  const pdf = await page.pdf({ format: "A4", printBackground: true });
+  fs.writeFileSync(path.join(ARTEFACTS, "session-summary.pdf"), pdf);
+  const pages = (pdf.toString("latin1").match(/\/Type\s*\/Page(?![s\w])/g) || []).length;
+  assert.equal(pages, 1, `the summary prints on ${pages} pages`);
+  await page.click("#print-close");
+  assert.ok(!(await page.isVisible("#print-view")));
 });
