@@ -664,7 +664,10 @@ const replayUrl = (chair, id) => `${chairPath(chair)}/sessions/${encodeURICompon
 const el = (tag, cls, text) => { const e = document.createElement(tag); if (cls) e.className = cls; if (text != null) e.textContent = text; return e; };
 function facts(rows) {
   const dl = el("dl", "facts");
-  for (const [k, v] of rows) { const dd = el("dd", null, v); dd.dataset.k = k; dl.append(el("dt", null, k), dd); }
+  const wide = ["date", "notes", "time per mode", "interventions"]; // a row of their own on the sheet
+  for (const [k, v] of rows) {
+    const cls = wide.includes(k) ? "wide" : null, dd = el("dd", cls, v); dd.dataset.k = k; dl.append(el("dt", cls, k), dd);
+  }
   return dl;
 }
 async function openPrint(chair, entry) {

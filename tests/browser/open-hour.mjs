@@ -7,10 +7,10 @@
 // STORE is a session store holding the session to open (scripts/one-hour-session makes one: the
 // newest session of driver P-900 is opened). A Zenoh router, a simulated chair serving STORE
 // (`wheelchair agent --sim … --sessions STORE`) and the dashboard run on loopback, as in
-// sessions.test.mjs. `--full` opens it as the page did before the compact replay (the whole
-// JSONL, the replay route without `?compact=1`), for comparison. Prints one line of JSON: the session, its JSONL bytes, the
-// bytes the page loaded, the ticks it holds and the milliseconds from the click to the first
-// frame.
+// sessions.test.mjs. `--full` opens the whole JSONL instead (the replay route without
+// `?compact=1`, as the page did before the compact replay), for comparison. Prints one line of
+// JSON: the session, its JSONL bytes, the bytes the page loaded, the ticks it holds, the
+// milliseconds from the click to the first frame (`ms`) and of the loading alone (`load_ms`).
 //
 //   WHEELCHAIR_BIN, DASHBOARD_BIN, CHROMIUM  as in sessions.test.mjs
 
