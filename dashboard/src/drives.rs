@@ -490,14 +490,11 @@ mod tests {
             ticks.len()
         );
         // numbers cut to four decimals; strings (a goal id, a message) as they are
-        let first = kept.iter().find(|l| l.contains("\"tick\":2,")).map_or_else(
-            || {
-                kept.iter()
-                    .find(|l| l.contains("\"tick\":6,"))
-                    .expect("tick 6")
-            },
-            |l| l,
-        );
+        // tick 6 (0.1 s) is the first kept after tick 1
+        let first = kept
+            .iter()
+            .find(|l| l.contains("\"tick\":6,"))
+            .expect("tick 6");
         assert!(first.contains(r#""pose":[1.074"#), "{first}");
         assert!(first.contains("2.1234,0.5]"), "{first}");
         assert!(first.contains(r#"{"g1.234567":0.9876}"#), "{first}");
