@@ -17,13 +17,18 @@ pub struct JsonlWriter<W: Write> {
 }
 
 impl JsonlWriter<File> {
-    /// Creates (or truncates) a recording file.
     /// Creates (or truncates) the file, and the folders above it if they are missing.
     pub fn create(path: &Path) -> io::Result<Self> {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent)?;
         }
         Ok(Self::new(File::create(path)?))
+    }
+
+    /// Flushes the buffer and asks the disk to keep what was written (`fsync` of the data).
+    pub fn sync(&mut self) -> io::Result<()> {
+        self.out.flush()?;
+        self.out.get_ref().sync_data()
     }
 }
 
@@ -34,9 +39,15 @@ impl<W: Write> JsonlWriter<W> {
         }
     }
 
-    fn line(&mut self, value: &impl Serialize) -> io::Result<()> {
+    /// Writes one line: `value` as JSON and a newline (into the buffer).
+    pub fn line(&mut self, value: &impl Serialize) -> io::Result<()> {
         serde_json::to_writer(&mut self.out, value).map_err(io::Error::other)?;
         self.out.write_all(b"\n")
+    }
+
+    /// Hands the buffered lines to the sink.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
     }
 
     /// Flushes and returns the sink.

@@ -21,7 +21,7 @@ use super::AgentStatus;
 use super::goals_store::{GoalsStore, SaveJob};
 use super::health::TickTiming;
 use super::motor::MotorCommand;
-use super::recording::{Line, PathLine, RecorderThread};
+use super::recording::{Line, PathLine, RecorderThread, TickLine};
 use super::tick::AgentTick;
 use crate::bus::config::AgentConfig;
 use crate::bus::node::{ControlMsg, Outgoing};
@@ -120,11 +120,11 @@ impl Outbox {
 fn hand_over(
     recorder: &mut Option<RecorderThread>,
     sessions: Option<&SessionThread>,
-    line: Box<(TickRecord, TickScene)>,
+    line: TickLine,
 ) {
     match (recorder, sessions) {
         (Some(r), Some(s)) => {
-            s.send(SessionLine::Tick(line.clone()));
+            s.send(SessionLine::Tick(Arc::clone(&line)));
             r.send(Line::Tick(line));
         }
         (Some(r), None) => r.send(Line::Tick(line)),
@@ -270,7 +270,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 hand_over(
                     &mut recorder,
                     sessions.as_ref(),
-                    Box::new((out.record, out.scene)),
+                    Arc::new((out.record, out.scene)),
                 );
                 for e in out.events {
                     let is_end =
@@ -322,7 +322,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         pedestrians: Vec::new(),
                         goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
                     };
-                    hand_over(&mut recorder, sessions.as_ref(), Box::new((record, scene)));
+                    hand_over(&mut recorder, sessions.as_ref(), Arc::new((record, scene)));
                 }
                 now_s
             }

@@ -7,6 +7,7 @@
 //! more than a move into the channel.
 
 use std::io;
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
@@ -18,10 +19,14 @@ use crate::record::{Recorder, RerunRecorder, RerunSinks, TickScene, WorldView};
 /// Lines that may wait for the recorder thread: two seconds of ticks at 50 Hz.
 const QUEUE: usize = 100;
 
+/// A tick's line and scene, shared by the recorder thread and the session writer when both
+/// record (no copy of the scan per tick).
+pub type TickLine = Arc<(TickRecord, TickScene)>;
+
 /// One line for the recorder thread.
 #[derive(Debug)]
 pub enum Line {
-    Tick(Box<(TickRecord, TickScene)>),
+    Tick(TickLine),
     Event(EventRecord),
     /// the planned path of tick `tick` at time `t`, `None` when there is none
     Path(Box<PathLine>),

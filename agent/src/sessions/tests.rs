@@ -215,7 +215,7 @@ fn request(writer: &SessionThread, body: &str) -> wheelchair_schemas::bus::Contr
 
 fn send_ticks(writer: &SessionThread, from: u64, n: u64) {
     for k in from..from + n {
-        writer.send(SessionLine::Tick(Box::new((
+        writer.send(SessionLine::Tick(std::sync::Arc::new((
             tick(k as f64 * 0.02, k, k as f64 * 0.01, "manual", false),
             TickScene::default(),
         ))));

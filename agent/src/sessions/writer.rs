@@ -12,7 +12,7 @@
 //! session's JSONL.
 
 use std::fs::File;
-use std::io::{self, BufWriter, Write};
+use std::io;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, SyncSender, TrySendError, sync_channel};
@@ -33,8 +33,8 @@ use wheelchair_schemas::{EventKind, EventRecord, TickRecord};
 use super::store::{SessionStore, now_unix_ms};
 use super::summary::summarize;
 use crate::bus::requests::{parse_body, requester};
-use crate::record::{RerunSinks, TickScene, WorldView};
-use crate::runtime::recording::{Line, PathLine, RecorderThread};
+use crate::record::{JsonlWriter, RerunSinks, TickScene, WorldView};
+use crate::runtime::recording::{Line, PathLine, RecorderThread, TickLine};
 
 /// The JSONL is flushed at least this often.
 pub const FLUSH_PERIOD: Duration = Duration::from_millis(500);
@@ -52,7 +52,7 @@ const REQUEST: &str = "ctl/session";
 /// One item for the writer.
 #[derive(Debug)]
 pub enum SessionLine {
-    Tick(Box<(TickRecord, TickScene)>),
+    Tick(TickLine),
     Event(EventRecord),
     /// the planned path, for the session's Rerun recording
     Path(Box<PathLine>),
@@ -176,7 +176,7 @@ impl SessionThread {
 /// The session being written.
 struct Open {
     meta: SessionMeta,
-    jsonl: BufWriter<File>,
+    jsonl: JsonlWriter<File>,
     rrd: Option<RecorderThread>,
     ticks: u64,
     dirty: bool,
@@ -280,7 +280,9 @@ impl Writer {
         t: f64,
     ) -> io::Result<SessionMeta> {
         let meta = self.store.begin(driver, purpose, notes, now_unix_ms())?;
-        let jsonl = File::create(self.store.file_path(&meta.id, SessionFile::Jsonl))?;
+        let jsonl = JsonlWriter::new(File::create(
+            self.store.file_path(&meta.id, SessionFile::Jsonl),
+        )?);
         let rrd = if self.rrd {
             let sinks = RerunSinks {
                 rrd: Some(self.store.file_path(&meta.id, SessionFile::Rrd)),
@@ -305,7 +307,7 @@ impl Writer {
         };
         self.current = Some(Open {
             meta: meta.clone(),
-            jsonl: BufWriter::with_capacity(1 << 16, jsonl),
+            jsonl,
             rrd,
             ticks: 0,
             dirty: false,
@@ -351,11 +353,7 @@ impl Writer {
             },
         });
         let mut open = self.current.take()?;
-        if let Err(e) = open
-            .jsonl
-            .flush()
-            .and_then(|()| open.jsonl.get_ref().sync_data())
-        {
+        if let Err(e) = open.jsonl.sync() {
             eprintln!("error: session {id}: cannot write: {e}");
         }
         if let Some(r) = open.rrd.take()
@@ -508,10 +506,7 @@ fn check_length(key: &str, text: &str, max: usize) -> Result<(), String> {
 }
 
 fn write_line(open: &mut Open, value: &impl serde::Serialize) {
-    let result = serde_json::to_writer(&mut open.jsonl, value)
-        .map_err(io::Error::other)
-        .and_then(|()| open.jsonl.write_all(b"\n"));
-    if let Err(e) = result {
+    if let Err(e) = open.jsonl.line(value) {
         eprintln!("error: session {}: cannot write: {e}", open.meta.id);
     }
     open.dirty = true;
