@@ -14,7 +14,9 @@ use axum::http::StatusCode;
 use base64::Engine;
 use wheelchair_schemas::bus::ControlReply;
 use wheelchair_schemas::keys::{ChairId, key, suffix};
-use wheelchair_schemas::sessions::{SessionChunkMsg, SessionFile, SessionsMsg};
+use wheelchair_schemas::sessions::{
+    MAX_SESSION_ID, SessionChunkMsg, SessionFile, SessionsMsg, is_session_id,
+};
 
 use crate::bus::{Bus, QueryError};
 
@@ -22,18 +24,15 @@ use crate::bus::{Bus, QueryError};
 #[derive(Debug, Clone, PartialEq)]
 pub struct DriveError(pub StatusCode, pub String);
 
-/// A session id as the chair makes them (`YYYYMMDD-HHMMSS`, `-n` after a second start in the
-/// same second): letters, digits and `-`, at most 32, so it is one plain key chunk.
+/// A session id as the chair makes them ([`is_session_id`]), checked before it goes into a key.
 pub fn check_id(id: &str) -> Result<(), DriveError> {
-    let ok =
-        (1..=32).contains(&id.len()) && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-');
-    if ok {
+    if is_session_id(id) {
         Ok(())
     } else {
         Err(DriveError(
             StatusCode::BAD_REQUEST,
             format!(
-                "session id {}: must be 1–32 letters, digits or '-' (such as 20260101-093000)",
+                "session id {}: must be 1–{MAX_SESSION_ID} digits or '-' (such as 20260101-093000)",
                 wheelchair_core::refusal::quote(id)
             ),
         ))
@@ -52,14 +51,6 @@ pub fn parse_file(file: &str) -> Result<SessionFile, DriveError> {
                 wheelchair_core::refusal::quote(other)
             ),
         )),
-    }
-}
-
-/// The name of `file` in paths and download file names.
-pub fn file_ext(file: SessionFile) -> &'static str {
-    match file {
-        SessionFile::Jsonl => "jsonl",
-        SessionFile::Rrd => "rrd",
     }
 }
 
@@ -107,7 +98,7 @@ pub async fn chunk(
     let selector = format!(
         "{}/{id}?file={};offset={offset};len={len}",
         key(chair, suffix::SESSIONS),
-        file_ext(file)
+        file.as_str()
     );
     let bytes = bus
         .query(&selector)
@@ -227,7 +218,7 @@ mod tests {
         for ok in ["20260101-093000", "20260101-093000-2"] {
             assert!(check_id(ok).is_ok(), "{ok}");
         }
-        for bad in ["", "a/b", "*", "**", "x?file=rrd", "$*", &"1".repeat(33)] {
+        for bad in ["", "a/b", "*", "**", "x?file=rrd", "$*", &"1".repeat(41), "2026O101-093000"] {
             let e = check_id(bad).expect_err(bad);
             assert_eq!(e.0, StatusCode::BAD_REQUEST);
             assert!(e.1.contains("session id"), "{}", e.1);

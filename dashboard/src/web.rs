@@ -29,7 +29,7 @@ use tokio::sync::broadcast::error::RecvError;
 use tower_sessions::cookie::SameSite;
 use tower_sessions::{Expiry, MemoryStore, Session, SessionManagerLayer};
 use wheelchair_schemas::bus::{GoalRequest, ModeRequestMsg, StopRequest};
-use wheelchair_schemas::keys::{ChairId, suffix};
+use wheelchair_schemas::keys::{self, ChairId, suffix};
 use wheelchair_schemas::sessions::{PSEUDONYM_RULE, SessionRequest, is_pseudonym};
 
 use crate::audit::{AuditLog, AuditOptions, AuditRecord, now_rfc3339};
@@ -50,8 +50,8 @@ pub const CSRF_HEADER: &str = "x-csrf-token";
 pub const SESSION_COOKIE: &str = "wheelchair_session";
 
 const KEY_USER: &str = "user";
-/// `ctl/session` waits at least this long for the chair (which answers within 5 s).
-const SESSION_REQUEST_TIMEOUT: Duration = Duration::from_secs(6);
+/// A `ctl/*` request waits for the chair's answer this much longer than the chair may take.
+const TRANSPORT_MARGIN: Duration = Duration::from_secs(1);
 /// Password checks run at once (each Argon2 check holds 19 MiB while it runs).
 const VERIFY_AT_ONCE: usize = 2;
 
@@ -610,12 +610,12 @@ async fn control(
         obj.insert("by".into(), serde_json::Value::String(who.user.clone()));
     }
     let bytes = serde_json::to_vec(&request).unwrap_or_default();
-    let timeout = if ctl == suffix::CTL_SESSION {
-        // the chair answers once the session's files are closed and opened: up to 5 s
-        state.0.bus.request_timeout().max(SESSION_REQUEST_TIMEOUT)
-    } else {
-        state.0.bus.request_timeout()
-    };
+    // never give up before the chair has had its time to answer (or to refuse)
+    let timeout = state
+        .0
+        .bus
+        .request_timeout()
+        .max(keys::ctl_answer_within(ctl) + TRANSPORT_MARGIN);
     match state.0.bus.request_within(&id, ctl, bytes, timeout).await {
         Ok(reply) => {
             let status = if reply.ok {
@@ -843,13 +843,13 @@ async fn drive_download(
         }
     };
     let total = stream.total();
-    let request = serde_json::json!({"id": sid, "file": drives::file_ext(kind), "bytes": total});
+    let request = serde_json::json!({"id": sid, "file": kind.as_str(), "bytes": total});
     audit("accepted", request, None).await;
     let content_type = match kind {
         wheelchair_schemas::sessions::SessionFile::Jsonl => "application/x-ndjson",
         wheelchair_schemas::sessions::SessionFile::Rrd => "application/octet-stream",
     };
-    let name = format!("{id}-{sid}.{}", drives::file_ext(kind));
+    let name = format!("{id}-{sid}.{}", kind.as_str());
     Ok((
         [
             (header::CONTENT_TYPE, content_type.to_string()),

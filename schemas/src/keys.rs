@@ -1,6 +1,7 @@
 //! The Zenoh key space of one chair (SPEC §11): everything under `wheelchair/<chair-id>/`.
 
 use std::fmt;
+use std::time::Duration;
 
 /// The first chunk of every key.
 pub const ROOT: &str = "wheelchair";
@@ -85,6 +86,18 @@ pub mod suffix {
     /// queryable: [`crate::sessions::SessionsMsg`] (revision 2); `sessions/<id>` with
     /// `file=jsonl|rrd;offset=N;len=M`: [`crate::sessions::SessionChunkMsg`]
     pub const SESSIONS: &str = "sessions";
+}
+
+/// How long the chair takes at most to answer a request on the `ctl/*` queryable `ctl`: the tick
+/// answers within 1 s; `ctl/session` within 5 s, as closing a session flushes and closes its
+/// files (and its Rerun recording) and opening one draws the map into a new `.rrd`. A client
+/// waits at least this long, plus its transport's margin.
+pub fn ctl_answer_within(ctl: &str) -> Duration {
+    if ctl == suffix::CTL_SESSION {
+        Duration::from_secs(5)
+    } else {
+        Duration::from_secs(1)
+    }
 }
 
 /// The full key of `suffix` for `chair`: `wheelchair/<chair>/<suffix>`.

@@ -24,6 +24,16 @@ pub const MAX_CHUNK_BYTES: u64 = 256 * 1024;
 pub const PSEUDONYM_RULE: &str = "a pseudonym of 1–32 letters, digits, '-' or '_' with at least \
     one digit (such as \"P-014\"), never a name";
 
+/// The longest session id: `YYYYMMDD-HHMMSS` and a `-n` suffix fit with room to spare.
+pub const MAX_SESSION_ID: usize = 40;
+
+/// Whether `id` can be a session id as the chair makes them (`YYYYMMDD-HHMMSS`, with `-n` after
+/// a second start in the same second): 1–[`MAX_SESSION_ID`] digits or `-`. Such an id is one
+/// plain key chunk and one plain folder name.
+pub fn is_session_id(id: &str) -> bool {
+    (1..=MAX_SESSION_ID).contains(&id.len()) && id.chars().all(|c| c.is_ascii_digit() || c == '-')
+}
+
 /// Whether `driver` is a pseudonym by [`PSEUDONYM_RULE`]: 1–32 ASCII letters, digits, `-` or
 /// `_`, at least one of them a digit. A name ("Maria", "Maria Lopez", "Lopez-Garcia") has no
 /// digit, or a space, so it is refused.
@@ -162,6 +172,16 @@ pub enum SessionFile {
     Jsonl,
     /// `session.rrd`: the Rerun recording
     Rrd,
+}
+
+impl SessionFile {
+    /// Its name in query parameters, paths and file names: `jsonl` or `rrd`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SessionFile::Jsonl => "jsonl",
+            SessionFile::Rrd => "rrd",
+        }
+    }
 }
 
 /// `sessions/<id>?file=…;offset=…;len=…` reply: bytes `offset .. offset + len` of the file.

@@ -4,12 +4,11 @@
 //! requests handed to it through a channel (see [`crate::runtime`]).
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use anyhow::{Result, anyhow};
 use tokio::sync::{mpsc, oneshot, watch};
 use wheelchair_schemas::bus::ControlReply;
-use wheelchair_schemas::keys::{ChairId, key, suffix};
+use wheelchair_schemas::keys::{ChairId, ctl_answer_within, key, suffix};
 use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
@@ -20,12 +19,6 @@ use super::requests::ControlKind;
 use super::telemetry::Topic;
 use crate::runtime::inputs::InputSenders;
 use crate::sessions::store::{SessionStore, now_unix_ms, parse_chunk_parameters};
-
-/// How long a `ctl/*` queryable waits for the tick to answer.
-pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
-/// How long `ctl/session` waits: closing a session flushes and closes its files (and its Rerun
-/// recording) and opening one draws the map into a new `.rrd`, off the tick.
-pub const SESSION_REPLY_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// A request handed to the tick, with where its reply goes.
 #[derive(Debug)]
@@ -283,11 +276,7 @@ async fn forward(
         .map(|p| p.to_bytes().to_vec())
         .unwrap_or_default();
     let (reply, answer) = oneshot::channel();
-    let timeout = if kind == ControlKind::Session {
-        SESSION_REPLY_TIMEOUT
-    } else {
-        REPLY_TIMEOUT
-    };
+    let timeout = ctl_answer_within(kind.name());
     match control.try_send(ControlMsg { kind, body, reply }) {
         Ok(()) => match tokio::time::timeout(timeout, answer).await {
             Ok(Ok(reply)) => reply,

@@ -17,7 +17,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use base64::Engine as _;
 use wheelchair_core::refusal;
 use wheelchair_schemas::sessions::{
-    MAX_CHUNK_BYTES, SessionChunkMsg, SessionEntry, SessionFile, SessionMeta, SessionState,
+    is_session_id, MAX_CHUNK_BYTES, SessionChunkMsg, SessionEntry, SessionFile, SessionMeta, SessionState,
     SessionSummary, SessionsMsg,
 };
 
@@ -56,12 +56,6 @@ pub fn id_stem(unix_ms: u64) -> String {
         (rem / 60) % 60,
         rem % 60
     )
-}
-
-/// Whether `id` can name a session folder and a key chunk: what [`id_stem`] makes, with an
-/// optional `-n`.
-pub fn is_session_id(id: &str) -> bool {
-    (1..=40).contains(&id.len()) && id.chars().all(|c| c.is_ascii_digit() || c == '-')
 }
 
 /// What the budget needs to know of one session.
@@ -441,10 +435,10 @@ impl SessionStore {
         }
         let path = self.file_path(id, file);
         let mut f = File::open(&path).map_err(|e| match e.kind() {
-            io::ErrorKind::NotFound => format!("session {id} has no {} file", file_name(file)),
+            io::ErrorKind::NotFound => format!("session {id} has no {} file", file.as_str()),
             _ => format!(
                 "session {id}: cannot read its {} file: {e}",
-                file_name(file)
+                file.as_str()
             ),
         })?;
         let total = f.metadata().map_err(|e| e.to_string())?.len();
@@ -465,13 +459,6 @@ impl SessionStore {
             total,
             data: base64::engine::general_purpose::STANDARD.encode(&data),
         })
-    }
-}
-
-fn file_name(file: SessionFile) -> &'static str {
-    match file {
-        SessionFile::Jsonl => "jsonl",
-        SessionFile::Rrd => "rrd",
     }
 }
 
