@@ -2,7 +2,7 @@
 //! the golden fixtures are regenerated with `rosbags` and compared with the committed ones, and
 //! a fake ROS 2 base in Python (`eclipse-zenoh` + `rosbags`) drives the agent in closed loop;
 //! and SPEC §10's fail-safes are timed on ROS inputs.
-//! The two-process loop with `wheelchair sim-robot --ros2` is `agent/tests/ros2.rs`.
+//! The two-process loop with `wheelchair sim-robot --ros2` is `agent/tests/it/ros2.rs`.
 
 mod failsafe;
 mod fixtures;

@@ -1,5 +1,5 @@
-//! Load measurement (run on demand: `cargo test -p wheelchair-dashboard --test load -- --ignored
-//! --nocapture`): the `wheelchair-dashboard` binary with 20 signed-in WebSocket sessions
+//! Load measurement (run on demand: `cargo test -p wheelchair-dashboard --test it -- --ignored
+//! --nocapture load::`): the `wheelchair-dashboard` binary with 20 signed-in WebSocket sessions
 //! watching one chair, fed by a stand-in agent that publishes at the real agent's rates (state
 //! and the three commands at 50 Hz, belief 10 Hz, footprints 5 Hz) with its send time in each
 //! `state` message. Reports the latency from the publish to the WebSocket message reaching

@@ -4,11 +4,9 @@
 //! kept aside, and the agent starts with the scenario's goals. Loopback only; every wait has a
 //! deadline.
 
-mod common;
-
 use std::time::Duration;
 
-use common::{agent, free_port, kill, router, wait_line, within};
+use crate::common::{agent, free_port, kill, router, wait_line, within};
 
 use wheelchair_schemas::bus::{ControlReply, GoalsMsg};
 

@@ -5,11 +5,9 @@
 //! JSONL: every complete line a recording line, up to within a second of the last tick seen
 //! before the kill. Loopback only; every wait has a deadline.
 
-mod common;
-
 use std::time::Duration;
 
-use common::{agent, free_port, kill, router, wait_line, within};
+use crate::common::{agent, free_port, kill, router, wait_line, within};
 
 use base64::Engine as _;
 use wheelchair_schemas::RecordLine;
