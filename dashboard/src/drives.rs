@@ -508,7 +508,16 @@ mod tests {
         for ok in ["20260101-093000", "20260101-093000-2"] {
             assert!(check_id(ok).is_ok(), "{ok}");
         }
-        for bad in ["", "a/b", "*", "**", "x?file=rrd", "$*", &"1".repeat(41), "2026O101-093000"] {
+        for bad in [
+            "",
+            "a/b",
+            "*",
+            "**",
+            "x?file=rrd",
+            "$*",
+            &"1".repeat(41),
+            "2026O101-093000",
+        ] {
             let e = check_id(bad).expect_err(bad);
             assert_eq!(e.0, StatusCode::BAD_REQUEST);
             assert!(e.1.contains("session id"), "{}", e.1);

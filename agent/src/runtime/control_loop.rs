@@ -15,7 +15,7 @@ use tokio::time::MissedTickBehavior;
 use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_schemas::bus::{CertificateMsg, HealthMsg, WatchdogsMsg};
-use wheelchair_schemas::{EventKind, EventRecord, InterventionKind, TickRecord};
+use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
 use super::AgentStatus;
 use super::goals_store::{GoalsStore, SaveJob};

@@ -17,8 +17,8 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use base64::Engine as _;
 use wheelchair_core::refusal;
 use wheelchair_schemas::sessions::{
-    is_session_id, MAX_CHUNK_BYTES, SessionChunkMsg, SessionEntry, SessionFile, SessionMeta, SessionState,
-    SessionSummary, SessionsMsg,
+    MAX_CHUNK_BYTES, SessionChunkMsg, SessionEntry, SessionFile, SessionMeta, SessionState,
+    SessionSummary, SessionsMsg, is_session_id,
 };
 
 /// The metadata file of a session folder.
@@ -436,10 +436,7 @@ impl SessionStore {
         let path = self.file_path(id, file);
         let mut f = File::open(&path).map_err(|e| match e.kind() {
             io::ErrorKind::NotFound => format!("session {id} has no {} file", file.as_str()),
-            _ => format!(
-                "session {id}: cannot read its {} file: {e}",
-                file.as_str()
-            ),
+            _ => format!("session {id}: cannot read its {} file: {e}", file.as_str()),
         })?;
         let total = f.metadata().map_err(|e| e.to_string())?.len();
         if offset > total {

@@ -28,12 +28,12 @@ use wheelchair_schemas::bus::ControlReply;
 use wheelchair_schemas::sessions::{
     PSEUDONYM_RULE, SessionFile, SessionMeta, SessionRequest, is_pseudonym,
 };
-use wheelchair_schemas::{EventKind, EventRecord, TickRecord};
+use wheelchair_schemas::{EventKind, EventRecord};
 
 use super::store::{SessionStore, now_unix_ms};
 use super::summary::summarize;
 use crate::bus::requests::{parse_body, requester};
-use crate::record::{JsonlWriter, RerunSinks, TickScene, WorldView};
+use crate::record::{JsonlWriter, RerunSinks, WorldView};
 use crate::runtime::recording::{Line, PathLine, RecorderThread, TickLine};
 
 /// The JSONL is flushed at least this often.
