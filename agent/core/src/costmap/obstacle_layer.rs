@@ -235,14 +235,19 @@ impl ObstacleLayer {
             return start_m;
         }
         let increment = scan.angle_increment_rad;
-        if beams < 2 || !(increment.is_finite() && increment.abs() > 0.0) {
-            // no angular spacing to reason with (a single beam): trace every beam whole
+        // the shortcut needs an angular spacing to reason with, of at least a hundredth of a
+        // degree and at most half a turn, and a finite start; a scan from outside that has
+        // none of these (a single beam, or nonsense) has every beam traced whole
+        let spacing_usable = increment.is_finite()
+            && (MIN_SHORTCUT_INCREMENT_RAD..=std::f64::consts::PI).contains(&increment.abs());
+        if beams < 2 || !spacing_usable || !scan.angle_min_rad.is_finite() {
             start_m.fill(0.0);
             return start_m;
         }
         let resolution_m = self.geometry.resolution_m;
         let half_diagonal_m = std::f64::consts::FRAC_1_SQRT_2 * resolution_m;
-        let full_turn = (std::f64::consts::TAU / increment.abs()).round() as i64;
+        // beams a whole turn apart look the same way: at least 2, as |increment| ≤ π
+        let full_turn = ((std::f64::consts::TAU / increment.abs()).round() as i64).max(2);
         for &index in &self.listed_cells {
             let is_old_mark = self.marked.get(index) == Some(&true)
                 && self.marked_by_update.get(index) != Some(&self.update_number);
@@ -259,21 +264,25 @@ impl ObstacleLayer {
                 start_m.iter_mut().for_each(|d| *d = d.min(0.0));
                 continue;
             }
-            let bearing = dy.atan2(dx) - heading_in_grid - scan.angle_min_rad;
+            // the cell's direction from the first beam, within one turn in the beams' sense
+            // of rotation (any heading and any start angle), so its beam index is in
+            // [0, full_turn]
+            let bearing = (dy.atan2(dx) - heading_in_grid - scan.angle_min_rad)
+                .rem_euclid(std::f64::consts::TAU);
+            let bearing = if increment > 0.0 {
+                bearing
+            } else {
+                bearing - std::f64::consts::TAU
+            };
             let half_width = (half_diagonal_m / distance_m).asin() + increment.abs();
-            let centre = bearing / increment;
+            let centre = (bearing / increment).round() as i64;
             let reach = (half_width / increment.abs()).ceil() as i64;
-            let centre = centre.round() as i64;
             for k in (centre - reach)..=(centre + reach) {
-                // wrap around a full turn, as a 360° scan does; beams outside a narrower scan
-                // are skipped
-                let i = if full_turn as usize == beams {
-                    k.rem_euclid(full_turn)
-                } else {
-                    k
-                };
-                if let Some(d) = usize::try_from(i).ok().and_then(|i| start_m.get_mut(i)) {
+                // every beam that looks along direction k: one per turn the scan covers
+                let mut i = usize::try_from(k.rem_euclid(full_turn)).unwrap_or(usize::MAX);
+                while let Some(d) = start_m.get_mut(i) {
                     *d = d.min(nearest_m);
+                    i += full_turn as usize;
                 }
             }
         }
@@ -354,6 +363,11 @@ impl ObstacleLayer {
         });
     }
 }
+
+/// The finest angular spacing between beams the clearing shortcut reasons with (a hundredth
+/// of a degree; lasers have a tenth or more). A finer one would make a cell span thousands of
+/// beams: such a scan has every beam traced whole.
+const MIN_SHORTCUT_INCREMENT_RAD: f64 = 1.745e-4;
 
 #[cfg(test)]
 mod tests {
@@ -562,6 +576,81 @@ mod tests {
                 proptest::prop_assert_eq!(fast.marks(), reference.marks());
                 proptest::prop_assert_eq!(a, b);
             }
+        }
+
+        /// The same for scans narrower than a turn, clockwise or counter-clockwise, from any
+        /// start angle and any heading: a mark behind the first beam's direction (across the
+        /// ±π cut) is still found by the beams that pass through it.
+        #[test]
+        fn clearing_shortcut_matches_for_partial_scans_from_any_angle(
+            scans in proptest::collection::vec(
+                (-1.5..1.5f64, -1.5..1.5f64, -9.5..9.5f64, -9.5..9.5f64,
+                 proptest::collection::vec(proptest::prop_oneof![0.3..7.0f64, proptest::strategy::Just(f64::INFINITY)], 68)),
+                1..6),
+            clockwise in proptest::bool::ANY,
+        ) {
+            let mut fast = ObstacleLayer::new(geometry(), &config());
+            let mut reference = ObstacleLayer::new(geometry(), &config());
+            reference.trace_whole_beams = true;
+            // 270° in 68 beams
+            let increment = 1.5 * std::f64::consts::PI / 67.0;
+            for (k, (x, y, theta, angle_min_rad, ranges)) in scans.into_iter().enumerate() {
+                let scan = LaserScan {
+                    stamp_s: 0.1 * k as f64,
+                    sensor_pose: Pose::new(x, y, theta),
+                    angle_min_rad,
+                    angle_increment_rad: if clockwise { -increment } else { increment },
+                    range_max_m: 8.0,
+                    ranges,
+                };
+                let a = fast.update(&scan);
+                let b = reference.update(&scan);
+                proptest::prop_assert_eq!(fast.marks(), reference.marks());
+                proptest::prop_assert_eq!(a, b);
+            }
+        }
+    }
+
+    /// A scan from outside with absurd angles (the fuzzer's: a start of -2e300 rad, a spacing
+    /// of 1e-300) after one that left marks: no overflow, no endless loop, and the marks it
+    /// clears are those every beam traced whole clears.
+    #[test]
+    fn absurd_scan_angles_fall_back_to_tracing_every_beam() {
+        for (angle_min_rad, angle_increment_rad) in [
+            (-2e300, 0.35),
+            (0.0, 1e-300),
+            (1e300, 1e-300),
+            (0.0, 7.0),
+            (f64::NAN, 0.1),
+        ] {
+            let mut fast = ObstacleLayer::new(geometry(), &config());
+            let mut reference = ObstacleLayer::new(geometry(), &config());
+            reference.trace_whole_beams = true;
+            let ranges: Vec<f64> = (0..40).map(|i| 1.0 + 0.1 * f64::from(i)).collect();
+            let first = LaserScan {
+                stamp_s: 0.0,
+                sensor_pose: Pose::new(0.0, 0.0, 0.3),
+                angle_min_rad: -3.0,
+                angle_increment_rad: 0.15,
+                range_max_m: 8.0,
+                ranges: ranges.clone(),
+            };
+            fast.update(&first);
+            reference.update(&first);
+            assert!(fast.mark_count() > 0);
+            let absurd = LaserScan {
+                stamp_s: 0.1,
+                angle_min_rad,
+                angle_increment_rad,
+                ranges: ranges.iter().map(|r| r + 1.0).collect(),
+                ..first
+            };
+            assert_eq!(
+                fast.update(&absurd),
+                reference.update(&absurd),
+                "{angle_min_rad} {angle_increment_rad}"
+            );
+            assert_eq!(fast.marks(), reference.marks());
         }
     }
 }
