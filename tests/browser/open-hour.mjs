@@ -14,13 +14,13 @@
 //
 //   WHEELCHAIR_BIN, DASHBOARD_BIN, CHROMIUM  as in sessions.test.mjs
 
-import { spawn, execFileSync } from "node:child_process";
+import { execFileSync } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import net from "node:net";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
+import { freePort, processes } from "./procs.mjs";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, "../..");
@@ -35,28 +35,8 @@ for (const [what, file] of [["wheelchair", WHEELCHAIR], ["wheelchair-dashboard",
   if (!fs.existsSync(file)) { console.error(`error: ${what} not found at ${file}`); process.exit(1); }
 }
 
-const procs = [];
+const { start, stopAll } = processes(root, 120);
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "open-hour-"));
-function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => resolve(p)); }); s.on("error", reject);
-  });
-}
-function start(name, file, args, ready, secs = 120) {
-  return new Promise((resolve, reject) => {
-    const p = spawn(file, args, { cwd: root, stdio: ["ignore", "pipe", "pipe"] });
-    procs.push(p);
-    let out = "";
-    const timer = setTimeout(() => reject(new Error(`${name} did not become ready within ${secs} s; output:\n${out}`)), secs * 1000);
-    const onData = (d) => {
-      out += d.toString();
-      const m = out.match(ready);
-      if (m) { clearTimeout(timer); p.stdout.off("data", onData); p.stderr.off("data", onData); p.stdout.resume(); p.stderr.resume(); resolve({ p, match: m }); }
-    };
-    p.stdout.on("data", onData); p.stderr.on("data", onData);
-    p.on("exit", (code) => { clearTimeout(timer); reject(new Error(`${name} exited with ${code}:\n${out}`)); });
-  });
-}
 const zenoh = (name, config) => {
   const file = path.join(tmp, `zenoh-${name}.json5`);
   fs.writeFileSync(file, JSON.stringify({ scouting: { multicast: { enabled: false } }, ...config }));
@@ -98,6 +78,6 @@ try {
   console.log(JSON.stringify({ session: id, form: full ? "full" : "compact", jsonl_bytes: bytes, ...r, scrubbed_to: mid }));
 } finally {
   if (browser) await browser.close();
-  for (const p of procs.reverse()) { p.removeAllListeners("exit"); p.kill("SIGINT"); }
+  stopAll();
   fs.rmSync(tmp, { recursive: true, force: true });
 }

@@ -13,13 +13,13 @@
 
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { spawn, execFileSync } from "node:child_process";
+import { execFileSync } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import net from "node:net";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
+import { freePort, processes } from "./procs.mjs";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, "../..");
@@ -36,7 +36,7 @@ for (const [what, file] of [["wheelchair", WHEELCHAIR], ["wheelchair-dashboard",
   if (!fs.existsSync(file)) throw new Error(`${what} not found at ${file}`);
 }
 
-const procs = [];
+const { start, stopAll } = processes(root);
 let tmp, dashUrl, browser, store, clinician;
 const creds = { clinician: ["clara", "clinician-" + Math.random().toString(36).slice(2)], viewer: ["victor", "viewer-" + Math.random().toString(36).slice(2)] };
 const shared = {}; // what one test leaves for the next: the session's id, its JSONL
@@ -80,27 +80,7 @@ async function until(what, secs, fn) {
   }
 }
 
-function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => resolve(p)); }); s.on("error", reject);
-  });
-}
 
-function start(name, file, args, ready, secs = 60) {
-  return new Promise((resolve, reject) => {
-    const p = spawn(file, args, { cwd: root, stdio: ["ignore", "pipe", "pipe"] });
-    procs.push(p);
-    let out = "";
-    const timer = setTimeout(() => reject(new Error(`${name} did not become ready within ${secs} s; output:\n${out}`)), secs * 1000);
-    const onData = (d) => {
-      out += d.toString();
-      const m = out.match(ready);
-      if (m) { clearTimeout(timer); p.stdout.off("data", onData); p.stderr.off("data", onData); p.stdout.resume(); p.stderr.resume(); resolve({ p, match: m }); }
-    };
-    p.stdout.on("data", onData); p.stderr.on("data", onData);
-    p.on("exit", (code) => { clearTimeout(timer); reject(new Error(`${name} exited with ${code}:\n${out}`)); });
-  });
-}
 
 function zenohConfig(name, config) {
   const file = path.join(tmp, `zenoh-${name}.json5`);
@@ -135,7 +115,7 @@ before(async () => {
 
 after(async () => {
   if (browser) await browser.close();
-  for (const p of procs.reverse()) { p.removeAllListeners("exit"); p.kill("SIGINT"); }
+  stopAll();
   if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
 });
 

@@ -67,30 +67,12 @@ fn map_with_perfect_odometry(truth: &Truth, poses: &[Pose], config: MappingConfi
     agreement(truth, &seen, &mapper.occupancy_grid())
 }
 
-const PERFECT: MappingConfig = MappingConfig {
-    match_scans: false,
-    ..DEFAULTS
-};
-const DEFAULTS: MappingConfig = MappingConfig {
-    resolution_m: 0.05,
-    hit_probability: 0.7,
-    miss_probability: 0.4,
-    clamp_min_probability: 0.12,
-    clamp_max_probability: 0.97,
-    occupied_probability: 0.65,
-    free_probability: 0.35,
-    growth_margin_m: 4.0,
-    match_scans: true,
-    search_xy_m: 0.2,
-    search_theta_rad: 0.1,
-    likelihood_sigma_m: 0.05,
-    min_match_score: 0.3,
-    warmup_scans: 3,
-};
-
-#[test]
-fn the_test_defaults_are_the_mappers() {
-    assert_eq!(DEFAULTS, MappingConfig::default());
+/// The mapper's defaults without scan matching: odometry is perfect here.
+fn perfect() -> MappingConfig {
+    MappingConfig {
+        match_scans: false,
+        ..MappingConfig::default()
+    }
 }
 
 #[test]
@@ -100,7 +82,7 @@ fn perfect_odometry_map_agrees_with_willow_garage_where_the_laser_saw() {
     let poses = truth.drive(&WILLOW_WAYPOINTS, 0.4, 0.5, 0.1);
     let length = length_m(&poses);
     assert!(length > 80.0, "{length}");
-    let (share, seen) = map_with_perfect_odometry(&truth, &poses, PERFECT);
+    let (share, seen) = map_with_perfect_odometry(&truth, &poses, perfect());
     eprintln!(
         "willow_garage: {length:.0} m, {} scans, {seen} cells seen, agreement {:.2} %",
         poses.len(),
@@ -125,7 +107,7 @@ fn perfect_odometry_map_agrees_with_aws_small_house_where_the_laser_saw() {
     let poses = truth.drive(&waypoints, 0.4, 0.5, 0.1);
     let length = length_m(&poses);
     assert!(length > 25.0, "{length}");
-    let (share, seen) = map_with_perfect_odometry(&truth, &poses, PERFECT);
+    let (share, seen) = map_with_perfect_odometry(&truth, &poses, perfect());
     eprintln!(
         "aws_small_house: {length:.0} m, {} scans, {seen} cells seen, agreement {:.2} %",
         poses.len(),
@@ -223,7 +205,7 @@ fn with_odometry_drift_the_matched_map_keeps_its_walls_within_10_cm() {
             odometry_worst > 0.5,
             "seed {seed}: the drift drifted ({odometry_worst})"
         );
-        let (unmatched, median, _, _) = drift_run(PERFECT, seed);
+        let (unmatched, median, _, _) = drift_run(perfect(), seed);
         assert!(
             unmatched < within - 0.2,
             "seed {seed}: odometry alone {unmatched} vs matched {within} (median {median})"
