@@ -503,6 +503,64 @@ mod tests {
         assert!(cut.ends_with("{\"t\":0.1\n"), "{cut}");
     }
 
+    /// The compaction finds a tick's fields by their bytes, so it depends on the layout serde
+    /// gives `TickRecord`: this feeds it ticks serialised the way the agent writes them (every
+    /// optional field present, a reason with a comma and a quote in it), so a field moved,
+    /// renamed or put between `reason` and `collision` fails here rather than losing
+    /// interventions from replays.
+    #[test]
+    fn the_compaction_reads_ticks_as_the_agent_serialises_them() {
+        use wheelchair_schemas::recording::{InterventionKind, TickRecord};
+        let record = |n: u64, mode: &str, iv: InterventionKind, reason: Option<&str>| {
+            let mut r: TickRecord = serde_json::from_value(serde_json::json!({
+                "t": 0.0, "tick": 0, "mode": "", "pose": [1.5, 2.5, 0.1],
+                "velocity": [0.2, 0.0], "joystick": [0.5, 0.0], "cmd_user": [0.3, 0.0],
+                "cmd_assisted": [0.3, 0.0], "cmd_safe": [0.3, 0.0],
+                "belief": { "door": 0.25, "bed": null }, "intervention": "none",
+                "reason": null, "collision": false, "clearance_m": 0.4,
+                "safe_pose": [1.0, 2.0, 0.0], "collision_pose": [1.1, 2.0, 0.0],
+                "attending": true, "authority": 0.5, "unsteadiness": 0.1, "escaping": true,
+                "user_action": "backing_off", "user_goal": "door",
+            }))
+            .expect("a tick record");
+            r.t = (n - 1) as f64 * 0.02;
+            r.tick = n;
+            r.mode = mode.into();
+            r.intervention = iv;
+            r.reason = reason.map(str::to_string);
+            r.collision = n == 43;
+            serde_json::to_string(&r).expect("serialises")
+        };
+        let file: String = (1..=60u64)
+            .map(|n| {
+                let mode = if n >= 50 {
+                    "autonomous"
+                } else {
+                    "collaborative"
+                };
+                let (iv, reason) = match n {
+                    13..=15 => (InterventionKind::Slow, Some(r#"narrow, "door""#)),
+                    16 => (InterventionKind::Slow, Some("obstacle")),
+                    30 => (InterventionKind::Stop, Some("obstacle")),
+                    _ => (InterventionKind::None, None),
+                };
+                record(n, mode, iv, reason) + "\n"
+            })
+            .collect();
+        let ticks: Vec<u64> = compact_of(&file, 64)
+            .lines()
+            .map(|l| serde_json::from_str::<TickRecord>(l).expect("a kept tick parses"))
+            .map(|r| r.tick)
+            .collect();
+        // every change of intervention (13, 17) and of reason alone (16), the stop (30, 31),
+        // the collision (43), the change of mode (50), the last tick, and no more than needed
+        for n in [1, 13, 16, 17, 30, 31, 43, 50, 60] {
+            assert!(ticks.contains(&n), "tick {n} in {ticks:?}");
+        }
+        assert!(!ticks.contains(&14), "{ticks:?}");
+        assert!(ticks.windows(2).all(|w| w[1] - w[0] <= 5), "{ticks:?}");
+    }
+
     #[test]
     fn ids_are_one_plain_key_chunk() {
         for ok in ["20260101-093000", "20260101-093000-2"] {
