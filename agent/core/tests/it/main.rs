@@ -6,6 +6,7 @@ mod emergency;
 mod mapping;
 mod maps;
 mod planner;
+mod search;
 
 /// The real maps of `shared/maps` (see its SOURCES.md), which sits beside the repository:
 /// `<repo>/agent/core/../../../shared/maps`. `WHEELCHAIR_SHARED_MAPS` overrides the location

@@ -1,0 +1,3 @@
+//! The search of a place the chair does not know (SPEC §15) on real maps of `shared/maps`.
+
+mod frontier;
