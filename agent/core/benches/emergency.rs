@@ -8,10 +8,13 @@
 //!   lie beyond the inflation radius of the footprint, so the clear-margin shortcut reads the map
 //!   only every ~0.48 m, and no laser point is within reach, so no point test runs;
 //! - `worst_4s_720pts`, the budget's case: a 1.0 m corridor, its walls so close along the whole
-//!   arc that no pose has a clear margin (the edges lie within the inscribed radius of the walls,
-//!   so every pose reads the footprint's edges on the map) and 720 returns on them within reach
-//!   of the footprint at every pose (every pose runs the point test). The bench asserts both
-//!   before timing.
+//!   arc that no pose has a clear margin on the map (the edges lie within the inscribed radius of
+//!   the walls, so every pose reads the footprint's edges on the map) and 720 returns on them
+//!   within reach of the footprint at every pose. The bench asserts both before timing. The
+//!   returns lie 0.2 m beside the padded footprint, so the laser points' own margin lets the
+//!   point test run at about one pose in seven (`safety/collision.rs`); returns closer than two
+//!   poses' travel (6 cm) make it run at every pose, as before that margin, for about 6 % more
+//!   work than then (the margins tried in between).
 //!
 //! Besides criterion's report, each case prints a `BENCH` line (median of its own timing loop)
 //! for `scripts/bench`.

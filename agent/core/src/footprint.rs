@@ -33,6 +33,9 @@ pub struct Footprint {
     circumscribed_radius_m: f64,
     /// bounding box in the chair frame: min x, min y, max x, max y
     bounds: [f64; 4],
+    /// each edge's outward unit normal `n` and offset `n · a` (a vertex `a` of the edge): the
+    /// edge's line is `n · p = offset`, the polygon is where `n · p ≤ offset` for every edge
+    edge_lines: Vec<(nalgebra::Vector2<f64>, f64)>,
 }
 
 impl Footprint {
@@ -80,8 +83,15 @@ impl Footprint {
             ],
             |[a, b, c, d], p| [a.min(p.x), b.min(p.y), c.max(p.x), d.max(p.y)],
         );
+        let edge_lines = edges(&points)
+            .map(|(a, b)| {
+                let n = outward_normal(a, b);
+                (n, n.dot(&a.coords))
+            })
+            .collect();
         Ok(Self {
             bounds,
+            edge_lines,
             vertices: points,
             shape,
             inscribed_radius_m,
@@ -162,6 +172,25 @@ impl Footprint {
         let [x0, y0, x1, y1] = self.bounds;
         let p = point_in_chair;
         p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1 && self.shape.contains_local_point(&p)
+    }
+
+    /// A lower bound of the distance from a chair-frame point to the polygon: the largest
+    /// distance of the point beyond one of the edges' lines (a convex polygon lies on the inner
+    /// side of each), or beyond one of its bounding box's sides, whichever is larger; so
+    /// positive only outside. Exact where the nearest point of the polygon lies inside an edge,
+    /// less near a vertex; a few multiplications per edge, no projection, and only four
+    /// subtractions when the bounding box alone shows the point to be at least `enough_m` away.
+    pub fn distance_lower_bound_in_chair(&self, point_in_chair: Point2<f64>, enough_m: f64) -> f64 {
+        let p = point_in_chair;
+        let [x0, y0, x1, y1] = self.bounds;
+        let beyond_box = (x0 - p.x).max(p.x - x1).max(y0 - p.y).max(p.y - y1);
+        if beyond_box >= enough_m {
+            return beyond_box;
+        }
+        self.edge_lines
+            .iter()
+            .map(|(n, offset)| n.dot(&p.coords) - offset)
+            .fold(beyond_box, f64::max)
     }
 
     /// Signed distance from a chair-frame point to the polygon boundary: positive outside,
@@ -266,6 +295,37 @@ mod tests {
             chair().padded(-0.1).unwrap_err(),
             FootprintError::BadPadding(-0.1)
         );
+    }
+
+    #[test]
+    fn distance_lower_bound_is_below_the_distance_and_exact_off_an_edge() {
+        let f = chair().padded(0.05).expect("padded");
+        // beside the front edge (x = 0.53): exact
+        let b = f.distance_lower_bound_in_chair(Point2::new(0.63, 0.1), f64::INFINITY);
+        assert!((b - 0.10).abs() < 1e-12, "{b}");
+        // off the front-left corner (0.53, 0.30) by (0.03, 0.04): the distance is 0.05, the
+        // bound the larger of the two edge distances, 0.04
+        let b = f.distance_lower_bound_in_chair(Point2::new(0.56, 0.34), f64::INFINITY);
+        assert!((b - 0.04).abs() < 1e-12, "{b}");
+        // inside: not positive
+        assert!(f.distance_lower_bound_in_chair(Point2::new(0.1, 0.0), f64::INFINITY) < 0.0);
+        let mut k = 0u64;
+        for i in 0..200 {
+            for j in 0..200 {
+                let p = Point2::new(-1.5 + 0.015 * f64::from(i), -1.5 + 0.015 * f64::from(j));
+                let distance = f.signed_distance_in_chair(p);
+                let bound = f.distance_lower_bound_in_chair(p, f64::INFINITY);
+                let quick = f.distance_lower_bound_in_chair(p, 0.1);
+                assert!(quick <= bound + 1e-15 && (quick >= 0.1 || quick == bound));
+                if distance > 0.0 {
+                    assert!(bound <= distance + 1e-12, "{p:?}: {bound} > {distance}");
+                    k += 1;
+                } else {
+                    assert!(bound <= 1e-12, "{p:?}: {bound} inside");
+                }
+            }
+        }
+        assert!(k > 30_000);
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! A pose is in collision when the footprint's cost is lethal (or unknown, when unknown space
 //! counts as an obstacle), or when a current laser point lies inside the footprint polygon
 //! (exact test with parry2d). [`CollisionWorld`] is the one question the emergency layer asks,
-//! so it can be tested against hand-made worlds.
+//! so it can be tested against hand-made worlds, with the margins a clear pose leaves before the
+//! next pose along an arc needs asking again: one for the map ([`Obstacles::margin_after_clear`])
+//! and one for the laser points ([`LaserPoints::clearance`]), each kept on its own.
 
 use nalgebra::Point2;
 
@@ -34,6 +36,44 @@ pub trait CollisionWorld {
     fn is_in_collision_within_margin(&self, footprint: &Footprint, pose: &Pose) -> bool {
         self.is_in_collision(footprint, pose)
     }
+
+    /// [`CollisionWorld::margin_after_clear`] with a second margin for the obstacles that one
+    /// leaves out ([`Margins::points_m`]): within it, they cannot reach the footprint either.
+    /// The default has none (`points_m = 0`), so that every pose within the first margin asks
+    /// [`CollisionWorld::points_margin_within_map_margin`].
+    fn margins_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<Margins> {
+        self.margin_after_clear(footprint, pose)
+            .map(|map_m| Margins {
+                map_m,
+                points_m: 0.0,
+            })
+    }
+
+    /// For a pose within the map margin of a clear pose (and beyond its points margin): the
+    /// obstacles the map margin leaves out, with their margin from this pose when clear
+    /// (`None` when in collision). The default is
+    /// [`CollisionWorld::is_in_collision_within_margin`], with no margin.
+    fn points_margin_within_map_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        (!self.is_in_collision_within_margin(footprint, pose)).then_some(0.0)
+    }
+
+    /// For a pose within the points margin of a clear pose and beyond its map margin: the
+    /// obstacles the map margin covers, with that margin from this pose when clear (`None`
+    /// when in collision). Asked only of worlds that report a points margin; the default asks
+    /// everything ([`CollisionWorld::margin_after_clear`]).
+    fn map_margin_within_points_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        self.margin_after_clear(footprint, pose)
+    }
+}
+
+/// How far the footprint may move from a clear pose (translation plus rotation times its
+/// circumscribed radius, strictly less) before each kind of obstacle can matter again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Margins {
+    /// what [`CollisionWorld::margin_after_clear`] covers: the map, for [`Obstacles`]
+    pub map_m: f64,
+    /// what it leaves out: the laser points, for [`Obstacles`]
+    pub points_m: f64,
 }
 
 /// Laser returns in the map frame, bucketed in a uniform grid so that a footprint only looks
@@ -52,6 +92,15 @@ pub struct LaserPoints {
 
 /// Edge length of one bucket: about half a footprint, so a footprint touches a few buckets.
 const BUCKET_M: f64 = 0.25;
+
+/// [`Obstacles`] looks this far beyond the footprint for laser points when it bounds their
+/// clearance (the most its points margin can be), m: ten of the emergency layer's 3 cm poses,
+/// for about one more bucket to read on each side.
+pub const POINTS_CLEARANCE_CAP_M: f64 = 0.3;
+
+/// What [`Obstacles`] takes off a laser point clearance before it trusts it as a margin, m:
+/// far more than the rounding of the bound and of the motion between poses.
+const CLEARANCE_SLACK_M: f64 = 1e-6;
 
 impl LaserPoints {
     /// Buckets the finite points; non-finite points are dropped.
@@ -181,6 +230,90 @@ impl LaserPoints {
     }
 }
 
+impl LaserPoints {
+    /// `None` when a point lies inside (or on) `footprint` placed at `pose` — exactly when
+    /// [`LaserPoints::any_inside`] says so, by the same tests —, else a lower bound of the
+    /// distance from the footprint to the nearest point, at most `cap_m`: each point within
+    /// `cap_m` of the footprint's bounding circle bounds it by
+    /// [`Footprint::distance_lower_bound_in_chair`] (or its distance beyond that circle, when
+    /// larger); the points farther away are farther than `cap_m`.
+    pub fn clearance(&self, footprint: &Footprint, pose: &Pose, cap_m: f64) -> Option<f64> {
+        if self.points.is_empty() {
+            return Some(cap_m);
+        }
+        let reach = footprint.circumscribed_radius_m();
+        let reach_sq = reach * reach;
+        let inscribed_sq = footprint.inscribed_radius_m().powi(2);
+        let outer = reach + cap_m;
+        let outer_sq = outer * outer;
+        let to_bucket = |v: f64, min: f64, count: usize| -> Option<usize> {
+            let b = (v - min) / self.bucket_m;
+            if b < 0.0 {
+                Some(0)
+            } else if b >= count as f64 {
+                None
+            } else {
+                Some(b as usize)
+            }
+        };
+        let below = |v: f64, min: f64| v - min < 0.0;
+        if below(pose.x + outer, self.min_x) || below(pose.y + outer, self.min_y) {
+            return Some(cap_m);
+        }
+        let (Some(c0), Some(r0)) = (
+            to_bucket(pose.x - outer, self.min_x, self.columns),
+            to_bucket(pose.y - outer, self.min_y, self.rows),
+        ) else {
+            return Some(cap_m);
+        };
+        let c1 = to_bucket(pose.x + outer, self.min_x, self.columns).unwrap_or(self.columns - 1);
+        let r1 = to_bucket(pose.y + outer, self.min_y, self.rows).unwrap_or(self.rows - 1);
+        let frame = pose.chair_frame();
+        let mut clear_m = cap_m;
+        // a point farther than `reach + clear_m` from the pose cannot lower the bound: the
+        // squared distance within which points are looked at shrinks with it, never below
+        // `reach` (the points any_inside looks at)
+        let mut limit_sq = outer_sq;
+        for r in r0..=r1 {
+            let first = r * self.columns + c0;
+            let last = r * self.columns + c1;
+            let (Some(&from), Some(&to)) = (self.starts.get(first), self.starts.get(last + 1))
+            else {
+                continue;
+            };
+            for p in self.points.get(from as usize..to as usize).unwrap_or(&[]) {
+                let d_sq = (p.x - pose.x).powi(2) + (p.y - pose.y).powi(2);
+                if d_sq > limit_sq {
+                    continue;
+                }
+                let bound = if d_sq <= reach_sq {
+                    // any_inside's tests, for the points it looks at (those within reach)
+                    if d_sq < inscribed_sq {
+                        return None;
+                    }
+                    let in_chair = frame.point(*p);
+                    if footprint.contains_point_in_chair(in_chair) {
+                        return None;
+                    }
+                    footprint.distance_lower_bound_in_chair(in_chair, clear_m)
+                } else {
+                    let in_chair = frame.point(*p);
+                    let bound = footprint.distance_lower_bound_in_chair(in_chair, clear_m);
+                    if bound >= clear_m {
+                        continue;
+                    }
+                    bound.max(d_sq.sqrt() - reach)
+                };
+                if bound < clear_m {
+                    clear_m = bound;
+                    limit_sq = (reach + clear_m.max(0.0)).powi(2).max(reach_sq);
+                }
+            }
+        }
+        Some(clear_m)
+    }
+}
+
 /// The obstacles one tick knows: the master costmap and the newest laser points.
 #[derive(Debug, Clone, Copy)]
 pub struct Obstacles<'a> {
@@ -196,6 +329,40 @@ pub struct Obstacles<'a> {
 impl Obstacles<'_> {
     fn is_blocking(&self, cost: u8) -> bool {
         cost == LETHAL || (self.unknown_is_lethal && cost == NO_INFORMATION)
+    }
+}
+
+impl Obstacles<'_> {
+    /// The map's margin at a pose (see [`Obstacles::margin_after_clear`]), `None` when its
+    /// edges are on a blocking cell.
+    fn map_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        let cost = footprint_edge_cost_with_outside(self.costmap, footprint, pose, LETHAL);
+        if self.is_blocking(cost) {
+            return None;
+        }
+        let g = &self.costmap.geometry;
+        let clear_m = self.inflation.clearance_m(cost) - std::f64::consts::SQRT_2 * g.resolution_m;
+        if clear_m <= 0.0 {
+            return Some(0.0);
+        }
+        let to_border_m = footprint
+            .vertices_at(pose)
+            .map(|v| {
+                let (gx, gy) = g.grid_coords(v);
+                let (w, h) = (g.width as f64, g.height as f64);
+                gx.min(gy).min(w - gx).min(h - gy) * g.resolution_m
+            })
+            .fold(f64::INFINITY, f64::min);
+        Some(clear_m.min(to_border_m).max(0.0))
+    }
+
+    /// The laser points' margin at a pose: their clearance ([`LaserPoints::clearance`], capped
+    /// at [`POINTS_CLEARANCE_CAP_M`]) less a micrometre for rounding; `None` when a point is
+    /// inside the footprint.
+    fn points_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        self.laser_points
+            .clearance(footprint, pose, POINTS_CLEARANCE_CAP_M)
+            .map(|c| (c - CLEARANCE_SLACK_M).max(0.0))
     }
 }
 
@@ -216,31 +383,33 @@ impl CollisionWorld for Obstacles<'_> {
     /// least from the nearest lethal cell, read off the worst edge cost through the inflation
     /// kernel ([`InflationKernel::clearance_m`]): an edge point moved by `m` lies in a cell
     /// whose centre is within `m + √2·res` of an edge cell's centre, so that cell cannot be
-    /// lethal while `m` is less than the clearance minus `√2·res`. Laser points are checked at
-    /// every pose.
+    /// lethal while `m` is less than the clearance minus `√2·res`. Laser points are not
+    /// covered: [`CollisionWorld::margins_after_clear`] gives them a margin of their own.
     fn margin_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
-        let cost = footprint_edge_cost_with_outside(self.costmap, footprint, pose, LETHAL);
-        if self.is_blocking(cost) || self.laser_points.any_inside(footprint, pose) {
-            return None;
-        }
-        let g = &self.costmap.geometry;
-        let clear_m = self.inflation.clearance_m(cost) - std::f64::consts::SQRT_2 * g.resolution_m;
-        if clear_m <= 0.0 {
-            return Some(0.0);
-        }
-        let to_border_m = footprint
-            .vertices_at(pose)
-            .map(|v| {
-                let (gx, gy) = g.grid_coords(v);
-                let (w, h) = (g.width as f64, g.height as f64);
-                gx.min(gy).min(w - gx).min(h - gy) * g.resolution_m
-            })
-            .fold(f64::INFINITY, f64::min);
-        Some(clear_m.min(to_border_m).max(0.0))
+        let margin = self.map_margin(footprint, pose)?;
+        (!self.laser_points.any_inside(footprint, pose)).then_some(margin)
     }
 
     fn is_in_collision_within_margin(&self, footprint: &Footprint, pose: &Pose) -> bool {
         self.laser_points.any_inside(footprint, pose)
+    }
+
+    /// The map's margin ([`Obstacles::margin_after_clear`]) and the laser points' (their
+    /// clearance, [`LaserPoints::clearance`]): a footprint point moves by at most the
+    /// translation plus the rotation times the circumscribed radius, so no point farther than
+    /// that from the footprint can get inside it.
+    fn margins_after_clear(&self, footprint: &Footprint, pose: &Pose) -> Option<Margins> {
+        let map_m = self.map_margin(footprint, pose)?;
+        let points_m = self.points_margin(footprint, pose)?;
+        Some(Margins { map_m, points_m })
+    }
+
+    fn points_margin_within_map_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        self.points_margin(footprint, pose)
+    }
+
+    fn map_margin_within_points_margin(&self, footprint: &Footprint, pose: &Pose) -> Option<f64> {
+        self.map_margin(footprint, pose)
     }
 }
 

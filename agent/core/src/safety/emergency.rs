@@ -111,6 +111,10 @@ struct SimulatedArc {
 
 /// Publish about one simulated pose per this many metres (or radians), not all of them.
 const DISPLAY_SPACING: f64 = 0.15;
+/// After a laser points margin too small to pay, the plain points test runs for this many
+/// samples, doubling each time up to [`PLAIN_MOST`] (see [`EmergencyLayer::check_arc`]).
+const PLAIN_FIRST: usize = 4;
+const PLAIN_MOST: usize = 64;
 /// A command component smaller than this is treated as zero.
 const EPSILON: f64 = 1e-9;
 /// When the padded footprint starts in collision, a command counts as moving clear if the
@@ -162,6 +166,15 @@ fn arc_key(pose: &Pose, velocity: Twist, incoming: Twist) -> ArcKey {
         incoming.v_mps.to_bits(),
         incoming.w_radps.to_bits(),
     ]
+}
+
+/// How an arc is walked: with the world's margins ([`EmergencyLayer::check_arc`]), or, in
+/// tests, as it was before ([`EmergencyLayer::check_arc_reference`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Walk {
+    Margins,
+    #[cfg(test)]
+    Reference,
 }
 
 /// What the simulation of the commanded arc found.
@@ -338,6 +351,18 @@ impl EmergencyLayer {
         velocity: Twist,
         incoming: Twist,
     ) -> Option<SimulatedArc> {
+        self.simulate_walk(world, pose, velocity, incoming, Walk::Margins)
+    }
+
+    /// [`EmergencyLayer::simulate`], walking the arc the way `walk` says.
+    fn simulate_walk(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        walk: Walk,
+    ) -> Option<SimulatedArc> {
         if !self.config.enabled || incoming.is_zero() {
             return None;
         }
@@ -350,7 +375,11 @@ impl EmergencyLayer {
         let horizon_s = (2.0 * t_v.max(t_w)).max(c.min_horizon_s);
         let sampling = ArcSampling::new(incoming, horizon_s, c.pose_spacing_m, c.pose_spacing_rad);
         let sample = |i: usize| transition(*pose, incoming, sampling.dt_s * i as f64);
-        let check = self.check_arc(world, pose, sampling, &sample);
+        let check = match walk {
+            Walk::Margins => self.check_arc(world, pose, sampling, &sample),
+            #[cfg(test)]
+            Walk::Reference => self.check_arc_reference(world, pose, sampling, &sample),
+        };
         Some(SimulatedArc { sampling, check })
     }
 
@@ -450,7 +479,101 @@ impl EmergencyLayer {
             1
         };
         // Samples are closer than a map cell, so after a clear sample only edges need a look;
-        // and within the margin a clear sample reports, only what the margin leaves out.
+        // and within a margin a clear sample reports, the obstacles it covers need none: the
+        // map's and the laser points' margins are kept apart, each from the pose that gave it.
+        let reach_m = self.padded.circumscribed_radius_m();
+        let moved = |a: &Pose, b: &Pose| {
+            a.distance_to(b) + reach_m * crate::geometry::angle_diff(b.theta, a.theta).abs()
+        };
+        let start = sample(first_clear - 1);
+        let (mut map_anchor, mut points_anchor) = ((start, 0.0), (start, 0.0));
+        // A points margin costs more to find than the plain test of the points; one that does
+        // not cover two samples does not pay, so the plain test takes over for a while (4
+        // samples, doubling while the margins stay that small, up to 64), and then a margin is
+        // tried again. Either way the answer is exact.
+        let step_m = moved(&sample(0), &sample(1));
+        let (mut plain_left, mut plain_next) = (0usize, PLAIN_FIRST);
+        for i in first_clear..=sampling.steps {
+            let p = sample(i);
+            let within_map = moved(&map_anchor.0, &p) < map_anchor.1;
+            let within_points = moved(&points_anchor.0, &p) < points_anchor.1;
+            let with_margin = plain_left == 0;
+            // the points margin found here, if one was looked for
+            let mut found = None;
+            let clear = match (within_map, within_points) {
+                (true, true) => true,
+                (true, false) if with_margin => world
+                    .points_margin_within_map_margin(&self.padded, &p)
+                    .map(|m| {
+                        points_anchor = (p, m);
+                        found = Some(m);
+                    })
+                    .is_some(),
+                (true, false) => !world.is_in_collision_within_margin(&self.padded, &p),
+                (false, true) => world
+                    .map_margin_within_points_margin(&self.padded, &p)
+                    .map(|m| map_anchor = (p, m))
+                    .is_some(),
+                (false, false) if with_margin => world
+                    .margins_after_clear(&self.padded, &p)
+                    .map(|m| {
+                        map_anchor = (p, m.map_m);
+                        points_anchor = (p, m.points_m);
+                        found = Some(m.points_m);
+                    })
+                    .is_some(),
+                (false, false) => world
+                    .margin_after_clear(&self.padded, &p)
+                    .map(|m| map_anchor = (p, m))
+                    .is_some(),
+            };
+            if !clear {
+                return ArcCheck::Hit {
+                    first_hit: i,
+                    escaping,
+                };
+            }
+            match found {
+                Some(m) if m < 2.0 * step_m => {
+                    plain_left = plain_next;
+                    plain_next = (2 * plain_next).min(PLAIN_MOST);
+                }
+                Some(_) => plain_next = PLAIN_FIRST,
+                None if !within_points => plain_left = plain_left.saturating_sub(1),
+                None => {}
+            }
+        }
+        ArcCheck::Clear { escaping }
+    }
+
+    /// [`EmergencyLayer::check_arc`] as it was before the laser points had a margin of their
+    /// own (one margin, from [`CollisionWorld::margin_after_clear`]): what the property test
+    /// holds the faster walk to, decision for decision.
+    #[cfg(test)]
+    fn check_arc_reference(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        sampling: ArcSampling,
+        sample: &impl Fn(usize) -> Pose,
+    ) -> ArcCheck {
+        let collides = |i: usize| world.is_in_collision(&self.padded, &sample(i));
+        let escaping = collides(0);
+        let first_clear = if escaping {
+            let travel = |p: Pose| {
+                p.distance_to(pose)
+                    .max(crate::geometry::angle_diff(p.theta, pose.theta).abs())
+            };
+            let clear = (1..=sampling.steps)
+                .take_while(|&i| travel(sample(i)) <= ESCAPE_WITHIN)
+                .find(|&i| !collides(i));
+            match clear {
+                Some(i) => i,
+                None => return ArcCheck::Stuck,
+            }
+        } else {
+            1
+        };
         let reach_m = self.padded.circumscribed_radius_m();
         let moved = |a: &Pose, b: &Pose| {
             a.distance_to(b) + reach_m * crate::geometry::angle_diff(b.theta, a.theta).abs()
@@ -477,6 +600,20 @@ impl EmergencyLayer {
             }
         }
         ArcCheck::Clear { escaping }
+    }
+
+    /// [`EmergencyLayer::check`] by [`EmergencyLayer::check_arc_reference`].
+    #[cfg(test)]
+    pub(crate) fn check_reference(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        velocity: Twist,
+        incoming: Twist,
+        tick_s: f64,
+    ) -> EmergencyDecision {
+        let arc = self.simulate_walk(world, pose, velocity, incoming, Walk::Reference);
+        self.decision(arc, pose, velocity, incoming, tick_s)
     }
 
     /// A command that moves the footprint clear of a contact goes at escape speed at most.
@@ -737,6 +874,90 @@ mod tests {
                 let p = transition(pose, out, s);
                 prop_assert!(!world.is_in_collision(&config.robot.footprint, &p), "braking path meets obstacle at {p:?} (out {out:?})");
             }
+        }
+    }
+
+    /// Random worlds for the equality of the two walks: boxes on an 8 m × 8 m map.
+    fn boxes_map(boxes: &[(f64, f64, f64, f64, f64)]) -> crate::map::OccupancyGrid {
+        use crate::map::world::{BoxSpec, WorldSpec, rasterize};
+        let spec = WorldSpec {
+            size_m: [8.0, 8.0],
+            resolution_m: 0.05,
+            walls: vec![],
+            boxes: boxes
+                .iter()
+                .map(|&(x, y, w, h, yaw)| BoxSpec {
+                    center: [x, y],
+                    size: [w, h],
+                    yaw,
+                })
+                .collect(),
+            polygons: vec![],
+            wall_thickness_m: 0.1,
+        };
+        rasterize(&spec).expect("box world")
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(384))]
+
+        /// Issue 15: the laser points' own margin changes no decision. Over random maps, random
+        /// point clouds (scattered, in walls of dense returns, and strewn along the arc itself
+        /// at every distance from the footprint) and random arcs (fast turns included, starts
+        /// in contact included), `check` decides bit for bit what the walk with one margin
+        /// decided: command, intervention, reason, simulated poses, safe and collision poses.
+        #[test]
+        fn points_margin_decides_as_the_single_margin_did(
+            boxes in proptest::collection::vec(
+                (0.5..7.5f64, 0.5..7.5f64, 0.05..1.5f64, 0.05..1.5f64, -1.6..1.6f64), 0..5),
+            scattered in proptest::collection::vec((0.0..8.0f64, 0.0..8.0f64), 0..200),
+            walls in proptest::collection::vec(
+                ((0.0..8.0f64, 0.0..8.0f64), (0.0..8.0f64, 0.0..8.0f64), 2usize..200), 0..3),
+            along in proptest::collection::vec((0.0..1.0f64, -0.2..1.0f64, -1.0..1.0f64), 0..60),
+            x in 1.0..7.0f64, y in 1.0..7.0f64, th in -3.2..3.2f64,
+            v0 in -1.0..1.2f64, w0 in -1.5..1.5f64, v in -1.0..1.2f64, w in -1.5..1.5f64,
+            unknown_is_lethal in any::<bool>(),
+        ) {
+            use crate::costmap::LayeredCostmap;
+            use crate::safety::collision::{LaserPoints, Obstacles};
+            let (layer, config) = layer();
+            let map = boxes_map(&boxes);
+            let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+            let pose = Pose::new(x, y, th);
+            let (velocity, incoming) = (Twist::new(v0, w0), Twist::new(v, w));
+            let mut points: Vec<Point2<f64>> =
+                scattered.iter().map(|&(a, b)| Point2::new(a, b)).collect();
+            for &((ax, ay), (bx, by), n) in &walls {
+                points.extend((0..n).map(|k| {
+                    let t = k as f64 / (n - 1) as f64;
+                    Point2::new(ax + t * (bx - ax), ay + t * (by - ay))
+                }));
+            }
+            // at a fraction of a 4 s horizon along the arc, `side` metres beyond the padded
+            // footprint's left or right edge (0.30 m off the centre line; negative: inside),
+            // shifted `ahead` along the chair
+            for &(at, side, ahead) in &along {
+                let p = transition(pose, incoming, 4.0 * at);
+                let lateral = if ahead >= 0.0 { 0.30 + side } else { -0.30 - side };
+                points.push(p.point_in_world(Point2::new(ahead, lateral)));
+            }
+            let laser_points = LaserPoints::new(points);
+            let obstacles = Obstacles {
+                costmap: layered.master(),
+                laser_points: &laser_points,
+                unknown_is_lethal,
+                inflation: layered.inflation(),
+            };
+            let tick_s = config.tick_s();
+            let fast = layer.check(&obstacles, &pose, velocity, incoming, tick_s);
+            let reference = layer.check_reference(&obstacles, &pose, velocity, incoming, tick_s);
+            prop_assert_eq!(format!("{fast:?}"), format!("{reference:?}"));
+            prop_assert_eq!(&fast, &reference);
+            let assessed = layer.assess(&obstacles, &pose, velocity, incoming, tick_s);
+            prop_assert_eq!(
+                (assessed.command, assessed.intervention, assessed.reason),
+                (reference.command, reference.intervention, reference.reason)
+            );
         }
     }
 }
