@@ -79,6 +79,8 @@ pub struct RawConfig {
     pub assistance: crate::assistance::config::RawAssistanceConfig,
     pub modes: crate::supervisor::RawModesConfig,
     pub autonomy: crate::autonomy::config::RawAutonomyConfig,
+    /// the online mapper (`[map] known = false`; SPEC §15 revision 2)
+    pub mapping: crate::mapping::MappingConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -306,6 +308,7 @@ pub struct Config {
     pub assistance: crate::assistance::AssistanceConfig,
     pub modes: crate::supervisor::ModesConfig,
     pub autonomy: crate::autonomy::AutonomyConfig,
+    pub mapping: crate::mapping::MappingConfig,
 }
 
 impl Default for Config {
@@ -516,6 +519,7 @@ impl Config {
             assistance: crate::assistance::AssistanceConfig::from_raw(&raw.assistance)?,
             modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,
             autonomy: crate::autonomy::AutonomyConfig::from_raw(&raw.autonomy)?,
+            mapping: raw.mapping.validate()?,
         })
     }
 

@@ -63,6 +63,46 @@ impl LayeredCostmap {
         layered
     }
 
+    /// Replaces the static layer's cells inside `window` with those of `map`, which must have
+    /// this costmap's geometry (the rest of `map` is not read; another geometry changes
+    /// nothing and returns `false`): the map the chair builds as it drives
+    /// ([`crate::mapping`]), installed a window at a time. The obstacle layer is told the map's
+    /// new obstacles there and the master is updated around the cells whose cost changed, as a
+    /// scan updates it. Returns whether any static cost changed (the version then goes up).
+    pub fn update_static(&mut self, map: &OccupancyGrid, window: CellWindow) -> bool {
+        let g = self.static_costs.geometry;
+        if map.geometry != g || map.data.len() != g.cell_count() {
+            return false;
+        }
+        let window = window.expanded(0, g.width, g.height);
+        let mut changed = CellWindow::EMPTY;
+        for iy in window.y_min..window.y_max {
+            for ix in window.x_min..window.x_max {
+                let i = g.index(ix, iy);
+                let cost = super::static_layer::static_cost(map.data[i], self.unknown_is_lethal);
+                if self.static_costs.cells[i] != cost {
+                    self.static_costs.cells[i] = cost;
+                    changed.include(ix, iy);
+                }
+            }
+        }
+        if changed.is_empty() {
+            return false;
+        }
+        let costs = &self.static_costs;
+        self.obstacles
+            .update_map_obstacles(changed, |x, y| costs.get(x, y) == Some(LETHAL));
+        self.refresh_around(changed);
+        true
+    }
+
+    /// Carries the version on from a costmap this one replaces (a map of another geometry):
+    /// the version is then `previous + 1`, so a planner that planned on the old one sees a
+    /// change.
+    pub fn continue_versions_from(&mut self, previous: u64) {
+        self.version = previous + 1;
+    }
+
     /// Marks and clears the obstacle layer from one scan taken at `scan.stamp_s`, decays old
     /// marks, and updates the master costmap around the cells that changed.
     pub fn update_scan(&mut self, scan: &LaserScan) {
@@ -352,6 +392,57 @@ mod tests {
         c.update_scan(&scan(0.1, Pose::default(), ranges));
         assert_eq!(c.version(), v);
         assert!(c.last_update_window().is_empty());
+    }
+
+    #[test]
+    fn a_window_of_the_static_map_is_replaced_as_a_full_rebuild_would_have_it() {
+        let mut c = LayeredCostmap::new(&room(), &config(false), &chair());
+        // a person seen in the middle: marked
+        let mut ranges = vec![f64::INFINITY; 720];
+        ranges[360] = 2.0;
+        c.update_scan(&scan(0.0, Pose::default(), ranges.clone()));
+        let v = c.version();
+        // the map learns a wall across x = 3 m (column 160, rows 60..140), and the unknown block
+        // becomes free
+        let mut map = room();
+        let g = map.geometry;
+        for y in 60..140 {
+            map.data[g.index(160, y)] = OCCUPANCY_OCCUPIED;
+        }
+        for y in 150..190 {
+            for x in 150..190 {
+                map.data[g.index(x, y)] = OCCUPANCY_FREE;
+            }
+        }
+        let window = CellWindow {
+            x_min: 130,
+            y_min: 50,
+            x_max: 195,
+            y_max: 195,
+        };
+        assert!(c.update_static(&map, window));
+        assert_eq!(c.version(), v + 1);
+        assert_eq!(c.master().get(160, 100), Some(LETHAL));
+        assert_eq!(c.master().get(170, 170), Some(FREE));
+        assert_eq!(cost_at(&c, 2.0, 0.0), LETHAL, "the person's mark is kept");
+        assert_eq!(*c.master(), c.full_master());
+        let mut rebuilt = LayeredCostmap::new(&map, &config(false), &chair());
+        rebuilt.update_scan(&scan(0.0, Pose::default(), ranges));
+        assert_eq!(c.master(), rebuilt.master());
+        assert_eq!(c.static_costmap(), rebuilt.static_costmap());
+        // a return on the new wall is the map's wall, not a mark
+        let mut ranges = vec![f64::INFINITY; 720];
+        ranges[360] = 3.025;
+        c.update_scan(&scan(0.1, Pose::new(0.0, 0.0, 0.0), ranges));
+        assert!(!c.obstacles().is_marked(160, 100), "the wall was marked");
+        assert_eq!(*c.master(), c.full_master());
+        // the same map again changes nothing; another geometry is refused
+        let v = c.version();
+        assert!(!c.update_static(&map, window));
+        assert_eq!(c.version(), v);
+        let mut other = map.clone();
+        other.geometry.width = 10;
+        assert!(!c.update_static(&other, window));
     }
 
     proptest! {

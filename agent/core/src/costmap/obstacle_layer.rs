@@ -103,6 +103,30 @@ impl ObstacleLayer {
         self.on_map_obstacle = near;
     }
 
+    /// [`ObstacleLayer::set_map_obstacles`] for a map whose cells changed inside `window`
+    /// only: the cells within one cell of it are told again from `is_lethal(ix, iy)` (the
+    /// map's own obstacles, same grid). Marks already there are kept until they decay.
+    pub fn update_map_obstacles(
+        &mut self,
+        window: CellWindow,
+        is_lethal: impl Fn(usize, usize) -> bool,
+    ) {
+        let (width, height) = (self.geometry.width, self.geometry.height);
+        if self.on_map_obstacle.len() != width * height {
+            self.on_map_obstacle = vec![false; width * height];
+        }
+        let around = window.expanded(1, width, height);
+        for iy in around.y_min..around.y_max {
+            for ix in around.x_min..around.x_max {
+                let near = (iy.saturating_sub(1)..(iy + 2).min(height)).any(|y| {
+                    (ix.saturating_sub(1)..(ix + 2).min(width)).any(|x| is_lethal(x, y))
+                });
+                let index = self.geometry.index(ix, iy);
+                self.on_map_obstacle[index] = near;
+            }
+        }
+    }
+
     /// The grid the marks live on.
     pub fn geometry(&self) -> &GridGeometry {
         &self.geometry
