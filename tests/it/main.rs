@@ -6,6 +6,7 @@ mod assistance;
 mod autonomy;
 mod emergency;
 mod failsafe;
+mod mapping;
 mod modes;
 mod planned_path;
 mod prediction;

@@ -19,6 +19,7 @@
 
 mod driving;
 mod io;
+mod mapping;
 mod planning;
 mod requests;
 
@@ -26,6 +27,7 @@ use std::sync::Arc;
 
 pub use crate::planner::schedule::{PlannedFields, PlanningRequest};
 pub use io::{ControllerEvent, GoalBelief, Inputs, JoystickSample, Outputs};
+pub use mapping::{MapInstalled, MapUpdateError};
 pub use planning::{PathKind, PlannedPath};
 
 use crate::assistance::{Assistance, Assisted};
@@ -74,6 +76,13 @@ pub struct Controller {
     last_intervention: Intervention,
     last_watchdogs: Option<Watchdogs>,
     pending_events: Vec<ControllerEvent>,
+
+    /// the map the static layer holds (updated by [`Controller::install_map`])
+    map: OccupancyGrid,
+    /// the correction `map ← odom` the input poses are placed with, once one is installed
+    map_from_odom: Option<Pose>,
+    /// whether the chair builds its map as it drives ([`Controller::building_map`])
+    builds_map: bool,
 }
 
 impl Controller {
@@ -104,6 +113,9 @@ impl Controller {
             last_intervention: Intervention::None,
             last_watchdogs: None,
             pending_events: Vec::new(),
+            map: map.clone(),
+            map_from_odom: None,
+            builds_map: false,
             config,
         }
     }
@@ -141,7 +153,15 @@ impl Controller {
         self.tick += 1;
         let now_s = inputs.now_s;
         let tick_s = self.config.tick_s();
-        self.sense(inputs.scan.as_ref());
+        // with a built map (or a SLAM's), poses come in the odometry frame: placed in the map
+        let placed_scan = match (&self.map_from_odom, &inputs.scan) {
+            (Some(correction), Some(scan)) => Some(LaserScan {
+                sensor_pose: crate::mapping::compose(correction, &scan.sensor_pose),
+                ..scan.clone()
+            }),
+            _ => None,
+        };
+        self.sense(placed_scan.as_ref().or(inputs.scan.as_ref()));
 
         let watchdogs = Watchdogs::assess(
             &self.config.failsafe,
@@ -157,7 +177,7 @@ impl Controller {
         let informative = !joystick.is_in_dead_band(dead_band);
         let cmd_user = manual_command(joystick, dead_band, &self.config.robot.limits);
         self.assistance.observe(now_s, joystick, dead_band);
-        let (pose, velocity) = (inputs.pose, inputs.velocity);
+        let (pose, velocity) = (self.in_map_frame(&inputs.pose), inputs.velocity);
         let odometry_is_valid = pose.is_finite() && velocity.is_finite();
 
         // The arcs the emergency layer simulates on this tick, against this tick's world: the
@@ -213,6 +233,7 @@ impl Controller {
 
         Outputs {
             tick: self.tick,
+            pose,
             mode: self.supervisor.mode().clone(),
             joystick,
             cmd_user,

@@ -207,6 +207,7 @@ impl ControlTick for RosBase {
         );
         Outputs {
             tick: self.tick,
+            pose: inputs.pose,
             mode: Mode::Manual,
             joystick: stick,
             cmd_user: user,

@@ -56,6 +56,16 @@ pub enum MapSource {
     World(WorldSpec),
 }
 
+/// Whether the chair knows the map (`[map] known`, default true).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapKnowledge {
+    /// the controller is given the map the simulator senses
+    Known,
+    /// `known = false`: the controller starts with an empty map and builds it from the scans
+    /// (`wheelchair_core::mapping`); the simulator still senses the true map
+    Unknown,
+}
+
 /// `[chair]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChairStart {
@@ -212,6 +222,8 @@ pub struct Scenario {
     pub duration_s: f64,
     pub seed: u64,
     pub map: MapSource,
+    /// `[map] known`
+    pub map_knowledge: MapKnowledge,
     pub chair: ChairStart,
     pub goals: Vec<Goal>,
     pub pedestrians: Vec<PedestrianSpec>,
@@ -336,10 +348,20 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     }
     check("duration_s", positive(raw.duration_s, "s"))?;
 
-    let map = match (raw.map, raw.world) {
-        (Some(map), None) => {
+    let map_known = raw.map.as_ref().and_then(|m| m.known).unwrap_or(true);
+    // `[map] known = false` beside a `[world]`: the world is sensed, the chair does not know it
+    let yaml = raw.map.and_then(|m| m.yaml);
+    let map = match (yaml, raw.world) {
+        (Some(yaml), None) => {
             let folder = file.parent().unwrap_or_else(|| Path::new(""));
-            MapSource::Yaml(folder.join(map.yaml))
+            MapSource::Yaml(folder.join(yaml))
+        }
+        (None, None) if !map_known => {
+            return Err(err(
+                "map.known".into(),
+                "`known = false` needs a world to sense: give `[map] yaml = ...` or a `[world]`"
+                    .into(),
+            ));
         }
         (None, Some(world)) => {
             world
@@ -353,7 +375,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         (Some(_), Some(_)) => {
             return Err(err(
                 "map".into(),
-                "give either `[map]` or `[world]`, not both".into(),
+                "give either `[map] yaml` or `[world]`, not both".into(),
             ));
         }
         (None, None) => {
@@ -737,6 +759,11 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         duration_s: raw.duration_s,
         seed: raw.seed,
         map,
+        map_knowledge: if map_known {
+            MapKnowledge::Known
+        } else {
+            MapKnowledge::Unknown
+        },
         chair,
         goals,
         pedestrians,

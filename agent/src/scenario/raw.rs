@@ -44,7 +44,10 @@ pub struct RawScenario {
 #[serde(deny_unknown_fields)]
 pub struct RawMap {
     /// map_server YAML, relative to the scenario file
-    pub yaml: PathBuf,
+    pub yaml: Option<PathBuf>,
+    /// whether the chair knows the map (default true); `false`: the simulator senses the map
+    /// (or the `[world]`) but the chair starts with an empty map and builds it as it drives
+    pub known: Option<bool>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

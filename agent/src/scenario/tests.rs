@@ -358,6 +358,46 @@ fn wrong_types_and_values_are_named() {
 }
 
 #[test]
+fn map_known_false_senses_the_world_or_the_map_file_but_the_chair_starts_without_it() {
+    // `[map] known = false` beside a `[world]`
+    let s = parse(&edited("[world]", "[map]\nknown = false\n\n[world]")).expect("valid");
+    assert_eq!(s.map_knowledge, MapKnowledge::Unknown);
+    assert!(matches!(s.map, MapSource::World(_)), "{:?}", s.map);
+    // with a map file
+    let start = FULL.find("[world]").expect("world");
+    let end = FULL.find("[chair]").expect("chair");
+    let with_yaml = format!(
+        "{}[map]\nyaml = \"../maps/office.yaml\"\nknown = false\n\n{}",
+        &FULL[..start],
+        &FULL[end..]
+    );
+    let s = parse(&with_yaml).expect("valid");
+    assert_eq!(s.map_knowledge, MapKnowledge::Unknown);
+    assert_eq!(
+        s.map,
+        MapSource::Yaml(PathBuf::from("scenarios/../maps/office.yaml"))
+    );
+    // known = true, and no key at all, is the known map
+    let s = parse(&with_yaml.replace("known = false", "known = true")).expect("valid");
+    assert_eq!(s.map_knowledge, MapKnowledge::Known);
+    assert_eq!(
+        parse(FULL).expect("valid").map_knowledge,
+        MapKnowledge::Known
+    );
+    // nothing to sense
+    let nothing = format!("{}[map]\nknown = false\n\n{}", &FULL[..start], &FULL[end..]);
+    assert_names(&error(&nothing), "map.known", "needs a world to sense");
+    // a wrong type, and a map file beside a world
+    let wrong = edited("[world]", "[map]\nknown = \"no\"\n\n[world]");
+    assert_names(&error(&wrong), "map.known", "expected a boolean");
+    let both = edited(
+        "[world]",
+        "[map]\nknown = false\nyaml = \"m.yaml\"\n\n[world]",
+    );
+    assert_names(&error(&both), "map", "not both");
+}
+
+#[test]
 fn map_and_world_are_exclusive_and_one_is_required() {
     let both = edited("[chair]", "[map]\nyaml = \"m.yaml\"\n\n[chair]");
     assert_names(&error(&both), "map", "not both");

@@ -65,7 +65,7 @@ use wheelchair_core::goals::Goal;
 use wheelchair_core::map::OccupancyGrid;
 use wheelchair_core::map::map_server::{MapError, load_map};
 use wheelchair_core::map::world::{WorldError, rasterize};
-use wheelchair_core::mapping::{OdometryDrift, compose};
+use wheelchair_core::mapping::{MapFeed, MapUpdate, OdometryDrift, compose, unknown_grid};
 use wheelchair_core::metrics::{Sample, TaskFacts};
 use wheelchair_core::planner::field::CostField;
 use wheelchair_core::sensing::scan::LaserScan;
@@ -77,7 +77,7 @@ use wheelchair_schemas::{
 use crate::record::events::{event_kind, intervention_kind, pose_array, tick_record};
 use crate::record::metrics::{run_metrics, sample_of};
 use crate::record::{Recorder, TickScene, WorldView};
-use crate::scenario::{DriverSpec, MapSource, RequestAction, Scenario};
+use crate::scenario::{DriverSpec, MapKnowledge, MapSource, RequestAction, Scenario};
 use chair::Chair;
 use collision::{Contact, clearance_m, contact};
 use driver::Driver;
@@ -142,6 +142,15 @@ pub struct TickOutput {
     pub scene: TickScene,
 }
 
+/// The mapper of a `[map] known = false` run and what it cost (wall-clock time, which is not
+/// recorded: a run stays a pure function of its scenario).
+#[derive(Debug)]
+pub struct MapperStats {
+    pub feed: MapFeed,
+    /// wall-clock time of each scan's insertion, s
+    pub insert_s: Vec<f64>,
+}
+
 /// Running totals for the summary.
 #[derive(Debug, Clone, Default)]
 struct Stats {
@@ -175,6 +184,16 @@ pub trait ControlTick {
     /// The path the chair plans from `pose`, for recordings that draw it (none by default).
     fn planned_path(&self, pose: &Pose) -> Option<PlannedPath> {
         let _ = pose;
+        None
+    }
+
+    /// What the mapper built from the last scan (`[map] known = false`), between two ticks.
+    fn install_map(&mut self, update: &MapUpdate) {
+        let _ = update;
+    }
+
+    /// The map the control tick holds now, when it builds it as it drives (none by default).
+    fn built_map(&self) -> Option<&OccupancyGrid> {
         None
     }
 }
@@ -223,6 +242,16 @@ impl ControlTick for Controller {
     fn planned_path(&self, pose: &Pose) -> Option<PlannedPath> {
         Controller::planned_path(self, pose)
     }
+
+    /// A patch of the mapper's own lattice always installs; an error would be a bug of the
+    /// mapper's, and the controller then keeps the map it had.
+    fn install_map(&mut self, update: &MapUpdate) {
+        let _kept = Controller::install_map(self, update);
+    }
+
+    fn built_map(&self) -> Option<&OccupancyGrid> {
+        self.builds_map().then(|| self.map())
+    }
 }
 
 /// One simulated chair in one scenario, driven by the controller `C`.
@@ -243,6 +272,8 @@ pub struct Simulator<C: ControlTick = Controller> {
     /// `[chair] odometry_drift`: the drifting odometry the controller is given, and its own
     /// random stream (so that drift leaves every other random draw of a run as it was)
     odometry: Option<(OdometryDrift, ChaCha8Rng)>,
+    /// `[map] known = false`: the mapper beside the controller, and the time its scans took
+    mapper: Option<MapperStats>,
     /// index of the next tick
     tick_index: u64,
     last_joystick: Option<JoystickSample>,
@@ -283,6 +314,11 @@ impl Simulator<Controller> {
     }
 }
 
+/// The lattice anchor of the map a `[map] known = false` run builds: the true map's origin.
+fn map_anchor(grid: &OccupancyGrid) -> nalgebra::Point2<f64> {
+    nalgebra::Point2::new(grid.geometry.origin.x, grid.geometry.origin.y)
+}
+
 /// The map of a scenario: `[world]` rasterised, or `[map]` loaded.
 pub fn scenario_grid(scenario: &Scenario) -> Result<OccupancyGrid, SimError> {
     Ok(match &scenario.map {
@@ -294,13 +330,29 @@ pub fn scenario_grid(scenario: &Scenario) -> Result<OccupancyGrid, SimError> {
     })
 }
 
-/// The core's controller on a scenario's map, with the scenario's goals and mode.
+/// The core's controller on a scenario's map, with the scenario's goals and mode. With
+/// `[map] known = false` the controller is given no map: it starts from an all-unknown grid
+/// around the start and the goals, on the lattice of `mapping.resolution_m` anchored at the
+/// true map's origin (so that built and true cells coincide), and builds it as it drives.
 pub fn scenario_controller(
     scenario: &Scenario,
     config: &Config,
     grid: &OccupancyGrid,
 ) -> Result<Controller, SimError> {
-    let mut controller = Controller::new(config.clone(), grid);
+    let mut controller = match scenario.map_knowledge {
+        MapKnowledge::Known => Controller::new(config.clone(), grid),
+        MapKnowledge::Unknown => {
+            let mut points = vec![scenario.chair.pose.position()];
+            points.extend(scenario.goals.iter().map(|g| g.pose.position()));
+            let start = unknown_grid(
+                config.mapping.resolution_m,
+                map_anchor(grid),
+                &points,
+                config.mapping.growth_margin_m,
+            );
+            Controller::building_map(config.clone(), &start)
+        }
+    };
     let invalid = |key: String, message: String| SimError::Invalid {
         file: scenario.file.clone(),
         key,
@@ -381,6 +433,10 @@ impl<C: ControlTick> Simulator<C> {
                 rng.set_stream(ODOMETRY_STREAM);
                 (OdometryDrift::new(rates, start.pose), rng)
             }),
+            mapper: (scenario.map_knowledge == MapKnowledge::Unknown).then(|| MapperStats {
+                feed: MapFeed::new(config.mapping, map_anchor(&grid)),
+                insert_s: Vec::new(),
+            }),
             laser: Laser::new(config.laser),
             faults: FaultSchedule::new(&scenario.faults),
             scenario,
@@ -432,6 +488,11 @@ impl<C: ControlTick> Simulator<C> {
     /// true pose).
     pub fn odometry_pose(&self) -> Option<Pose> {
         self.odometry.as_ref().map(|(odometry, _)| odometry.pose())
+    }
+
+    /// The mapper of a `[map] known = false` run.
+    pub fn mapper(&self) -> Option<&MapperStats> {
+        self.mapper.as_ref()
     }
 
     /// The virtual clock: the time of the next tick, s.
@@ -574,6 +635,14 @@ impl<C: ControlTick> Simulator<C> {
         self.controller.plan(t);
         let mut out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
+        // the mapper runs beside the tick: here, to completion before the next one
+        if let (Some(mapper), Some(scan)) = (&mut self.mapper, &inputs.scan) {
+            let started = std::time::Instant::now();
+            if let Some((update, _)) = mapper.feed.scan(scan) {
+                mapper.insert_s.push(started.elapsed().as_secs_f64());
+                self.controller.install_map(&update);
+            }
+        }
 
         // intervention bookkeeping: ticks here, episodes as the controller tells them
         let counts = &mut self.stats.interventions;

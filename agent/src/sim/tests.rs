@@ -68,6 +68,7 @@ impl ControlTick for PassThrough {
         );
         Outputs {
             tick: self.tick,
+            pose: inputs.pose,
             joystick,
             cmd_user: cmd,
             cmd_assisted: cmd,

@@ -30,7 +30,8 @@ pub struct Inputs {
     /// a scan that arrived since the previous tick, if any (a scan no newer than the last one
     /// used is ignored, so a frozen driver re-sending old data goes stale)
     pub scan: Option<LaserScan>,
-    /// the chair's pose in the map frame
+    /// the chair's pose: in the map frame, or in the odometry frame once a correction
+    /// `map ← odom` is installed ([`super::Controller::install_map`])
     pub pose: Pose,
     /// the chair's measured velocity
     pub velocity: Twist,
@@ -90,6 +91,10 @@ pub struct GoalBelief {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outputs {
     pub tick: u64,
+    /// the chair's pose as the tick used it, in the map frame: the input pose, placed with the
+    /// installed correction `map ← odom` when the map is built as the chair drives
+    /// ([`super::Controller::install_map`])
+    pub pose: Pose,
     pub mode: Mode,
     /// the joystick as the tick used it (centred when stale)
     pub joystick: Joystick,

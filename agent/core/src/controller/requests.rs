@@ -17,10 +17,15 @@ impl Controller {
     }
 
     /// Refuses a goal pose outside the map or inside (or within the inscribed radius of) an
-    /// obstacle in the current costmap.
+    /// obstacle in the current costmap. A controller that builds its map accepts goals outside
+    /// the map built so far and in unknown space (`controller/mapping.rs`).
     fn check_goal_position(&self, id: &str, pose: &Pose) -> Result<(), GoalError> {
         let master = self.costmap.master();
         let Some((ix, iy)) = master.geometry.cell_of(pose.position()) else {
+            if self.builds_map && pose.is_finite() {
+                // outside the map built so far: the map grows to hold it (see `mapping`)
+                return Ok(());
+            }
             return Err(GoalError::OutsideMap {
                 id: id.to_string(),
                 x: pose.x,
@@ -60,6 +65,7 @@ impl Controller {
             return self.reject(format!("add goal {id:?}"), e);
         }
         self.goals.add(id, pose)?;
+        self.cover_point(pose.position());
         self.goal_keys.push(self.next_goal_key);
         self.next_goal_key += 1;
         self.tracker.push(&self.config.prediction);
@@ -77,6 +83,7 @@ impl Controller {
         if let Err(e) = checked {
             return self.reject(format!("move goal {id:?}"), e);
         }
+        self.cover_point(pose.position());
         if let GoalChange::Moved(i) = self.goals.move_goal(id, pose)? {
             self.tracker.reset(i, &self.config.prediction);
             self.reach[i] = ReachTracker::default();

@@ -118,9 +118,8 @@ impl ObstacleLayer {
         let around = window.expanded(1, width, height);
         for iy in around.y_min..around.y_max {
             for ix in around.x_min..around.x_max {
-                let near = (iy.saturating_sub(1)..(iy + 2).min(height)).any(|y| {
-                    (ix.saturating_sub(1)..(ix + 2).min(width)).any(|x| is_lethal(x, y))
-                });
+                let near = (iy.saturating_sub(1)..(iy + 2).min(height))
+                    .any(|y| (ix.saturating_sub(1)..(ix + 2).min(width)).any(|x| is_lethal(x, y)));
                 let index = self.geometry.index(ix, iy);
                 self.on_map_obstacle[index] = near;
             }

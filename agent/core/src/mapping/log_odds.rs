@@ -143,19 +143,44 @@ impl LogOddsGrid {
     pub fn occupancy_grid(&self) -> OccupancyGrid {
         OccupancyGrid {
             geometry: self.geometry(),
-            data: self
-                .cells
-                .iter()
-                .map(|&l| {
-                    if l >= self.l_occupied {
-                        OCCUPANCY_OCCUPIED
-                    } else if l <= self.l_free {
-                        OCCUPANCY_FREE
-                    } else {
-                        OCCUPANCY_UNKNOWN
-                    }
-                })
-                .collect(),
+            data: self.cells.iter().map(|&l| self.occupancy(l)).collect(),
+        }
+    }
+
+    /// The cells `[x0, x1) × [y0, y1)` of this grid (clipped to it) as an occupancy grid of
+    /// their own, placed where they lie: the patch a [`super::MapUpdate`] carries.
+    pub fn occupancy_window(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> OccupancyGrid {
+        let (x1, y1) = (x1.min(self.width), y1.min(self.height));
+        let (x0, y0) = (x0.min(x1), y0.min(y1));
+        let g = self.geometry();
+        let mut data = Vec::with_capacity((x1 - x0) * (y1 - y0));
+        for iy in y0..y1 {
+            let row = &self.cells[iy * self.width + x0..iy * self.width + x1];
+            data.extend(row.iter().map(|&l| self.occupancy(l)));
+        }
+        OccupancyGrid {
+            geometry: GridGeometry {
+                width: x1 - x0,
+                height: y1 - y0,
+                resolution_m: self.resolution_m,
+                origin: Pose::new(
+                    g.origin.x + x0 as f64 * self.resolution_m,
+                    g.origin.y + y0 as f64 * self.resolution_m,
+                    0.0,
+                ),
+            },
+            data,
+        }
+    }
+
+    /// The occupancy value of a log-odds (see [`LogOddsGrid::occupancy_grid`]).
+    fn occupancy(&self, l: f32) -> i8 {
+        if l >= self.l_occupied {
+            OCCUPANCY_OCCUPIED
+        } else if l <= self.l_free {
+            OCCUPANCY_FREE
+        } else {
+            OCCUPANCY_UNKNOWN
         }
     }
 

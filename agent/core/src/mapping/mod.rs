@@ -13,10 +13,14 @@
 //!   SLAM front end publishes as `map → odom`): each scan arrives at the sensor's odometry pose,
 //!   is placed with the correction so far, matched, and inserted at the matched pose, and the
 //!   correction is updated to it. The chair's pose in the built map is
-//!   [`Mapper::corrected`] of its odometry pose.
+//!   [`Mapper::corrected`] of its odometry pose;
+//! - [`feed`]: the mapper beside the controller ([`MapFeed`]): each new scan inserted and the
+//!   cells it can have changed handed over as a [`MapUpdate`], which
+//!   [`crate::controller::Controller::install_map`] installs between two ticks.
 
 pub mod config;
 pub mod drift;
+pub mod feed;
 pub mod log_odds;
 pub mod matcher;
 
@@ -24,6 +28,7 @@ use nalgebra::Point2;
 
 pub use config::MappingConfig;
 pub use drift::{DriftRates, OdometryDrift, compose, inverse};
+pub use feed::{MapFeed, MapUpdate, unknown_grid};
 pub use log_odds::LogOddsGrid;
 pub use matcher::{LikelihoodGrid, Match, match_scan};
 

@@ -14,41 +14,15 @@ pub mod world;
 use nalgebra::Point2;
 use wheelchair_core::Pose;
 use wheelchair_core::map::map_server::load_map;
-use wheelchair_core::map::{OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
+use wheelchair_core::map::{OCCUPANCY_OCCUPIED, OccupancyGrid};
 use wheelchair_core::mapping::{DriftRates, Mapper, MappingConfig, OdometryDrift};
 
 use crate::shared_maps_dir;
-use world::{Normals, Truth, WILLOW_WAYPOINTS, length_m};
+use world::{Normals, Truth, WILLOW_WAYPOINTS, agreement, length_m};
 
 fn truth(folder: &str, yaml: &str) -> Truth {
     let path = shared_maps_dir().join(folder).join(yaml);
     Truth::new(&load_map(&path).unwrap_or_else(|e| panic!("{e}")))
-}
-
-/// Share of the seen cells where the built map says what the truth says (occupied where
-/// solid, free where free; unknown disagrees), and how many cells were seen.
-fn agreement(truth: &Truth, seen: &[bool], built: &OccupancyGrid) -> (f64, usize) {
-    let g = &truth.geometry;
-    let (mut seen_n, mut agree) = (0usize, 0usize);
-    // disagreements: (truth solid?, built value) → count
-    let mut wrong: std::collections::BTreeMap<(bool, Option<i8>), usize> = Default::default();
-    for (i, _) in seen.iter().enumerate().filter(|&(_, &s)| s) {
-        seen_n += 1;
-        let (ix, iy) = g.cell(i);
-        let want = if truth.solid[i] {
-            OCCUPANCY_OCCUPIED
-        } else {
-            OCCUPANCY_FREE
-        };
-        let got = built.value_at(g.cell_center(ix, iy));
-        if got == Some(want) {
-            agree += 1;
-        } else {
-            *wrong.entry((truth.solid[i], got)).or_default() += 1;
-        }
-    }
-    eprintln!("disagreements (truth solid, built value): {wrong:?}");
-    (agree as f64 / seen_n.max(1) as f64, seen_n)
 }
 
 /// Drives `poses` with perfect odometry; returns the agreement on the seen cells.

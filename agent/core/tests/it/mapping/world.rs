@@ -13,7 +13,7 @@ use std::collections::BinaryHeap;
 
 use nalgebra::Point2;
 use wheelchair_core::Pose;
-use wheelchair_core::map::{GridGeometry, OccupancyGrid};
+use wheelchair_core::map::{GridGeometry, OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
 use wheelchair_core::sensing::scan::LaserScan;
 
 /// 360° scan, 720 beams, 8 m (SPEC §3).
@@ -377,4 +377,30 @@ impl Normals {
     pub fn three(&mut self) -> [f64; 3] {
         [self.sample(), self.sample(), self.sample()]
     }
+}
+
+/// Share of the seen cells where the built map says what the truth says (occupied where
+/// solid, free where free; unknown disagrees), and how many cells were seen.
+pub fn agreement(truth: &Truth, seen: &[bool], built: &OccupancyGrid) -> (f64, usize) {
+    let g = &truth.geometry;
+    let (mut seen_n, mut agree) = (0usize, 0usize);
+    // disagreements: (truth solid?, built value) → count
+    let mut wrong: std::collections::BTreeMap<(bool, Option<i8>), usize> = Default::default();
+    for (i, _) in seen.iter().enumerate().filter(|&(_, &s)| s) {
+        seen_n += 1;
+        let (ix, iy) = g.cell(i);
+        let want = if truth.solid[i] {
+            OCCUPANCY_OCCUPIED
+        } else {
+            OCCUPANCY_FREE
+        };
+        let got = built.value_at(g.cell_center(ix, iy));
+        if got == Some(want) {
+            agree += 1;
+        } else {
+            *wrong.entry((truth.solid[i], got)).or_default() += 1;
+        }
+    }
+    eprintln!("disagreements (truth solid, built value): {wrong:?}");
+    (agree as f64 / seen_n.max(1) as f64, seen_n)
 }
