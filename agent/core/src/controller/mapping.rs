@@ -259,3 +259,134 @@ fn paste(map: &mut OccupancyGrid, patch: &OccupancyGrid, ox: usize, oy: usize) {
         map.data[dst..dst + n].copy_from_slice(&patch.data[src..src + n]);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::costmap::{FREE, LETHAL, NO_INFORMATION};
+    use crate::goals::GoalError;
+    use crate::map::{OCCUPANCY_FREE, OCCUPANCY_OCCUPIED};
+    use crate::mapping::unknown_grid;
+
+    fn controller() -> Controller {
+        let start = unknown_grid(0.1, Point2::new(0.0, 0.0), &[Point2::new(5.0, 5.0)], 2.0);
+        Controller::building_map(Config::default(), &start)
+    }
+
+    /// A 2 m × 2 m patch at (4, 4): free, with a wall along x = 5.5.
+    fn patch(origin: (f64, f64)) -> OccupancyGrid {
+        let geometry = GridGeometry {
+            width: 20,
+            height: 20,
+            resolution_m: 0.1,
+            origin: Pose::new(origin.0, origin.1, 0.0),
+        };
+        let mut p = OccupancyGrid::filled(geometry, OCCUPANCY_FREE);
+        for y in 0..20 {
+            p.data[geometry.index(15, y)] = OCCUPANCY_OCCUPIED;
+        }
+        p
+    }
+
+    #[test]
+    fn a_patch_inside_replaces_its_window_and_a_patch_outside_grows_the_map() {
+        let mut c = controller();
+        let g = c.map().geometry;
+        assert_eq!((g.width, g.height), (40, 40), "{g:?}");
+        assert_eq!(c.costmap().master().cost_at(Point2::new(5.0, 5.0)), NO_INFORMATION);
+        let correction = Pose::new(0.1, -0.2, 0.05);
+        let update = MapUpdate {
+            patch: patch((4.0, 4.0)),
+            map_from_odom: Some(correction),
+        };
+        let v = c.costmap().version();
+        let installed = c.install_map(&update).expect("installs");
+        // the map's cell (0, 0) is at (3, 3): the patch is cells 10..30
+        assert_eq!(
+            installed,
+            MapInstalled::Window {
+                window: CellWindow {
+                    x_min: 10,
+                    y_min: 10,
+                    x_max: 30,
+                    y_max: 30
+                },
+                changed: true
+            }
+        );
+        assert!(c.costmap().version() > v);
+        assert_eq!(c.map().geometry, g, "not grown");
+        assert_eq!(c.costmap().master().cost_at(Point2::new(5.55, 5.0)), LETHAL);
+        assert_eq!(c.costmap().master().cost_at(Point2::new(4.2, 5.0)), FREE);
+        assert_eq!(c.costmap().master().cost_at(Point2::new(6.5, 5.0)), NO_INFORMATION);
+        assert_eq!(*c.costmap().master(), c.costmap().full_master());
+        assert_eq!(c.map_from_odom(), Some(correction));
+        let p = c.in_map_frame(&Pose::new(1.0, 0.0, 0.0));
+        assert!((p.x - (0.1 + 0.05f64.cos())).abs() < 1e-12, "{p:?}");
+
+        // the same patch 3 m further east reaches outside: the map grows on its lattice, by the
+        // growth margin, and the costmap is rebuilt with the version carried on
+        let v = c.costmap().version();
+        let installed = c
+            .install_map(&MapUpdate {
+                patch: patch((7.0, 4.0)),
+                map_from_odom: None,
+            })
+            .expect("installs");
+        let grown = c.map().geometry;
+        let margin = (c.config().mapping.growth_margin_m / 0.1).ceil() as usize;
+        assert_eq!(
+            installed,
+            MapInstalled::Grown {
+                width: 60 + 2 * margin,
+                height: 40 + 2 * margin
+            }
+        );
+        assert_eq!((grown.width, grown.height), (60 + 2 * margin, 40 + 2 * margin));
+        assert!((grown.origin.y - (3.0 - 0.1 * margin as f64)).abs() < 1e-9);
+        assert!(c.costmap().version() > v);
+        assert_eq!(c.costmap().master().geometry, grown);
+        // both patches are there, the correction kept
+        assert_eq!(c.costmap().master().cost_at(Point2::new(5.55, 5.0)), LETHAL);
+        assert_eq!(c.costmap().master().cost_at(Point2::new(8.55, 5.0)), LETHAL);
+        assert_eq!(c.map_from_odom(), Some(correction));
+
+        // a patch of the wrong size changes nothing
+        let mut bad = patch((4.0, 4.0));
+        bad.data.pop();
+        let before = c.map().clone();
+        assert!(c.install_map(&MapUpdate { patch: bad, map_from_odom: None }).is_err());
+        assert_eq!(*c.map(), before);
+    }
+
+    #[test]
+    fn goals_in_unknown_space_and_outside_the_built_map_are_accepted_but_not_in_a_known_wall() {
+        let mut c = controller();
+        c.install_map(&MapUpdate {
+            patch: patch((4.0, 4.0)),
+            map_from_odom: None,
+        })
+        .expect("installs");
+        // unknown space inside the map
+        assert_eq!(c.add_goal("unknown", Pose::new(6.5, 6.5, 0.0)), Ok(()));
+        // far outside: the map grows to hold it
+        assert!(c.map().geometry.cell_of(Point2::new(20.0, 5.0)).is_none());
+        assert_eq!(c.add_goal("far", Pose::new(20.0, 5.0, 0.0)), Ok(()));
+        assert!(c.map().geometry.cell_of(Point2::new(20.0, 5.0)).is_some());
+        assert_eq!(
+            c.costmap().master().cost_at(Point2::new(20.0, 5.0)),
+            NO_INFORMATION
+        );
+        // inside the wall the laser saw: refused, nothing changed
+        let map = c.map().clone();
+        let refused = c.add_goal("wall", Pose::new(5.55, 5.0, 0.0));
+        assert!(matches!(refused, Err(GoalError::InObstacle { .. })), "{refused:?}");
+        assert_eq!(c.goals().goals().len(), 2);
+        assert_eq!(*c.map(), map);
+        // a controller on a known map still refuses goals outside it
+        let mut known = Controller::new(Config::default(), &patch((4.0, 4.0)));
+        let outside = known.add_goal("far", Pose::new(20.0, 5.0, 0.0));
+        assert!(matches!(outside, Err(GoalError::OutsideMap { .. })), "{outside:?}");
+    }
+}
