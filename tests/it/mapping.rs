@@ -192,12 +192,21 @@ fn unknown_office_collaborative_simulated_user_reaches_the_window() {
     let mut sim = simulator_for(scenario);
     let mut recorder = wheelchair_agent::record::MemoryRecorder::default();
     let summary = sim.run(&mut recorder).expect("runs").summary;
-    assert!(sim.controller().builds_map());
     assert!(
         summary.success,
         "{} after {} s",
         summary.outcome, summary.time_s
     );
+    // the chair drove on the map it built: the walls of both rooms and the door are in it
+    assert!(sim.controller().builds_map());
+    let built = sim.controller().map();
+    let count = |v: i8| built.data.iter().filter(|&&c| c == v).count();
+    let (walls, free) = (
+        count(wheelchair_core::map::OCCUPANCY_OCCUPIED),
+        count(wheelchair_core::map::OCCUPANCY_FREE),
+    );
+    eprintln!("built office: {walls} wall cells, {free} free cells");
+    assert!(walls > 400 && free > 10_000, "{walls} walls, {free} free");
     assert_eq!(summary.collisions, 0);
     eprintln!("collaborative, unknown office: {:.1} s", summary.time_s);
 }
