@@ -121,6 +121,9 @@ pub struct TickScene {
     pub pedestrians: Vec<Disc>,
     /// the goal set after this tick, when it changed on this tick
     pub goals: Option<Vec<Goal>>,
+    /// the map the chair is building (`[map] known = false`), after this tick: when it changed,
+    /// at most once per [`crate::sim::BUILT_MAP_PERIOD_S`]
+    pub built_map: Option<wheelchair_core::map::OccupancyGrid>,
 }
 
 /// Sends every line to two recorders, `first` then `second` (a JSONL file and a Rerun

@@ -17,6 +17,7 @@
 //! | --- | --- | --- |
 //! | `world` | `Transform3D`: scale (1, −1, 1) | static |
 //! | `world/map` | `Image` (RGB, the dashboard's colours for free, occupied and unknown cells, its top row the grid's last), placed by a `Transform3D` (the grid's origin and cell size) | static |
+//! | `world/built_map` | `Image` as `world/map`, the map the chair builds (`[map] known = false`), drawn over the true one | when it changed, at most once a second |
 //! | `world/chair` | `Transform3D` (chair pose) | every tick |
 //! | `world/chair/footprint` | `LineStrips2D` (unpadded footprint, chair frame) | static |
 //! | `world/goals` | `Points2D` with the goal ids as labels | start, and when the goals change |
@@ -319,6 +320,11 @@ impl Recorder for RerunRecorder {
         self.last_tick = record.tick;
         self.set_time(record.t, record.tick);
 
+        if let Some(built) = &scene.built_map {
+            let (image, placement) = map_image(built)?;
+            self.log("world/built_map", &placement)?;
+            self.log("world/built_map", &image)?;
+        }
         let [x, y, theta] = record.pose;
         self.log(
             "world/chair",

@@ -321,6 +321,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         scan: inputs.scan,
                         pedestrians: Vec::new(),
                         goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
+                        built_map: None,
                     };
                     hand_over(&mut recorder, sessions.as_ref(), Arc::new((record, scene)));
                 }

@@ -86,6 +86,9 @@ use laser::Laser;
 use pedestrians::Crowd;
 use solid_map::SolidMap;
 
+/// The built map goes to recorders at most this often (when it changed), s.
+pub const BUILT_MAP_PERIOD_S: f64 = 1.0;
+
 /// The ChaCha8 stream of the odometry's drift (stream 0 is the run's other randomness).
 const ODOMETRY_STREAM: u64 = 1;
 
@@ -149,6 +152,9 @@ pub struct MapperStats {
     pub feed: MapFeed,
     /// wall-clock time of each scan's insertion, s
     pub insert_s: Vec<f64>,
+    /// whether the map changed since it last went to the recorders, and when that was
+    changed: bool,
+    recorded_at_s: Option<f64>,
 }
 
 /// Running totals for the summary.
@@ -436,6 +442,8 @@ impl<C: ControlTick> Simulator<C> {
             mapper: (scenario.map_knowledge == MapKnowledge::Unknown).then(|| MapperStats {
                 feed: MapFeed::new(config.mapping, map_anchor(&grid)),
                 insert_s: Vec::new(),
+                changed: false,
+                recorded_at_s: None,
             }),
             laser: Laser::new(config.laser),
             faults: FaultSchedule::new(&scenario.faults),
@@ -641,6 +649,7 @@ impl<C: ControlTick> Simulator<C> {
             if let Some((update, _)) = mapper.feed.scan(scan) {
                 mapper.insert_s.push(started.elapsed().as_secs_f64());
                 self.controller.install_map(&update);
+                mapper.changed = true;
             }
         }
 
@@ -668,11 +677,25 @@ impl<C: ControlTick> Simulator<C> {
             .events
             .iter()
             .any(|e| matches!(e, ControllerEvent::GoalsChanged { .. }));
+        let built_map = match &mut self.mapper {
+            Some(mapper)
+                if mapper.changed
+                    && mapper
+                        .recorded_at_s
+                        .is_none_or(|at| t - at >= BUILT_MAP_PERIOD_S - 1e-9) =>
+            {
+                mapper.changed = false;
+                mapper.recorded_at_s = Some(t);
+                self.controller.built_map().cloned()
+            }
+            _ => None,
+        };
         let scene = TickScene {
             simulated: std::mem::take(&mut out.emergency.simulated),
             scan: inputs.scan,
             pedestrians: pedestrians_now,
             goals: goals_changed.then(|| self.controller.goal_list().to_vec()),
+            built_map,
         };
         // physics
         let h = dt / f64::from(PHYSICS_SUBSTEPS);

@@ -724,3 +724,36 @@ fn events_print_as_their_name_and_fields() {
         ("goal_reached".to_owned(), r#"{"id":"door"}"#.to_owned())
     );
 }
+
+/// Issue 14 item 5: a `[map] known = false` run logs the map the chair builds on the timeline,
+/// when it changed and at most once a second (`sim::BUILT_MAP_PERIOD_S`); a run on a known map
+/// logs none.
+#[test]
+fn the_built_map_is_logged_on_the_timeline_at_most_once_a_second() {
+    run_rerun(&["--version"]);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rrd, lines) = record("mapping_1_unknown_office.toml", dir.path());
+    let duration_s = lines
+        .iter()
+        .filter_map(|l| match l {
+            RecordLine::Tick(t) => Some(t.t),
+            _ => None,
+        })
+        .fold(0.0f64, f64::max);
+    let (printed, print) = run_rerun(&["rrd", "print", rrd.to_str().expect("utf-8")]);
+    assert!(printed, "{print}");
+    let entities = entities_of(&print);
+    let images = rows_of(&entities, "/world/built_map", "Image:buffer");
+    let placements = rows_of(&entities, "/world/built_map", "Transform3D:scale");
+    assert!(
+        images >= 5 && images as f64 <= duration_s.ceil() + 1.0,
+        "{images} built maps in {duration_s} s"
+    );
+    assert_eq!(placements, images);
+    let (known, _) = record("demo.toml", dir.path());
+    let (_, print) = run_rerun(&["rrd", "print", known.to_str().expect("utf-8")]);
+    assert_eq!(
+        rows_of(&entities_of(&print), "/world/built_map", "Image:buffer"),
+        0
+    );
+}
