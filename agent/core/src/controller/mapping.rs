@@ -294,7 +294,10 @@ mod tests {
         let mut c = controller();
         let g = c.map().geometry;
         assert_eq!((g.width, g.height), (40, 40), "{g:?}");
-        assert_eq!(c.costmap().master().cost_at(Point2::new(5.0, 5.0)), NO_INFORMATION);
+        assert_eq!(
+            c.costmap().master().cost_at(Point2::new(5.0, 5.0)),
+            NO_INFORMATION
+        );
         let correction = Pose::new(0.1, -0.2, 0.05);
         let update = MapUpdate {
             patch: patch((4.0, 4.0)),
@@ -319,7 +322,10 @@ mod tests {
         assert_eq!(c.map().geometry, g, "not grown");
         assert_eq!(c.costmap().master().cost_at(Point2::new(5.55, 5.0)), LETHAL);
         assert_eq!(c.costmap().master().cost_at(Point2::new(4.2, 5.0)), FREE);
-        assert_eq!(c.costmap().master().cost_at(Point2::new(6.5, 5.0)), NO_INFORMATION);
+        assert_eq!(
+            c.costmap().master().cost_at(Point2::new(6.5, 5.0)),
+            NO_INFORMATION
+        );
         assert_eq!(*c.costmap().master(), c.costmap().full_master());
         assert_eq!(c.map_from_odom(), Some(correction));
         let p = c.in_map_frame(&Pose::new(1.0, 0.0, 0.0));
@@ -343,7 +349,10 @@ mod tests {
                 height: 40 + 2 * margin
             }
         );
-        assert_eq!((grown.width, grown.height), (60 + 2 * margin, 40 + 2 * margin));
+        assert_eq!(
+            (grown.width, grown.height),
+            (60 + 2 * margin, 40 + 2 * margin)
+        );
         assert!((grown.origin.y - (3.0 - 0.1 * margin as f64)).abs() < 1e-9);
         assert!(c.costmap().version() > v);
         assert_eq!(c.costmap().master().geometry, grown);
@@ -356,7 +365,13 @@ mod tests {
         let mut bad = patch((4.0, 4.0));
         bad.data.pop();
         let before = c.map().clone();
-        assert!(c.install_map(&MapUpdate { patch: bad, map_from_odom: None }).is_err());
+        assert!(
+            c.install_map(&MapUpdate {
+                patch: bad,
+                map_from_odom: None
+            })
+            .is_err()
+        );
         assert_eq!(*c.map(), before);
     }
 
@@ -381,12 +396,18 @@ mod tests {
         // inside the wall the laser saw: refused, nothing changed
         let map = c.map().clone();
         let refused = c.add_goal("wall", Pose::new(5.55, 5.0, 0.0));
-        assert!(matches!(refused, Err(GoalError::InObstacle { .. })), "{refused:?}");
+        assert!(
+            matches!(refused, Err(GoalError::InObstacle { .. })),
+            "{refused:?}"
+        );
         assert_eq!(c.goals().goals().len(), 2);
         assert_eq!(*c.map(), map);
         // a controller on a known map still refuses goals outside it
         let mut known = Controller::new(Config::default(), &patch((4.0, 4.0)));
         let outside = known.add_goal("far", Pose::new(20.0, 5.0, 0.0));
-        assert!(matches!(outside, Err(GoalError::OutsideMap { .. })), "{outside:?}");
+        assert!(
+            matches!(outside, Err(GoalError::OutsideMap { .. })),
+            "{outside:?}"
+        );
     }
 }
