@@ -24,6 +24,7 @@ pub mod planner;
 pub mod prediction;
 pub mod refusal;
 pub mod safety;
+pub mod search;
 pub mod sensing;
 pub mod supervisor;
 

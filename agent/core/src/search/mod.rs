@@ -1,0 +1,23 @@
+//! The object search (SPEC §15, issue 14): the sector detector, the object belief and the
+//! search POMDP that chooses where the chair looks next.
+//!
+//! - [`config`]: `[search]` (detector, lattice, discount), validated;
+//! - [`detector`]: what the sector detector sees from a pose on a map (range, field of view,
+//!   occlusion), and the simulated detection with the caller's random draw;
+//! - [`belief`]: the object belief over free and unknown space, Bayes-updated by each
+//!   observation, following a growing map;
+//! - [`pomdp`]: states = reachable lattice cells × headings, rewards = expected detection,
+//!   value iteration with travel costs, the next pose;
+//! - `explore` (to come): the search as the controller runs it — observations on the tick, the next
+//!   pose chosen off the tick, the found decision.
+//!
+//! Pure: no clocks, threads or files; draws and time come from the caller.
+
+pub mod belief;
+pub mod config;
+pub mod detector;
+pub mod pomdp;
+
+pub use belief::ObjectBelief;
+pub use config::{DetectorConfig, RawSearchConfig, SearchConfig};
+pub use detector::Detection;
