@@ -19,6 +19,8 @@ pub struct RawSearchConfig {
     pub p_false_alarm: f64,
     /// the object is found when a detection leaves at least this belief within the view
     pub found_threshold: f64,
+    /// … after this many detections in a row (one false alarm never stops the chair)
+    pub confirmations: u32,
     /// detector observations per second (each one a Bayes update of the belief)
     pub rate_hz: f64,
     /// the POMDP's state lattice: one position per square of this side, m
@@ -45,6 +47,7 @@ impl Default for RawSearchConfig {
             p_detect: 0.9,
             p_false_alarm: 0.01,
             found_threshold: 0.95,
+            confirmations: 2,
             rate_hz: 2.0,
             spacing_m: 0.5,
             orientations: 8,
@@ -62,6 +65,7 @@ impl Default for RawSearchConfig {
 pub struct SearchConfig {
     pub detector: DetectorConfig,
     pub found_threshold: f64,
+    pub confirmations: u32,
     pub rate_hz: f64,
     pub spacing_m: f64,
     pub orientations: usize,
@@ -120,6 +124,15 @@ impl SearchConfig {
                 "in (0, 1)",
                 raw.found_threshold > 0.0 && raw.found_threshold < 1.0,
             )?,
+            confirmations: if (1..=10).contains(&raw.confirmations) {
+                raw.confirmations
+            } else {
+                return Err(ConfigError::OutOfRange {
+                    key: "search.confirmations",
+                    value: f64::from(raw.confirmations),
+                    rule: "in [1, 10]",
+                });
+            },
             rate_hz: within(
                 "search.rate_hz",
                 raw.rate_hz,

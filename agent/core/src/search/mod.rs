@@ -8,7 +8,7 @@
 //!   observation, following a growing map;
 //! - [`pomdp`]: states = reachable lattice cells × headings, rewards = expected detection,
 //!   value iteration with travel costs, the next pose;
-//! - `explore` (to come): the search as the controller runs it — observations on the tick, the next
+//! - [`explore`]: the search as the controller runs it — observations on the tick, the next
 //!   pose chosen off the tick, the found decision.
 //!
 //! Pure: no clocks, threads or files; draws and time come from the caller.
@@ -16,8 +16,10 @@
 pub mod belief;
 pub mod config;
 pub mod detector;
+pub mod explore;
 pub mod pomdp;
 
 pub use belief::ObjectBelief;
 pub use config::{DetectorConfig, RawSearchConfig, SearchConfig};
 pub use detector::Detection;
+pub use explore::{Explorer, Found, SearchEvent, SearchPlan, SearchRequest, Strategy};

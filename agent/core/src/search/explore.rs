@@ -1,0 +1,469 @@
+//! The search as the controller runs it in `explore` mode: each detector observation updates
+//! the belief on the tick ([`Explorer::observe`], a few tens of µs: only the cells in view are
+//! touched), the next pose is chosen off the tick ([`Explorer::request`] hands out a
+//! [`SearchRequest`], pure, that the caller runs where the planner's requests run, and
+//! [`Explorer::install`] takes its result, with the field that leads there), and the object is
+//! found when a detection leaves the belief within the view above `search.found_threshold`
+//! after `search.confirmations` detections in a row (one false alarm never stops the chair).
+//!
+//! Strategies: `pomdp` ([`super::pomdp`]) or `frontier`, the nearest-frontier baseline with the
+//! same detector and belief (the chair drives to the nearest frontier of the known map; on a
+//! map known from the start, to the nearest reachable state that still sees belief, which is
+//! what a frontier of the detector's coverage is).
+
+use std::sync::Arc;
+
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use super::belief::ObjectBelief;
+use super::config::SearchConfig;
+use super::detector::{Detection, visible_cells};
+use super::pomdp::{self, Problem};
+use crate::costmap::Costmap;
+use crate::geometry::Pose;
+use crate::map::OccupancyGrid;
+use crate::planner::{CostField, PlannerConfig};
+
+/// How the next pose is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// value iteration over the search POMDP ([`super::pomdp`])
+    #[default]
+    Pomdp,
+    /// the nearest pose that sees belief (the baseline)
+    Frontier,
+}
+
+/// The object found: what the `object_found` event carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Found {
+    pub stamp_s: f64,
+    /// where the chair was
+    pub chair: Pose,
+    /// the object's estimated position: the belief-weighted centre of the view
+    pub object: Point2<f64>,
+    /// the belief within the view
+    pub belief: f64,
+}
+
+/// The pose the chair drives to, and its field.
+#[derive(Debug, Clone)]
+pub struct Target {
+    pub pose: Pose,
+    pub field: Arc<CostField>,
+    /// its reward and value when chosen
+    pub reward: f64,
+    pub value: f64,
+    pub since_s: f64,
+}
+
+/// What changed in the search on this tick, for the events.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SearchEvent {
+    Found(Found),
+    /// a next pose was chosen
+    NextPose { pose: Pose, reward: f64, value: f64 },
+    /// a pose was given up: unreachable, or not reached in time
+    GivenUp { pose: Pose, why: &'static str },
+    /// no reachable state sees any belief: the search is over without the object
+    Exhausted,
+}
+
+/// The work of choosing the next pose, to run off the tick.
+#[derive(Debug, Clone)]
+pub struct SearchRequest {
+    sequence: u64,
+    strategy: Strategy,
+    map: Arc<OccupancyGrid>,
+    costmap: Arc<Costmap>,
+    belief: ObjectBelief,
+    from: Pose,
+    given_up: Vec<Point2<f64>>,
+    config: SearchConfig,
+    planner: PlannerConfig,
+}
+
+/// The result of a [`SearchRequest`].
+#[derive(Debug, Clone)]
+pub struct SearchPlan {
+    sequence: u64,
+    /// the next pose and its field, `None` when nothing is left to see
+    pub next: Option<(pomdp::State, Arc<CostField>)>,
+    /// poses whose field did not reach the chair
+    pub unreachable: Vec<Point2<f64>>,
+    /// states of the lattice and value-iteration sweeps
+    pub states: usize,
+    pub sweeps: usize,
+    /// the belief summed over the reward squares, for the display: (geometry, probabilities)
+    pub heat: Heat,
+}
+
+/// The belief on a coarse grid, for drawing.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Heat {
+    /// lower-left corner of the grid in the map frame, cell side, width, height
+    pub origin: [f64; 2],
+    pub cell_m: f64,
+    pub width: usize,
+    pub height: usize,
+    /// row-major, row 0 at the bottom
+    pub probabilities: Vec<f64>,
+}
+
+impl SearchRequest {
+    /// Solves for the next pose (pure; tens of ms on a building's map in a release build).
+    pub fn run(self) -> SearchPlan {
+        let problem = Problem {
+            map: &self.map,
+            costmap: &self.costmap,
+            belief: &self.belief,
+            from: self.from,
+            given_up: &self.given_up,
+            config: &self.config,
+            planner: &self.planner,
+        };
+        let mut solution = pomdp::solve(&problem);
+        if self.strategy == Strategy::Frontier {
+            // nearest first: the states that see belief, by travel cost alone
+            let mut ranked = solution.ranking.clone();
+            ranked.sort_by(|&a, &b| {
+                let (sa, sb) = (&solution.states[a], &solution.states[b]);
+                sa.travel_m
+                    .total_cmp(&sb.travel_m)
+                    .then(sb.reward.total_cmp(&sa.reward))
+                    .then(a.cmp(&b))
+            });
+            solution.ranking = ranked;
+        }
+        let (next, unreachable) =
+            pomdp::choose(&solution, &self.costmap, &self.from, &self.planner, 8);
+        SearchPlan {
+            sequence: self.sequence,
+            next: next.map(|(s, f)| (s, Arc::new(f))),
+            unreachable,
+            states: solution.states.len(),
+            sweeps: solution.sweeps,
+            heat: heat(&self.belief, self.config.reward_cell_m),
+        }
+    }
+}
+
+fn heat(belief: &ObjectBelief, cell_m: f64) -> Heat {
+    let g = belief.geometry();
+    let k = ((cell_m / g.resolution_m).round() as usize).max(1);
+    let (w, h) = (g.width.div_ceil(k), g.height.div_ceil(k));
+    let mut p = vec![0.0; w * h];
+    for (i, v) in belief.probabilities().into_iter().enumerate() {
+        if v > 0.0 {
+            let (ix, iy) = g.cell(i);
+            p[(iy / k) * w + ix / k] += v;
+        }
+    }
+    Heat {
+        origin: [g.origin.x, g.origin.y],
+        cell_m: k as f64 * g.resolution_m,
+        width: w,
+        height: h,
+        probabilities: p,
+    }
+}
+
+/// The search's state in the controller.
+#[derive(Debug, Clone)]
+pub struct Explorer {
+    config: SearchConfig,
+    strategy: Strategy,
+    belief: ObjectBelief,
+    target: Option<Target>,
+    given_up: Vec<Point2<f64>>,
+    /// detections in a row
+    streak: u32,
+    last_stamp_s: Option<f64>,
+    found: Option<Found>,
+    exhausted: bool,
+    requested: u64,
+    installed: u64,
+    heat: Option<Arc<Heat>>,
+    events: Vec<SearchEvent>,
+}
+
+impl Explorer {
+    /// A search over `map` from the uniform prior.
+    pub fn new(config: SearchConfig, strategy: Strategy, map: &OccupancyGrid) -> Self {
+        Self {
+            config,
+            strategy,
+            belief: ObjectBelief::uniform(map),
+            target: None,
+            given_up: Vec::new(),
+            streak: 0,
+            last_stamp_s: None,
+            found: None,
+            exhausted: false,
+            requested: 0,
+            installed: 0,
+            heat: None,
+            events: Vec::new(),
+        }
+    }
+
+    pub fn belief(&self) -> &ObjectBelief {
+        &self.belief
+    }
+
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
+    }
+
+    pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.strategy = strategy;
+    }
+
+    pub fn target(&self) -> Option<&Target> {
+        self.target.as_ref()
+    }
+
+    pub fn found(&self) -> Option<&Found> {
+        self.found.as_ref()
+    }
+
+    /// The newest belief heat map (from the last request's run).
+    pub fn heat(&self) -> Option<&Arc<Heat>> {
+        self.heat.as_ref()
+    }
+
+    /// The events since the last call.
+    pub fn take_events(&mut self) -> Vec<SearchEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// Follows a map that changed (the map built online).
+    pub fn follow_map(&mut self, map: &OccupancyGrid) {
+        self.belief.follow_map(map);
+    }
+
+    /// One detector observation (ignored unless newer than the last): the Bayes update over
+    /// what the detector saw on `map`, and the found decision. Returns the find, once.
+    pub fn observe(&mut self, map: &OccupancyGrid, detection: &Detection) -> Option<Found> {
+        if self.found.is_some()
+            || !detection.stamp_s.is_finite()
+            || self.last_stamp_s.is_some_and(|t| detection.stamp_s <= t)
+        {
+            return None;
+        }
+        self.last_stamp_s = Some(detection.stamp_s);
+        let visible = visible_cells(&self.config.detector, map, &detection.pose);
+        let mass = self
+            .belief
+            .observe(&self.config.detector, &visible, detection.detected);
+        self.streak = if detection.detected { self.streak + 1 } else { 0 };
+        if detection.detected
+            && self.streak >= self.config.confirmations
+            && mass >= self.config.found_threshold
+        {
+            let found = Found {
+                stamp_s: detection.stamp_s,
+                chair: detection.pose,
+                object: self
+                    .belief
+                    .centroid(&visible)
+                    .unwrap_or(detection.pose.position().into()),
+                belief: mass,
+            };
+            self.found = Some(found);
+            self.target = None;
+            self.events.push(SearchEvent::Found(found));
+            return Some(found);
+        }
+        None
+    }
+
+    /// Whether an observation is due at `now_s` (observations come at `search.rate_hz`).
+    pub fn observation_due(&self, now_s: f64) -> bool {
+        self.last_stamp_s
+            .is_none_or(|t| now_s - t >= 1.0 / self.config.rate_hz - 1e-9)
+    }
+
+    /// The request for a next pose, when one is needed (no target, none requested since the
+    /// last install, not found, not exhausted).
+    pub fn request(
+        &mut self,
+        map: &Arc<OccupancyGrid>,
+        costmap: &Arc<Costmap>,
+        from: Pose,
+        planner: &PlannerConfig,
+    ) -> Option<SearchRequest> {
+        if self.target.is_some()
+            || self.found.is_some()
+            || self.exhausted
+            || self.requested > self.installed
+        {
+            return None;
+        }
+        self.requested += 1;
+        Some(SearchRequest {
+            sequence: self.requested,
+            strategy: self.strategy,
+            map: Arc::clone(map),
+            costmap: Arc::clone(costmap),
+            belief: self.belief.clone(),
+            from,
+            given_up: self.given_up.clone(),
+            config: self.config,
+            planner: *planner,
+        })
+    }
+
+    /// Takes the result of a request made at `now_s` or before.
+    pub fn install(&mut self, plan: SearchPlan, now_s: f64) {
+        if plan.sequence <= self.installed {
+            return;
+        }
+        self.installed = plan.sequence;
+        self.heat = Some(Arc::new(plan.heat));
+        for p in plan.unreachable {
+            self.give_up(Pose::new(p.x, p.y, 0.0), "unreachable");
+        }
+        if self.found.is_some() {
+            return;
+        }
+        match plan.next {
+            Some((state, field)) => {
+                self.events.push(SearchEvent::NextPose {
+                    pose: state.pose,
+                    reward: state.reward,
+                    value: state.value,
+                });
+                self.target = Some(Target {
+                    pose: state.pose,
+                    field,
+                    reward: state.reward,
+                    value: state.value,
+                    since_s: now_s,
+                });
+            }
+            None => {
+                self.exhausted = true;
+                self.events.push(SearchEvent::Exhausted);
+            }
+        }
+    }
+
+    /// The target to drive to at `now_s` from `pose`; a target not reached within
+    /// `search.pose_timeout_s`, or whose field no longer reaches the chair, is given up (and
+    /// the next requested).
+    pub fn target_at(&mut self, now_s: f64, pose: &Pose) -> Option<&Target> {
+        let t = self.target.as_ref()?;
+        let why = if now_s - t.since_s > self.config.pose_timeout_s {
+            Some("not reached in time")
+        } else if !t.field.is_reachable_from(pose) {
+            Some("unreachable")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            let p = t.pose;
+            self.target = None;
+            self.give_up(p, why);
+            return None;
+        }
+        self.target.as_ref()
+    }
+
+    /// The chair arrived at its target: the next pose is requested.
+    pub fn arrived(&mut self) {
+        self.target = None;
+    }
+
+    /// Restarts the choice (a new explore request): keeps the belief, forgets the target.
+    pub fn restart(&mut self) {
+        self.target = None;
+        self.exhausted = false;
+        self.installed = self.requested;
+    }
+
+    fn give_up(&mut self, pose: Pose, why: &'static str) {
+        self.given_up.push(pose.position());
+        self.events.push(SearchEvent::GivenUp { pose, why });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::costmap::LayeredCostmap;
+    use crate::map::GridGeometry;
+
+    fn open_room() -> OccupancyGrid {
+        let mut m = OccupancyGrid::filled(
+            GridGeometry {
+                width: 120,
+                height: 80,
+                resolution_m: 0.05,
+                origin: Pose::new(0.0, 0.0, 0.0),
+            },
+            0,
+        );
+        for iy in 0..80 {
+            for ix in 0..120 {
+                if ix == 0 || iy == 0 || ix == 119 || iy == 79 {
+                    let i = m.geometry.index(ix, iy);
+                    m.data[i] = 100;
+                }
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn one_false_alarm_never_finds_repeated_detections_do() {
+        let map = open_room();
+        let mut config = SearchConfig::default();
+        // a view that holds most of the room: one detection alone passes the threshold
+        config.detector.range_m = 8.0;
+        config.detector.fov_rad = std::f64::consts::TAU;
+        let mut e = Explorer::new(config, Strategy::Pomdp, &map);
+        let at = |t: f64, detected: bool| Detection {
+            stamp_s: t,
+            pose: Pose::new(3.0, 2.0, 0.0),
+            detected,
+        };
+        assert_eq!(e.observe(&map, &at(0.0, true)), None, "a false alarm alone");
+        assert!(e.observe(&map, &at(0.5, false)).is_none());
+        assert!(e.observe(&map, &at(1.0, true)).is_none(), "the streak restarted");
+        let found = e.observe(&map, &at(1.5, true)).expect("two in a row");
+        assert!(found.belief >= config.found_threshold);
+        assert!(matches!(e.take_events().as_slice(), [SearchEvent::Found(_)]));
+        assert!(e.observe(&map, &at(2.0, true)).is_none(), "found once");
+    }
+
+    #[test]
+    fn request_install_and_drive_cycle() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = Arc::new(
+            LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint)
+                .master()
+                .clone(),
+        );
+        let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
+        let from = Pose::new(1.0, 1.0, 0.0);
+        let req = e.request(&map, &costmap, from, &config.planner).unwrap();
+        assert!(e.request(&map, &costmap, from, &config.planner).is_none(), "one at a time");
+        e.install(req.run(), 0.0);
+        let target = e.target_at(1.0, &from).expect("a next pose").pose;
+        assert!(matches!(e.take_events().as_slice(), [SearchEvent::NextPose { .. }]));
+        assert!(e.target_at(1000.0, &from).is_none(), "timed out");
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::GivenUp { why: "not reached in time", .. }]
+        ));
+        let req = e.request(&map, &costmap, from, &config.planner).unwrap();
+        e.install(req.run(), 1000.0);
+        let next = e.target_at(1000.0, &from).unwrap().pose;
+        assert!((next.position() - target.position()).norm() >= 0.5, "the given-up pose lost its value");
+    }
+}
