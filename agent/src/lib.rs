@@ -18,6 +18,7 @@ pub mod record;
 pub mod ros2;
 pub mod runtime;
 pub mod scenario;
+pub mod search_report;
 pub mod sessions;
 pub mod sim;
 pub mod wst;

@@ -88,6 +88,38 @@ enum Command {
         #[arg(long)]
         baseline: Option<PathBuf>,
     },
+    /// Compare the object search's strategies (POMDP, nearest frontier) on real maps: objects
+    /// at seeded random reachable places, explore mode on the simulator, found rate, mean time
+    /// and distance with 95 % intervals, paired (issue 14).
+    SearchReport {
+        /// map folders (each with one map_server YAML) [default: willow_garage,
+        /// aws_small_house, yujin_ctrl_room under --maps-dir]
+        #[arg(long, value_delimiter = ',')]
+        maps: Option<Vec<String>>,
+        /// where the maps are
+        #[arg(long, default_value = "../shared/maps")]
+        maps_dir: PathBuf,
+        /// objects per map
+        #[arg(long, default_value_t = 20)]
+        objects: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// a run that has not found the object and stopped by then fails, s
+        #[arg(long, default_value_t = 900.0)]
+        time_limit_s: f64,
+        /// a CI-sized run: aws_small_house only, 3 objects (other flags still apply)
+        #[arg(long)]
+        quick: bool,
+        /// worker threads [default: all cores]
+        #[arg(long)]
+        threads: Option<usize>,
+        /// also write the report here
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// the agent configuration [default: config/agent.toml if present, else built-in]
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Run the WST battery (tasks × modes × simulated users) and write a report.
     Wst {
         /// modes to run: manual, collaborative, autonomous (manual also runs with the
@@ -323,6 +355,48 @@ fn run(cli: Cli) -> Result<()> {
             ca_name,
         } => certs(&dir, &hosts, days, &ca_name),
         Command::Metrics { file, baseline } => metrics(&file, baseline.as_deref()),
+        Command::SearchReport {
+            maps,
+            maps_dir,
+            objects,
+            seed,
+            time_limit_s,
+            quick,
+            threads,
+            out,
+            config,
+        } => {
+            use wheelchair_agent::search_report;
+            let names: Vec<String> = match (maps, quick) {
+                (Some(m), _) => m,
+                (None, true) => vec!["aws_small_house".into()],
+                (None, false) => search_report::DEFAULT_MAPS
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect(),
+            };
+            let spec = search_report::ReportSpec {
+                maps: names.iter().map(|n| maps_dir.join(n)).collect(),
+                objects: if quick && objects == 20 { 3 } else { objects },
+                seed,
+                time_limit_s,
+                threads: threads
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                strategies: vec![
+                    wheelchair_core::search::Strategy::Pomdp,
+                    wheelchair_core::search::Strategy::Frontier,
+                ],
+            };
+            let config = ConfigSource::locate(config.as_deref())?.config()?;
+            let results = search_report::run(&spec, &config)?;
+            let text = search_report::report(&spec, &results);
+            if let Some(out) = out {
+                std::fs::write(&out, &text)
+                    .with_context(|| format!("{}: cannot write the report", out.display()))?;
+            }
+            print!("{text}");
+            Ok(())
+        }
         Command::Wst {
             modes,
             users,

@@ -326,6 +326,9 @@ pub enum ModeName {
     Manual,
     Collaborative,
     Autonomous,
+    /// the chair searches for an object (SPEC §15): it drives itself to where its detector
+    /// should look next, and stops when the object is found
+    Explore,
 }
 
 impl ModeName {
@@ -335,6 +338,7 @@ impl ModeName {
             ModeName::Manual => "manual",
             ModeName::Collaborative => "collaborative",
             ModeName::Autonomous => "autonomous",
+            ModeName::Explore => "explore",
         }
     }
 }

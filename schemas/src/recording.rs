@@ -171,7 +171,8 @@ pub enum EventKind {
     },
     /// a watchdog changed state (`fresh` | `stale` | `lost`)
     Watchdog { joystick: String, laser: String },
-    /// the mode changed (`cause`: `request` | `take_over` | `stop` | `goal_lost`)
+    /// the mode changed (`cause`: `request` | `take_over` | `stop` | `goal_lost` |
+    /// `object_found`)
     ModeChanged {
         from: String,
         to: String,
@@ -188,6 +189,29 @@ pub enum EventKind {
     GoalReachable { id: String },
     /// a request was refused and changed nothing
     RequestRejected { request: String, error: String },
+    /// explore mode: the object was detected with the belief within the detector's view above
+    /// `search.found_threshold`; the chair brakes to rest (the mode goes to `stopped`)
+    ObjectFound {
+        /// the chair's pose at the detection
+        pose: [f64; 3],
+        /// the object's estimated position (the belief-weighted centre of the view)
+        object: [f64; 2],
+        /// the belief within the view
+        belief: f64,
+        /// the detection's time, s
+        stamp_s: f64,
+    },
+    /// explore mode: the next pose the chair drives to, with its reward (expected detection)
+    /// and value
+    SearchPose {
+        pose: [f64; 3],
+        reward: f64,
+        value: f64,
+    },
+    /// explore mode: a pose given up (`why`: `unreachable` | `not reached in time`)
+    SearchPoseGivenUp { pose: [f64; 3], why: String },
+    /// explore mode: no reachable pose sees any belief; the chair stops without the object
+    SearchExhausted {},
     /// a control request that named who sent it (`"by"` in its body, as the dashboard does
     /// for its signed-in user) was answered: the agent's own audit trail
     ControlRequest {

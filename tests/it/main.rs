@@ -10,6 +10,7 @@ mod modes;
 mod planned_path;
 mod prediction;
 mod ros2;
+mod search;
 mod users;
 mod wst;
 mod zenoh;

@@ -79,6 +79,7 @@ pub struct RawConfig {
     pub assistance: crate::assistance::config::RawAssistanceConfig,
     pub modes: crate::supervisor::RawModesConfig,
     pub autonomy: crate::autonomy::config::RawAutonomyConfig,
+    pub search: crate::search::RawSearchConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -306,6 +307,7 @@ pub struct Config {
     pub assistance: crate::assistance::AssistanceConfig,
     pub modes: crate::supervisor::ModesConfig,
     pub autonomy: crate::autonomy::AutonomyConfig,
+    pub search: crate::search::SearchConfig,
 }
 
 impl Default for Config {
@@ -516,6 +518,7 @@ impl Config {
             assistance: crate::assistance::AssistanceConfig::from_raw(&raw.assistance)?,
             modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,
             autonomy: crate::autonomy::AutonomyConfig::from_raw(&raw.autonomy)?,
+            search: crate::search::SearchConfig::from_raw(&raw.search)?,
         })
     }
 

@@ -18,6 +18,7 @@
 //! and everything decided leaves as data in [`Outputs`].
 
 mod driving;
+mod explore;
 mod io;
 mod planning;
 mod requests;
@@ -74,6 +75,13 @@ pub struct Controller {
     last_intervention: Intervention,
     last_watchdogs: Option<Watchdogs>,
     pending_events: Vec<ControllerEvent>,
+
+    /// the map the detector's view is cast over (occlusion) and the search's belief lives on
+    map: Arc<OccupancyGrid>,
+    /// the object search of explore mode
+    explorer: crate::search::Explorer,
+    /// the pose of the last tick (where a search request plans from)
+    last_pose: Option<Pose>,
 }
 
 impl Controller {
@@ -104,6 +112,13 @@ impl Controller {
             last_intervention: Intervention::None,
             last_watchdogs: None,
             pending_events: Vec::new(),
+            explorer: crate::search::Explorer::new(
+                config.search,
+                crate::search::Strategy::default(),
+                map,
+            ),
+            map: Arc::new(map.clone()),
+            last_pose: None,
             config,
         }
     }
@@ -159,6 +174,9 @@ impl Controller {
         self.assistance.observe(now_s, joystick, dead_band);
         let (pose, velocity) = (inputs.pose, inputs.velocity);
         let odometry_is_valid = pose.is_finite() && velocity.is_finite();
+        if pose.is_finite() {
+            self.last_pose = Some(pose);
+        }
 
         // The arcs the emergency layer simulates on this tick, against this tick's world: the
         // final check below reuses the arc of a command assistance or autonomy assessed.
@@ -302,7 +320,7 @@ impl Controller {
             self.tracker.set_probability(i, p, &prediction);
         }
         self.tell_mode_changes();
-        if !matches!(decision, Decision::Drive(_)) {
+        if !matches!(decision, Decision::Drive(_) | Decision::Explore) {
             self.autonomy.reset();
         }
         match decision {
@@ -324,6 +342,11 @@ impl Controller {
             Decision::Assist => {
                 let assisted = self.assist(&states, now_s, pose, velocity, cmd_user, arcs);
                 (assisted.command, Some(assisted), None)
+            }
+            Decision::Explore => {
+                let (command, leg) = self.explore_drive(now_s, pose, velocity, arcs);
+                self.assistance.stand_by(command);
+                (command, None, leg)
             }
             Decision::Drive(i) => {
                 let (command, leg) = self.drive_to(i, &fields, now_s, pose, velocity, arcs);

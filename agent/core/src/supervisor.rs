@@ -27,6 +27,9 @@ pub enum Mode {
     Collaborative,
     /// the chair drives to `goal` (mode 2)
     Autonomous { goal: String },
+    /// the chair searches for an object, driving itself to the poses the search chooses
+    /// ([`crate::search`])
+    Explore,
     /// brought to rest with the braking deceleration and held until a mode is chosen again
     Stopped,
 }
@@ -38,6 +41,7 @@ impl Mode {
             Mode::Manual => "manual",
             Mode::Collaborative => "collaborative",
             Mode::Autonomous { .. } => "autonomous",
+            Mode::Explore => "explore",
             Mode::Stopped => "stopped",
         }
     }
@@ -55,6 +59,8 @@ pub enum ModeCause {
     Stop,
     /// the autonomous goal was removed or became unreachable
     GoalLost,
+    /// explore mode found the object (or found nothing left to see)
+    ObjectFound,
 }
 
 /// `[modes]` as written.
@@ -144,6 +150,8 @@ pub enum Decision {
     Release,
     /// autonomous, toward the goal of this index
     Drive(usize),
+    /// explore: toward the pose the search chose
+    Explore,
     /// stopped, or the autonomous goal was lost: brake to rest
     Brake,
 }
@@ -210,6 +218,7 @@ impl Supervisor {
         let mode = match name {
             ModeName::Manual => Mode::Manual,
             ModeName::Collaborative => Mode::Collaborative,
+            ModeName::Explore => Mode::Explore,
             ModeName::Autonomous => {
                 let chosen = match goal {
                     Some(id) => id.to_string(),
@@ -235,6 +244,13 @@ impl Supervisor {
     /// A stop request: brake to rest and hold until a mode is chosen again.
     pub fn stop(&mut self) {
         self.switch(Mode::Stopped, ModeCause::Stop);
+    }
+
+    /// The search is over (object found, or nothing left to see): brake to rest and hold.
+    pub fn search_over(&mut self) {
+        if self.mode == Mode::Explore {
+            self.switch(Mode::Stopped, ModeCause::ObjectFound);
+        }
     }
 
     /// Goal `id` was removed: autonomous driving toward it stops.
@@ -263,6 +279,12 @@ impl Supervisor {
                 took_over = goals.index_of(&goal);
                 self.switch(Mode::Collaborative, ModeCause::TakeOver);
             }
+        } else if self.mode == Mode::Explore
+            && self
+                .takeover
+                .update(now_s, informative, self.config.takeover_confirm_s)
+        {
+            self.switch(Mode::Collaborative, ModeCause::TakeOver);
         }
         let decision = match &self.mode {
             Mode::Manual => Decision::User,
@@ -275,6 +297,7 @@ impl Supervisor {
                     Decision::Brake
                 }
             },
+            Mode::Explore => Decision::Explore,
             Mode::Stopped => Decision::Brake,
         };
         (decision, took_over)

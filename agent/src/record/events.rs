@@ -114,5 +114,30 @@ pub fn event_kind(event: &ControllerEvent) -> EventKind {
             request: request.clone(),
             error: error.clone(),
         },
+        ControllerEvent::ObjectFound {
+            pose,
+            object,
+            belief,
+            stamp_s,
+        } => EventKind::ObjectFound {
+            pose: [pose.x, pose.y, pose.theta],
+            object: *object,
+            belief: *belief,
+            stamp_s: *stamp_s,
+        },
+        ControllerEvent::SearchPose {
+            pose,
+            reward,
+            value,
+        } => EventKind::SearchPose {
+            pose: [pose.x, pose.y, pose.theta],
+            reward: *reward,
+            value: *value,
+        },
+        ControllerEvent::SearchPoseGivenUp { pose, why } => EventKind::SearchPoseGivenUp {
+            pose: [pose.x, pose.y, pose.theta],
+            why: why.clone(),
+        },
+        ControllerEvent::SearchExhausted => EventKind::SearchExhausted {},
     }
 }

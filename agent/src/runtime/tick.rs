@@ -76,4 +76,16 @@ impl ControlTick for AgentTick {
     fn request(&mut self, action: &RequestAction) {
         ControlTick::request(&mut self.controller, action);
     }
+
+    fn detection_due(&self, now_s: f64) -> bool {
+        self.controller.detection_due(now_s)
+    }
+
+    fn detect(&mut self, detection: &wheelchair_core::search::Detection) {
+        self.controller.detect(detection);
+    }
+
+    fn object_found(&self) -> bool {
+        self.controller.explorer().found().is_some()
+    }
 }

@@ -176,6 +176,13 @@ pub struct Request {
     pub action: RequestAction,
 }
 
+/// `[search]`: the object explore mode looks for, and how it chooses where to look.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchSpec {
+    pub object: nalgebra::Point2<f64>,
+    pub strategy: wheelchair_core::search::Strategy,
+}
+
 /// `[success]`: the run succeeds when the chair is within both tolerances of the goal's pose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SuccessSpec {
@@ -222,6 +229,9 @@ pub struct Scenario {
     pub success: Option<SuccessSpec>,
     /// `[wst]`, for the WST battery
     pub wst: Option<WstSpec>,
+    /// `[search]`: explore mode's object and strategy (the detector keys are in
+    /// `config_overrides`, under `search`)
+    pub search: Option<SearchSpec>,
     /// `[config]`: overrides of the agent configuration (keys already checked)
     pub config_overrides: toml::Table,
 }
@@ -327,7 +337,7 @@ fn axis(value: f64) -> Result<(), String> {
     }
 }
 
-fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
+fn validate(mut raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     let err = |key: String, message: String| invalid(file, key, message);
     let check = |key: &str, result: Result<(), String>| result.map_err(|m| err(key.into(), m));
 
@@ -723,6 +733,43 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         }
     };
 
+    let search = match raw.search.clone() {
+        None => None,
+        Some(s) => {
+            check("search.object", finite(&s.object))?;
+            let s = &s;
+            let detector_keys = [
+                ("fov_rad", s.fov_rad),
+                ("range_m", s.range_m),
+                ("p_detect", s.p_detect),
+                ("p_false_alarm", s.p_false_alarm),
+                ("found_threshold", s.found_threshold),
+                ("rate_hz", s.rate_hz),
+            ];
+            let table = raw
+                .config
+                .entry("search")
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let toml::Value::Table(t) = table {
+                for (k, v) in detector_keys {
+                    if let Some(v) = v {
+                        if t.contains_key(k) {
+                            return Err(err(
+                                format!("search.{k}"),
+                                format!("also set as `config.search.{k}`: set it once"),
+                            ));
+                        }
+                        t.insert(k.into(), toml::Value::Float(v));
+                    }
+                }
+            }
+            Some(SearchSpec {
+                object: nalgebra::Point2::new(s.object[0], s.object[1]),
+                strategy: s.strategy,
+            })
+        }
+    };
+
     // The overrides must be keys of the agent configuration with the right types.
     if !raw.config.is_empty() {
         config_file::raw_from_table(raw.config.clone(), file, "config.")?;
@@ -745,6 +792,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         requests,
         success,
         wst,
+        search,
         config_overrides: raw.config,
     })
 }

@@ -35,9 +35,28 @@ pub struct RawScenario {
     pub success: Option<RawSuccess>,
     /// the Wheelchair Skills Test task and its scoring (SPEC §14; `docs/wst.md`)
     pub wst: Option<RawWst>,
+    /// explore mode's object and search (SPEC §15)
+    pub search: Option<RawSearch>,
     /// overrides of `config/agent.toml`, same layout (e.g. `[config.emergency]`)
     #[serde(default)]
     pub config: toml::Table,
+}
+
+/// `[search]`: where the object is, how the next pose is chosen, and the detector's
+/// parameters (these are `[search]` keys of `config/agent.toml`, set here for the run).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSearch {
+    /// x, y of the object in the map frame
+    pub object: [f64; 2],
+    #[serde(default)]
+    pub strategy: wheelchair_core::search::Strategy,
+    pub fov_rad: Option<f64>,
+    pub range_m: Option<f64>,
+    pub p_detect: Option<f64>,
+    pub p_false_alarm: Option<f64>,
+    pub found_threshold: Option<f64>,
+    pub rate_hz: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

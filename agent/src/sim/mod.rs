@@ -68,6 +68,7 @@ use wheelchair_core::map::world::{WorldError, rasterize};
 use wheelchair_core::mapping::{OdometryDrift, compose};
 use wheelchair_core::metrics::{Sample, TaskFacts};
 use wheelchair_core::planner::field::CostField;
+use wheelchair_core::search::{Detection, detector};
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, Summary, SummaryRecord,
@@ -88,6 +89,8 @@ use solid_map::SolidMap;
 
 /// The ChaCha8 stream of the odometry's drift (stream 0 is the run's other randomness).
 const ODOMETRY_STREAM: u64 = 1;
+/// The ChaCha8 stream of the object detector's draws.
+const DETECTOR_STREAM: u64 = 2;
 
 /// Physics steps per control tick (2 at the default 50 Hz: 100 Hz physics, ≤ 1 cm per step at
 /// full speed, far below the 0.1 m walls, so nothing tunnels).
@@ -122,6 +125,8 @@ pub enum Outcome {
     Success,
     /// `duration_s` elapsed
     Duration,
+    /// explore mode found the object and the chair came to rest
+    Found,
 }
 
 impl Outcome {
@@ -129,6 +134,7 @@ impl Outcome {
         match self {
             Outcome::Success => "success",
             Outcome::Duration => "duration",
+            Outcome::Found => "found",
         }
     }
 }
@@ -177,6 +183,22 @@ pub trait ControlTick {
         let _ = pose;
         None
     }
+
+    /// Whether the object detector should observe at `now_s` (explore mode; never by default).
+    fn detection_due(&self, now_s: f64) -> bool {
+        let _ = now_s;
+        false
+    }
+
+    /// One observation of the object detector, between two ticks.
+    fn detect(&mut self, detection: &Detection) {
+        let _ = detection;
+    }
+
+    /// Whether explore mode has found the object.
+    fn object_found(&self) -> bool {
+        false
+    }
 }
 
 impl ControlTick for Controller {
@@ -193,6 +215,22 @@ impl ControlTick for Controller {
             let planned = request.run();
             self.install_fields(planned);
         }
+        if let Some(request) = self.search_request() {
+            let plan = request.run();
+            self.install_search(plan, now_s);
+        }
+    }
+
+    fn detection_due(&self, now_s: f64) -> bool {
+        Controller::detection_due(self, now_s)
+    }
+
+    fn detect(&mut self, detection: &Detection) {
+        Controller::detect(self, detection);
+    }
+
+    fn object_found(&self) -> bool {
+        self.explorer().found().is_some()
     }
 
     /// Refusals need no handling here: the controller records them as events.
@@ -240,6 +278,8 @@ pub struct Simulator<C: ControlTick = Controller> {
     driver: Driver,
     faults: FaultSchedule,
     rng: ChaCha8Rng,
+    /// the object detector's draws (a stream of their own: the rest of a run is unchanged)
+    detector_rng: ChaCha8Rng,
     /// `[chair] odometry_drift`: the drifting odometry the controller is given, and its own
     /// random stream (so that drift leaves every other random draw of a run as it was)
     odometry: Option<(OdometryDrift, ChaCha8Rng)>,
@@ -301,6 +341,9 @@ pub fn scenario_controller(
     grid: &OccupancyGrid,
 ) -> Result<Controller, SimError> {
     let mut controller = Controller::new(config.clone(), grid);
+    if let Some(search) = &scenario.search {
+        controller.set_search_strategy(search.strategy);
+    }
     let invalid = |key: String, message: String| SimError::Invalid {
         file: scenario.file.clone(),
         key,
@@ -354,6 +397,17 @@ impl<C: ControlTick> Simulator<C> {
                 ),
             ));
         }
+        if let Some(search) = &scenario.search
+            && grid.value_at(search.object) != Some(0)
+        {
+            return Err(invalid(
+                "search.object",
+                format!(
+                    "{:?} is not a free cell of the map",
+                    [search.object.x, search.object.y]
+                ),
+            ));
+        }
         let chair = Chair::new(start.pose, start.velocity, config.robot.limits);
         let true_goal = match &scenario.driver {
             DriverSpec::Simulated(user) => Some(user.goal.clone()),
@@ -376,6 +430,11 @@ impl<C: ControlTick> Simulator<C> {
         let expected_ticks = (scenario.duration_s * config.control_rate_hz).ceil() as usize;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(scenario.seed),
+            detector_rng: {
+                let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
+                rng.set_stream(DETECTOR_STREAM);
+                rng
+            },
             odometry: start.odometry_drift.map(|rates| {
                 let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
                 rng.set_stream(ODOMETRY_STREAM);
@@ -571,6 +630,26 @@ impl<C: ControlTick> Simulator<C> {
             self.controller.request(&request.action);
             self.next_request += 1;
         }
+        if self.controller.detection_due(t) {
+            // the detector sees the true world from the true pose; the controller is told the
+            // pose it believes
+            let draw: f64 = self.detector_rng.random();
+            let detected = match &self.scenario.search {
+                Some(search) => detector::simulate(
+                    &self.config.search.detector,
+                    &self.grid,
+                    &state.pose,
+                    search.object,
+                    draw,
+                ),
+                None => draw < self.config.search.detector.p_false_alarm,
+            };
+            self.controller.detect(&Detection {
+                stamp_s: t,
+                pose: inputs.pose,
+                detected,
+            });
+        }
         self.controller.plan(t);
         let mut out = self.controller.step(&inputs);
         self.chair.set_command(out.cmd_safe);
@@ -666,6 +745,13 @@ impl<C: ControlTick> Simulator<C> {
                     },
                 });
             }
+        }
+        let at_rest = {
+            let v = self.chair.state().velocity;
+            v.v_mps.abs() < 1e-3 && v.w_radps.abs() < 1e-3
+        };
+        if self.outcome.is_none() && self.controller.object_found() && at_rest {
+            self.outcome = Some(Outcome::Found);
         }
         if self.outcome.is_none() && t_next >= self.scenario.duration_s - 1e-9 {
             self.outcome = Some(Outcome::Duration);

@@ -75,6 +75,22 @@ pub enum ControllerEvent {
     GoalReachable { id: String },
     /// a request was refused; nothing changed
     RequestRejected { request: String, error: String },
+    /// explore mode found the object ([`crate::search`]); the chair stops
+    ObjectFound {
+        /// the chair's pose at the detection
+        pose: Pose,
+        /// the object's estimated position
+        object: [f64; 2],
+        /// the belief within the detector's view
+        belief: f64,
+        stamp_s: f64,
+    },
+    /// explore mode chose its next pose
+    SearchPose { pose: Pose, reward: f64, value: f64 },
+    /// explore mode gave a pose up
+    SearchPoseGivenUp { pose: Pose, why: String },
+    /// explore mode has nothing left to see; the chair stops
+    SearchExhausted,
 }
 
 /// One goal's line in the outputs.

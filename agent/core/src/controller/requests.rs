@@ -121,6 +121,9 @@ impl Controller {
         {
             self.reach[i] = ReachTracker::default();
         }
+        if mode == Mode::Explore {
+            self.explorer.restart();
+        }
         self.autonomy.reset();
         self.tell_mode_changes();
         Ok(mode)

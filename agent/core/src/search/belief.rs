@@ -112,7 +112,7 @@ impl ObjectBelief {
         }
         self.total += delta;
         self.updates += 1;
-        if self.updates.is_multiple_of(64) || !(self.total > 0.0) {
+        if self.updates.is_multiple_of(64) || self.total.is_nan() || self.total <= 0.0 {
             self.total = self.ratio.iter().sum();
         }
         self.mass(visible)

@@ -21,6 +21,7 @@ use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
 use super::pomdp::{self, Problem};
 use crate::costmap::Costmap;
+use crate::footprint::Footprint;
 use crate::geometry::Pose;
 use crate::map::OccupancyGrid;
 use crate::planner::{CostField, PlannerConfig};
@@ -64,9 +65,16 @@ pub struct Target {
 pub enum SearchEvent {
     Found(Found),
     /// a next pose was chosen
-    NextPose { pose: Pose, reward: f64, value: f64 },
+    NextPose {
+        pose: Pose,
+        reward: f64,
+        value: f64,
+    },
     /// a pose was given up: unreachable, or not reached in time
-    GivenUp { pose: Pose, why: &'static str },
+    GivenUp {
+        pose: Pose,
+        why: &'static str,
+    },
     /// no reachable state sees any belief: the search is over without the object
     Exhausted,
 }
@@ -83,6 +91,7 @@ pub struct SearchRequest {
     given_up: Vec<Point2<f64>>,
     config: SearchConfig,
     planner: PlannerConfig,
+    footprint: Footprint,
 }
 
 /// The result of a [`SearchRequest`].
@@ -123,6 +132,7 @@ impl SearchRequest {
             given_up: &self.given_up,
             config: &self.config,
             planner: &self.planner,
+            footprint: &self.footprint,
         };
         let mut solution = pomdp::solve(&problem);
         if self.strategy == Strategy::Frontier {
@@ -258,7 +268,11 @@ impl Explorer {
         let mass = self
             .belief
             .observe(&self.config.detector, &visible, detection.detected);
-        self.streak = if detection.detected { self.streak + 1 } else { 0 };
+        self.streak = if detection.detected {
+            self.streak + 1
+        } else {
+            0
+        };
         if detection.detected
             && self.streak >= self.config.confirmations
             && mass >= self.config.found_threshold
@@ -269,7 +283,7 @@ impl Explorer {
                 object: self
                     .belief
                     .centroid(&visible)
-                    .unwrap_or(detection.pose.position().into()),
+                    .unwrap_or(detection.pose.position()),
                 belief: mass,
             };
             self.found = Some(found);
@@ -294,6 +308,7 @@ impl Explorer {
         costmap: &Arc<Costmap>,
         from: Pose,
         planner: &PlannerConfig,
+        footprint: &Footprint,
     ) -> Option<SearchRequest> {
         if self.target.is_some()
             || self.found.is_some()
@@ -313,6 +328,7 @@ impl Explorer {
             given_up: self.given_up.clone(),
             config: self.config,
             planner: *planner,
+            footprint: footprint.clone(),
         })
     }
 
@@ -433,10 +449,16 @@ mod tests {
         };
         assert_eq!(e.observe(&map, &at(0.0, true)), None, "a false alarm alone");
         assert!(e.observe(&map, &at(0.5, false)).is_none());
-        assert!(e.observe(&map, &at(1.0, true)).is_none(), "the streak restarted");
+        assert!(
+            e.observe(&map, &at(1.0, true)).is_none(),
+            "the streak restarted"
+        );
         let found = e.observe(&map, &at(1.5, true)).expect("two in a row");
         assert!(found.belief >= config.found_threshold);
-        assert!(matches!(e.take_events().as_slice(), [SearchEvent::Found(_)]));
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::Found(_)]
+        ));
         assert!(e.observe(&map, &at(2.0, true)).is_none(), "found once");
     }
 
@@ -451,19 +473,54 @@ mod tests {
         );
         let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
         let from = Pose::new(1.0, 1.0, 0.0);
-        let req = e.request(&map, &costmap, from, &config.planner).unwrap();
-        assert!(e.request(&map, &costmap, from, &config.planner).is_none(), "one at a time");
+        let req = e
+            .request(
+                &map,
+                &costmap,
+                from,
+                &config.planner,
+                &config.padded_footprint(),
+            )
+            .unwrap();
+        assert!(
+            e.request(
+                &map,
+                &costmap,
+                from,
+                &config.planner,
+                &config.padded_footprint()
+            )
+            .is_none(),
+            "one at a time"
+        );
         e.install(req.run(), 0.0);
         let target = e.target_at(1.0, &from).expect("a next pose").pose;
-        assert!(matches!(e.take_events().as_slice(), [SearchEvent::NextPose { .. }]));
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::NextPose { .. }]
+        ));
         assert!(e.target_at(1000.0, &from).is_none(), "timed out");
         assert!(matches!(
             e.take_events().as_slice(),
-            [SearchEvent::GivenUp { why: "not reached in time", .. }]
+            [SearchEvent::GivenUp {
+                why: "not reached in time",
+                ..
+            }]
         ));
-        let req = e.request(&map, &costmap, from, &config.planner).unwrap();
+        let req = e
+            .request(
+                &map,
+                &costmap,
+                from,
+                &config.planner,
+                &config.padded_footprint(),
+            )
+            .unwrap();
         e.install(req.run(), 1000.0);
         let next = e.target_at(1000.0, &from).unwrap().pose;
-        assert!((next.position() - target.position()).norm() >= 0.5, "the given-up pose lost its value");
+        assert!(
+            (next.position() - target.position()).norm() >= 0.5,
+            "the given-up pose lost its value"
+        );
     }
 }

@@ -47,8 +47,9 @@ use nalgebra::Point2;
 use super::belief::ObjectBelief;
 use super::config::SearchConfig;
 use super::detector::{cast_ray, ray_step_rad};
-use crate::costmap::Costmap;
 use crate::costmap::raytrace::traverse_segment;
+use crate::costmap::{Costmap, FREE, LETHAL, footprint_cost};
+use crate::footprint::Footprint;
 use crate::geometry::{Pose, angle_diff};
 use crate::map::OccupancyGrid;
 use crate::planner::search::{SearchGrid, cost_to_go};
@@ -73,6 +74,10 @@ pub struct Problem<'a> {
     pub given_up: &'a [Point2<f64>],
     pub config: &'a SearchConfig,
     pub planner: &'a PlannerConfig,
+    /// the padded footprint: a state whose footprint would touch an obstacle is no state, and
+    /// one whose footprint lies in the inflation (autonomous driving would dock there, slowly)
+    /// is chosen only when no clear one is left
+    pub footprint: &'a Footprint,
 }
 
 /// One state of the lattice with its reward and value.
@@ -145,6 +150,23 @@ pub fn solve(problem: &Problem<'_>) -> Solution {
     }
     let n = c.orientations;
     let mut rewards = rewards(problem, &positions);
+    // the footprint at each state: touching an obstacle, no state; in the inflation, not a
+    // first choice
+    let mut clear = vec![true; rewards.len()];
+    for (p, pos) in positions.iter().enumerate() {
+        for j in 0..n {
+            let s = p * n + j;
+            if rewards[s] <= 1e-12 {
+                continue;
+            }
+            let pose = Pose::new(pos.point.x, pos.point.y, heading(j, n));
+            let cost = footprint_cost(costmap, problem.footprint, &pose);
+            if cost == LETHAL {
+                rewards[s] = 0.0;
+            }
+            clear[s] = cost == FREE;
+        }
+    }
     // a pose given up as unreachable loses its value, and so do the states beside it
     for (p, pos) in positions.iter().enumerate() {
         if problem
@@ -242,7 +264,12 @@ pub fn solve(problem: &Problem<'_>) -> Solution {
         .copied()
         .filter(|&s| rewards[s] > 1e-12)
         .collect();
-    on_way.sort_by(|&a, &b| rewards[b].total_cmp(&rewards[a]).then(a.cmp(&b)));
+    on_way.sort_by(|&a, &b| {
+        clear[b]
+            .cmp(&clear[a])
+            .then(rewards[b].total_cmp(&rewards[a]))
+            .then(a.cmp(&b))
+    });
     let mut ranked = vec![false; value.len()];
     for &s in &on_way {
         ranked[s] = true;
@@ -251,7 +278,12 @@ pub fn solve(problem: &Problem<'_>) -> Solution {
         .filter(|&s| Some(s) != own && rewards[s] > 1e-12 && !ranked[s])
         .map(|s| (s, gamma.powf(positions[s / n].travel_m) * rewards[s]))
         .collect();
-    rest.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    rest.sort_by(|a, b| {
+        clear[b.0]
+            .cmp(&clear[a.0])
+            .then(b.1.total_cmp(&a.1))
+            .then(a.0.cmp(&b.0))
+    });
     let ranking: Vec<usize> = on_way
         .into_iter()
         .chain(rest.into_iter().map(|(s, _)| s))
@@ -371,7 +403,7 @@ fn positions(
                 for ix in bx * k..((bx + 1) * k).min(g.width) {
                     let i = g.index(ix, iy);
                     let Some(w) = weight(i) else { continue };
-                    if !(travel[i] <= c.horizon_m) {
+                    if travel[i].is_nan() || travel[i] > c.horizon_m {
                         continue;
                     }
                     let d = (ix as f64 + 0.5 - centre.0).hypot(iy as f64 + 0.5 - centre.1);
@@ -568,6 +600,7 @@ mod tests {
             given_up,
             config: &search,
             planner: &config.planner,
+            footprint: &config.padded_footprint(),
         };
         (solve(&problem), costmap, config)
     }

@@ -1,0 +1,144 @@
+//! The controller's side of the object search (explore mode, [`crate::search`]): detector
+//! observations in ([`Controller::detect`]), the next pose chosen off the tick
+//! ([`Controller::search_request`], run by the caller like [`Controller::planning_request`],
+//! and [`Controller::install_search`]), autonomous driving toward it, and the stop when the
+//! object is found. The pose is not a goal: it joins neither the clinician's goal set nor
+//! prediction.
+
+use std::sync::Arc;
+
+use super::{Controller, ControllerEvent, obstacles};
+use crate::autonomy::{Drive, Leg};
+use crate::geometry::{Pose, Twist};
+use crate::safety::emergency::ArcMemo;
+use crate::search::explore::{Explorer, SearchEvent};
+use crate::search::{Detection, SearchPlan, SearchRequest, Strategy};
+use crate::supervisor::{Mode, braking_command};
+
+impl Controller {
+    /// The search's state: belief, target, the find.
+    pub fn explorer(&self) -> &Explorer {
+        &self.explorer
+    }
+
+    /// Chooses how explore mode picks its next pose (the scenario's `[search] strategy`).
+    pub fn set_search_strategy(&mut self, strategy: Strategy) {
+        self.explorer.set_strategy(strategy);
+    }
+
+    /// Whether a detector observation is due at `now_s` (`search.rate_hz`), in explore mode.
+    pub fn detection_due(&self, now_s: f64) -> bool {
+        *self.supervisor.mode() == Mode::Explore && self.explorer.observation_due(now_s)
+    }
+
+    /// One detector observation (a real chair's detector, or the simulator's from the true
+    /// world), taken between ticks in explore mode (ignored in the other modes): the Bayes
+    /// update of the belief over what the detector saw on the controller's map, and, when the
+    /// object is found, the `object_found` event and the stop (the mode goes to `stopped`).
+    pub fn detect(&mut self, detection: &Detection) {
+        if *self.supervisor.mode() != Mode::Explore {
+            return;
+        }
+        if self.explorer.observe(&self.map, detection).is_some() {
+            self.autonomy.reset();
+            self.supervisor.search_over();
+        }
+        self.tell_search_events();
+        self.tell_mode_changes();
+    }
+
+    /// The choice of the next pose, when explore mode needs one. Run it off the tick
+    /// ([`SearchRequest::run`]) and hand the result to [`Controller::install_search`].
+    pub fn search_request(&mut self) -> Option<SearchRequest> {
+        if *self.supervisor.mode() != Mode::Explore {
+            return None;
+        }
+        let pose = self.last_pose?;
+        let costmap = Arc::new(self.costmap.master().clone());
+        let footprint = self.config.padded_footprint();
+        self.explorer
+            .request(&self.map, &costmap, pose, &self.config.planner, &footprint)
+    }
+
+    /// Installs the next pose computed by a [`SearchRequest`]; with nothing left to see the
+    /// search is over and the chair stops.
+    pub fn install_search(&mut self, plan: SearchPlan, now_s: f64) {
+        self.explorer.install(plan, now_s);
+        self.tell_search_events();
+    }
+
+    /// Explore mode's command: autonomous driving toward the search's next pose; braking to
+    /// rest while there is none yet.
+    pub(super) fn explore_drive(
+        &mut self,
+        now_s: f64,
+        pose: &Pose,
+        velocity: Twist,
+        arcs: &ArcMemo,
+    ) -> (Twist, Option<Leg>) {
+        let target = self.explorer.target_at(now_s, pose).cloned();
+        self.tell_search_events();
+        let Some(target) = target else {
+            self.autonomy.reset();
+            let e = &self.config.emergency;
+            let tick_s = self.config.tick_s();
+            let braking =
+                braking_command(velocity, e.brake_decel_mps2, e.brake_decel_radps2, tick_s);
+            return (braking, None);
+        };
+        let obstacles = obstacles(&self.costmap, &self.laser_points, &self.config);
+        let drive = Drive {
+            now_s,
+            tick_s: self.config.tick_s(),
+            pose: *pose,
+            velocity,
+            goal: target.pose,
+            field: target.field.as_ref(),
+            costmap: self.costmap.master(),
+            inflation: self.costmap.inflation(),
+            limits: &self.config.robot.limits,
+            world: &obstacles,
+            emergency: &self.emergency,
+            arcs,
+        };
+        let driven = self.autonomy.drive(&drive);
+        if driven.arrived {
+            self.explorer.arrived();
+            self.autonomy.reset();
+        }
+        (driven.command, Some(driven.leg))
+    }
+
+    /// The search's events as the controller's; an exhausted search stops the chair.
+    fn tell_search_events(&mut self) {
+        for event in self.explorer.take_events() {
+            let event = match event {
+                SearchEvent::Found(f) => ControllerEvent::ObjectFound {
+                    pose: f.chair,
+                    object: [f.object.x, f.object.y],
+                    belief: f.belief,
+                    stamp_s: f.stamp_s,
+                },
+                SearchEvent::NextPose {
+                    pose,
+                    reward,
+                    value,
+                } => ControllerEvent::SearchPose {
+                    pose,
+                    reward,
+                    value,
+                },
+                SearchEvent::GivenUp { pose, why } => ControllerEvent::SearchPoseGivenUp {
+                    pose,
+                    why: why.to_string(),
+                },
+                SearchEvent::Exhausted => {
+                    self.supervisor.search_over();
+                    ControllerEvent::SearchExhausted
+                }
+            };
+            self.pending_events.push(event);
+        }
+        self.tell_mode_changes();
+    }
+}

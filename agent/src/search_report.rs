@@ -1,0 +1,429 @@
+//! `wheelchair search-report`: the object search of explore mode on real maps, the POMDP
+//! against the nearest-frontier baseline (issue 14 items 3–4).
+//!
+//! For each map, one start pose and `objects` object places are drawn from a ChaCha8 stream
+//! seeded with `seed` and the map's name: the start on a cell clear of the inflation (cost 0),
+//! the objects on free cells whose centre the chair can reach from the start, at least the
+//! detector's range away from it. Each (map, object) runs once per strategy with the same seed,
+//! so the runs pair up. A run is found-and-stopped when it ends with the outcome `found` (the
+//! `object_found` event, then the chair at rest) within `time_limit_s`. The report prints the
+//! found rate, the mean time to find and the mean distance driven per strategy with 95 %
+//! intervals, and the paired comparison over the objects both strategies found (Student-t on
+//! the differences, `wheelchair_core::metrics::paired`), with the ratio of mean times.
+//!
+//! Runs are pure functions of their scenario, so the report is deterministic whatever the
+//! number of threads.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Context, Result, anyhow};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wheelchair_core::config::Config;
+use wheelchair_core::costmap::LayeredCostmap;
+use wheelchair_core::geometry::Pose;
+use wheelchair_core::map::map_server::load_map;
+use wheelchair_core::metrics::paired;
+use wheelchair_core::planner::CostField;
+use wheelchair_core::search::Strategy;
+use wheelchair_schemas::{EventKind, EventRecord, SummaryRecord, TickRecord};
+
+use crate::record::Recorder;
+use crate::scenario::Scenario;
+use crate::sim::Simulator;
+
+/// The maps of the full report (folders of `../shared/maps` with one map_server YAML each).
+pub const DEFAULT_MAPS: &[&str] = &["willow_garage", "aws_small_house", "yujin_ctrl_room"];
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct ReportSpec {
+    /// map folders, each holding one `*.yaml`
+    pub maps: Vec<PathBuf>,
+    pub objects: usize,
+    pub seed: u64,
+    pub time_limit_s: f64,
+    pub threads: usize,
+    pub strategies: Vec<Strategy>,
+}
+
+/// One run's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    pub map: String,
+    pub object: usize,
+    pub strategy: Strategy,
+    pub object_at: [f64; 2],
+    /// found and at rest within the time limit
+    pub found: bool,
+    /// the time of the `object_found` event, s
+    pub time_s: Option<f64>,
+    /// distance driven up to the end of the run, m
+    pub distance_m: f64,
+    /// the search's choices of a next pose
+    pub poses: usize,
+}
+
+/// One (map, object, strategy) to run.
+#[derive(Debug, Clone)]
+struct Job {
+    map: String,
+    yaml: PathBuf,
+    object: usize,
+    start: Pose,
+    object_at: [f64; 2],
+    strategy: Strategy,
+    seed: u64,
+}
+
+fn strategy_name(s: Strategy) -> &'static str {
+    match s {
+        Strategy::Pomdp => "pomdp",
+        Strategy::Frontier => "frontier",
+    }
+}
+
+fn map_yaml(folder: &Path) -> Result<PathBuf> {
+    let mut yamls: Vec<PathBuf> = std::fs::read_dir(folder)
+        .with_context(|| format!("{}: cannot list the map folder", folder.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    yamls.sort();
+    yamls
+        .into_iter()
+        .next()
+        .ok_or_else(|| anyhow!("{}: no map_server YAML in the folder", folder.display()))
+}
+
+/// The start and object places of one map (see the module docs).
+fn places(
+    yaml: &Path,
+    name: &str,
+    config: &Config,
+    objects: usize,
+    seed: u64,
+) -> Result<(Pose, Vec<[f64; 2]>)> {
+    let grid = load_map(yaml).with_context(|| format!("{}", yaml.display()))?;
+    let costmap = LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint);
+    let master = costmap.master();
+    let g = grid.geometry;
+    let name_hash = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ name_hash);
+    let clear: Vec<usize> = (0..g.cell_count())
+        .filter(|&i| master.cells[i] == 0 && grid.data[i] == 0)
+        .collect();
+    // the start: a clear cell from which a good part of the map is reachable
+    let std_arc = std::sync::Arc::new(master.clone());
+    for _ in 0..50 {
+        if clear.is_empty() {
+            break;
+        }
+        let i = clear[rng.random_range(0..clear.len())];
+        let (ix, iy) = g.cell(i);
+        let c = g.cell_center(ix, iy);
+        let theta = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        let start = Pose::new(c.x, c.y, theta);
+        let field = CostField::compute(std::sync::Arc::clone(&std_arc), start, &config.planner);
+        let range = config.search.detector.range_m;
+        let reachable: Vec<usize> = (0..g.cell_count())
+            .filter(|&j| {
+                grid.data[j] == 0 && field.values_m()[j].is_finite() && {
+                    let (jx, jy) = g.cell(j);
+                    (g.cell_center(jx, jy) - c).norm() >= range
+                }
+            })
+            .collect();
+        // a start in a closet would make a poor test: at least a fifth of the free cells
+        let free = grid.data.iter().filter(|&&v| v == 0).count();
+        if reachable.len() * 5 < free {
+            continue;
+        }
+        let mut out = Vec::with_capacity(objects);
+        for _ in 0..objects {
+            let j = reachable[rng.random_range(0..reachable.len())];
+            let (jx, jy) = g.cell(j);
+            let p = g.cell_center(jx, jy);
+            out.push([p.x, p.y]);
+        }
+        return Ok((start, out));
+    }
+    Err(anyhow!(
+        "{}: no start pose with most of the map reachable",
+        yaml.display()
+    ))
+}
+
+/// Keeps the events and the summary of a run.
+#[derive(Default)]
+struct Keep {
+    events: Vec<EventRecord>,
+    summary: Option<SummaryRecord>,
+}
+
+impl Recorder for Keep {
+    fn tick(&mut self, _record: &TickRecord) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn event(&mut self, record: &EventRecord) -> std::io::Result<()> {
+        self.events.push(record.clone());
+        Ok(())
+    }
+    fn summary(&mut self, record: &SummaryRecord) -> std::io::Result<()> {
+        self.summary = Some(record.clone());
+        Ok(())
+    }
+}
+
+/// The scenario of one job, as a scenario file would say it.
+fn scenario_text(job: &Job, time_limit_s: f64) -> String {
+    format!(
+        "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {time_limit_s}\nseed = {seed}\n\
+         [map]\nyaml = {yaml:?}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
+         [search]\nobject = [{ox}, {oy}]\nstrategy = \"{s}\"\n",
+        map = job.map,
+        k = job.object,
+        s = strategy_name(job.strategy),
+        seed = job.seed,
+        yaml = job.yaml.display().to_string(),
+        x = job.start.x,
+        y = job.start.y,
+        th = job.start.theta,
+        ox = job.object_at[0],
+        oy = job.object_at[1],
+    )
+}
+
+fn run_job(job: &Job, config: &Config, time_limit_s: f64) -> Result<RunResult> {
+    let file = job
+        .yaml
+        .with_file_name(format!("search-{}.toml", job.object));
+    let scenario = Scenario::from_toml(&scenario_text(job, time_limit_s), &file)?;
+    let mut sim = Simulator::new(scenario, config.clone())?;
+    sim.discard_samples();
+    let mut keep = Keep::default();
+    sim.run(&mut keep)?;
+    let summary = keep
+        .summary
+        .ok_or_else(|| anyhow!("a run ends with a summary"))?;
+    let time_s = keep.events.iter().find_map(|e| match e.kind {
+        EventKind::ObjectFound { .. } => Some(e.t),
+        _ => None,
+    });
+    let poses = keep
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::SearchPose { .. }))
+        .count();
+    Ok(RunResult {
+        map: job.map.clone(),
+        object: job.object,
+        strategy: job.strategy,
+        object_at: job.object_at,
+        found: summary.summary.outcome == "found",
+        time_s,
+        distance_m: summary.summary.distance_m,
+        poses,
+    })
+}
+
+/// Runs every job of `spec` on `spec.threads` threads; results in job order.
+pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
+    let mut jobs = Vec::new();
+    for folder in &spec.maps {
+        let name = folder
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let yaml = map_yaml(folder)?;
+        let (start, objects) = places(&yaml, &name, config, spec.objects, spec.seed)?;
+        for (k, object_at) in objects.into_iter().enumerate() {
+            for &strategy in &spec.strategies {
+                jobs.push(Job {
+                    map: name.clone(),
+                    yaml: yaml.clone(),
+                    object: k,
+                    start,
+                    object_at,
+                    strategy,
+                    seed: spec.seed + k as u64,
+                });
+            }
+        }
+    }
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<RunResult>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| -> Result<()> {
+        let mut handles = Vec::new();
+        for w in 0..spec.threads.max(1) {
+            let (jobs, next, results) = (&jobs, &next, &results);
+            let handle = std::thread::Builder::new()
+                .name(format!("search-report-{w}"))
+                .spawn_scoped(scope, move || {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(job) = jobs.get(i) else { break };
+                        let r = run_job(job, config, spec.time_limit_s);
+                        if let Ok(mut all) = results.lock() {
+                            all[i] = Some(r);
+                        }
+                    }
+                })
+                .context("cannot start a worker thread")?;
+            handles.push(handle);
+        }
+        for h in handles {
+            h.join().map_err(|_| anyhow!("a worker thread panicked"))?;
+        }
+        Ok(())
+    })?;
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow!("a worker thread panicked"))?;
+    results
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(anyhow!("a job did not run"))))
+        .collect()
+}
+
+fn mean_ci(values: &[f64]) -> String {
+    let zeros = vec![0.0; values.len()];
+    match paired::difference(&zeros, values) {
+        Some(d) => match d.ci95 {
+            Some((lo, hi)) => format!("{:.1} [{lo:.1}, {hi:.1}]", d.mean_difference),
+            None => format!("{:.1}", d.mean_difference),
+        },
+        None => "–".into(),
+    }
+}
+
+/// The report as Markdown.
+pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# Object search: POMDP against nearest frontier\n\n{} map(s), {} object(s) each, seed {}, \
+         time limit {} s; found = the `object_found` event, then the chair at rest (outcome \
+         `found`), within the limit. Means with 95 % Student-t intervals.\n",
+        spec.maps.len(),
+        spec.objects,
+        spec.seed,
+        spec.time_limit_s
+    );
+    let mut maps: Vec<String> = results.iter().map(|r| r.map.clone()).collect();
+    maps.dedup();
+    maps.push("all".into());
+    let _ = writeln!(
+        out,
+        "| map | strategy | found and stopped | mean time to find, s | mean distance, m | poses chosen |\n|---|---|---|---|---|---|"
+    );
+    for map in &maps {
+        for &s in &spec.strategies {
+            let runs: Vec<&RunResult> = results
+                .iter()
+                .filter(|r| r.strategy == s && (map == "all" || &r.map == map))
+                .collect();
+            let found: Vec<&RunResult> = runs.iter().copied().filter(|r| r.found).collect();
+            let times: Vec<f64> = found.iter().filter_map(|r| r.time_s).collect();
+            let dist: Vec<f64> = found.iter().map(|r| r.distance_m).collect();
+            let poses: usize = runs.iter().map(|r| r.poses).sum();
+            let _ = writeln!(
+                out,
+                "| {map} | {} | {}/{} ({:.0} %) | {} | {} | {:.1} |",
+                strategy_name(s),
+                found.len(),
+                runs.len(),
+                100.0 * found.len() as f64 / runs.len().max(1) as f64,
+                mean_ci(&times),
+                mean_ci(&dist),
+                poses as f64 / runs.len().max(1) as f64,
+            );
+        }
+    }
+    if spec.strategies.contains(&Strategy::Pomdp) && spec.strategies.contains(&Strategy::Frontier) {
+        let _ = writeln!(
+            out,
+            "\n## Paired (same map, seed and object; pairs both found)\n\n| map | pairs | time: frontier → pomdp, s (Δ, 95 %) | ratio of mean times | geometric-mean ratio (95 %) | distance Δ, m (95 %) |\n|---|---|---|---|---|---|"
+        );
+        for map in &maps {
+            let mut ft = Vec::new();
+            let mut pt = Vec::new();
+            let mut fd = Vec::new();
+            let mut pd = Vec::new();
+            for p in results.iter().filter(|r| {
+                r.strategy == Strategy::Pomdp && r.found && (map == "all" || &r.map == map)
+            }) {
+                if let Some(f) = results.iter().find(|r| {
+                    r.strategy == Strategy::Frontier
+                        && r.found
+                        && r.map == p.map
+                        && r.object == p.object
+                }) && let (Some(a), Some(b)) = (f.time_s, p.time_s)
+                {
+                    ft.push(a);
+                    pt.push(b);
+                    fd.push(f.distance_m);
+                    pd.push(p.distance_m);
+                }
+            }
+            let time = paired::difference(&ft, &pt);
+            let rel = paired::relative_difference(&ft, &pt);
+            let dist = paired::difference(&fd, &pd);
+            let fmt_d = |d: Option<paired::PairedDifference>| match d {
+                Some(d) => match d.ci95 {
+                    Some((lo, hi)) => format!(
+                        "{:.1} → {:.1} ({:+.1} [{lo:+.1}, {hi:+.1}])",
+                        d.mean_a, d.mean_b, d.mean_difference
+                    ),
+                    None => format!("{:.1} → {:.1}", d.mean_a, d.mean_b),
+                },
+                None => "–".into(),
+            };
+            let ratio = time
+                .map(|d| format!("{:.2}", d.mean_b / d.mean_a))
+                .unwrap_or_else(|| "–".into());
+            let geo = match rel {
+                Some(r) => match r.ci95 {
+                    Some((lo, hi)) => {
+                        format!("{:.2} [{:.2}, {:.2}]", 1.0 + r.relative, 1.0 + lo, 1.0 + hi)
+                    }
+                    None => format!("{:.2}", 1.0 + r.relative),
+                },
+                None => "–".into(),
+            };
+            let _ = writeln!(
+                out,
+                "| {map} | {} | {} | {ratio} | {geo} | {} |",
+                ft.len(),
+                fmt_d(time),
+                fmt_d(dist)
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\n## Runs\n\n| map | object | at | strategy | found | time, s | distance, m | poses |\n|---|---|---|---|---|---|---|---|"
+    );
+    for r in results {
+        let _ = writeln!(
+            out,
+            "| {} | {} | ({:.2}, {:.2}) | {} | {} | {} | {:.1} | {} |",
+            r.map,
+            r.object,
+            r.object_at[0],
+            r.object_at[1],
+            strategy_name(r.strategy),
+            if r.found { "yes" } else { "no" },
+            r.time_s.map_or("–".into(), |t| format!("{t:.1}")),
+            r.distance_m,
+            r.poses
+        );
+    }
+    out
+}

@@ -1,0 +1,49 @@
+//! SPEC §15, issue 14: explore mode closed loop — the search finds the object, tells it, and
+//! the chair stops and stays at rest.
+
+use wheelchair_schemas::EventKind;
+use wheelchair_tests::{Run, scenario_path};
+
+/// Two rooms joined by a 1 m door; the object in the far room's far corner: found, the
+/// `object_found` event near the object, the mode `stopped`, the chair at rest after it and
+/// until the end, no collision.
+#[test]
+fn explore_finds_the_object_and_stops() {
+    let run = Run::file(&scenario_path("explore_1_find_in_rooms.toml"));
+    assert_eq!(run.collision_ticks(), 0);
+    let found = run.events_where(|k| matches!(k, EventKind::ObjectFound { .. }));
+    assert_eq!(
+        found.len(),
+        1,
+        "one find: {:?}",
+        run.events.iter().map(|e| &e.kind).collect::<Vec<_>>()
+    );
+    let EventKind::ObjectFound { object, belief, .. } = &found[0].kind else {
+        unreachable!()
+    };
+    assert!(*belief >= 0.95, "belief in view {belief}");
+    assert!(
+        (object[0] - 11.0).hypot(object[1] - 6.2) < 2.5,
+        "estimate {object:?}"
+    );
+    let t_found = found[0].t;
+    let stopped = run.events_where(|k| {
+        matches!(k, EventKind::ModeChanged { to, cause, .. } if to == "stopped" && cause == "object_found")
+    });
+    assert_eq!(stopped.len(), 1);
+    assert_eq!(run.summary.outcome, "found");
+    // brakes to rest within 3 s and stays there
+    let last = run.last();
+    assert!(
+        last.t - t_found < 3.0,
+        "came to rest {} s after the find",
+        last.t - t_found
+    );
+    assert!(last.velocity[0].abs() < 1e-3 && last.velocity[1].abs() < 1e-3);
+    assert_eq!(last.mode, "stopped");
+    // the chair searched: it chose poses
+    assert!(
+        !run.events_where(|k| matches!(k, EventKind::SearchPose { .. }))
+            .is_empty()
+    );
+}
