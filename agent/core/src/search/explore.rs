@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::belief::ObjectBelief;
 use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
+use super::frontier::{FrontierConfig, nearest_frontier};
 use super::pomdp::{self, Problem};
 use crate::costmap::Costmap;
 use crate::footprint::Footprint;
@@ -134,8 +135,41 @@ impl SearchRequest {
             planner: &self.planner,
             footprint: &self.footprint,
         };
+        if self.strategy == Strategy::Frontier {
+            // the frontiers of the map (free next to unknown), nearest first, as explore_lite
+            let config = FrontierConfig {
+                footprint: self.footprint.clone(),
+                ..FrontierConfig::default()
+            };
+            if let Some(f) = nearest_frontier(
+                &self.map,
+                Arc::clone(&self.costmap),
+                &self.from,
+                &self.planner,
+                &config,
+                &self.given_up,
+            ) {
+                let field = CostField::compute(Arc::clone(&self.costmap), f.goal, &self.planner);
+                let state = pomdp::State {
+                    pose: f.goal,
+                    reward: 0.0,
+                    value: 0.0,
+                    travel_m: f.cost_m,
+                };
+                return SearchPlan {
+                    sequence: self.sequence,
+                    next: Some((state, Arc::new(field))),
+                    unreachable: Vec::new(),
+                    states: 0,
+                    sweeps: 0,
+                    heat: heat(&self.belief, self.config.reward_cell_m),
+                };
+            }
+        }
         let mut solution = pomdp::solve(&problem);
         if self.strategy == Strategy::Frontier {
+            // no frontier left (a map known from the start): the frontier of the detector's
+            // coverage, the nearest state that still sees belief
             // nearest first: the states that see belief, by travel cost alone
             let mut ranked = solution.ranking.clone();
             ranked.sort_by(|&a, &b| {
@@ -388,9 +422,15 @@ impl Explorer {
         self.target.as_ref()
     }
 
-    /// The chair arrived at its target: the next pose is requested.
+    /// The chair arrived at its target: the next pose is requested. The frontier strategy
+    /// does not choose a reached pose again (on a map that does not grow, a frontier of the
+    /// map stays one after the chair has looked from it).
     pub fn arrived(&mut self) {
-        self.target = None;
+        if let Some(t) = self.target.take()
+            && self.strategy == Strategy::Frontier
+        {
+            self.given_up.push(t.pose.position());
+        }
     }
 
     /// Restarts the choice (a new explore request): keeps the belief, forgets the target.

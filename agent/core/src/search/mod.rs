@@ -8,6 +8,8 @@
 //!   observation, following a growing map;
 //! - [`pomdp`]: states = reachable lattice cells × headings, rewards = expected detection,
 //!   value iteration with travel costs, the next pose;
+//! - [`frontier`]: nearest-frontier exploration (Yamauchi 1997, explore_lite), the baseline for
+//!   maps built online;
 //! - [`explore`]: the search as the controller runs it — observations on the tick, the next
 //!   pose chosen off the tick, the found decision.
 //!
@@ -17,6 +19,7 @@ pub mod belief;
 pub mod config;
 pub mod detector;
 pub mod explore;
+pub mod frontier;
 pub mod pomdp;
 
 pub use belief::ObjectBelief;
