@@ -41,9 +41,18 @@ fn explore_finds_the_object_and_stops() {
     );
     // the outcome `found` needs the true chair at rest (below 1 mm/s); the last record holds
     // the velocity measured before the last tick's braking
-    assert!(last.velocity[0].abs() < 0.02 && last.velocity[1].abs() < 0.02, "{:?}", last.velocity);
+    assert!(
+        last.velocity[0].abs() < 0.02 && last.velocity[1].abs() < 0.02,
+        "{:?}",
+        last.velocity
+    );
     // braking only after the find: the speed never grows again
-    let after: Vec<f64> = run.ticks.iter().filter(|t| t.t > t_found + 0.05).map(|t| t.velocity[0].abs()).collect();
+    let after: Vec<f64> = run
+        .ticks
+        .iter()
+        .filter(|t| t.t > t_found + 0.05)
+        .map(|t| t.velocity[0].abs())
+        .collect();
     assert!(after.windows(2).all(|w| w[1] <= w[0] + 1e-9), "{after:?}");
     assert_eq!(last.mode, "stopped");
     // the chair searched: it chose poses

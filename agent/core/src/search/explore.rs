@@ -169,9 +169,20 @@ impl SearchRequest {
         let mut solution = pomdp::solve(&problem);
         if self.strategy == Strategy::Frontier {
             // no frontier left (a map known from the start): the frontier of the detector's
-            // coverage, the nearest state that still sees belief
-            // nearest first: the states that see belief, by travel cost alone
-            let mut ranked = solution.ranking.clone();
+            // coverage, the nearest state that still sees a good part of the belief (a quarter
+            // of the best reward: every state sees a little, and the nearest would be a turn
+            // on the spot for ever)
+            let best = solution
+                .ranking
+                .iter()
+                .map(|&i| solution.states[i].reward)
+                .fold(0.0, f64::max);
+            let mut ranked: Vec<usize> = solution
+                .ranking
+                .iter()
+                .copied()
+                .filter(|&i| solution.states[i].reward >= 0.25 * best)
+                .collect();
             ranked.sort_by(|&a, &b| {
                 let (sa, sb) = (&solution.states[a], &solution.states[b]);
                 sa.travel_m
