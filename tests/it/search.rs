@@ -61,3 +61,32 @@ fn explore_finds_the_object_and_stops() {
             .is_empty()
     );
 }
+
+/// The CI slice of `wheelchair search-report`: one object on aws_small_house, both strategies,
+/// found and stopped within the time limit.
+#[test]
+fn search_report_slice_both_strategies_find_and_stop() {
+    use wheelchair_agent::search_report::{ReportSpec, report, run};
+    let maps = std::env::var_os("WHEELCHAIR_SHARED_MAPS")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| wheelchair_tests::repo_root().join("../shared/maps"));
+    let spec = ReportSpec {
+        maps: vec![maps.join("aws_small_house")],
+        objects: 1,
+        seed: 1,
+        time_limit_s: 600.0,
+        threads: 2,
+        strategies: vec![
+            wheelchair_core::search::Strategy::Pomdp,
+            wheelchair_core::search::Strategy::Frontier,
+        ],
+    };
+    let config = wheelchair_core::config::Config::default();
+    let results = run(&spec, &config).unwrap_or_else(|e| panic!("{e:#}"));
+    let text = report(&spec, &results);
+    assert_eq!(results.len(), 2, "{text}");
+    assert!(
+        results.iter().all(|r| r.found && r.time_s.is_some()),
+        "{text}"
+    );
+}
