@@ -21,7 +21,7 @@ use world::{Truth, agreement};
 
 fn shared_maps_dir() -> PathBuf {
     let dir = std::env::var_os("WHEELCHAIR_SHARED_MAPS")
-        .map_or_else(|| repo_root().join("../../shared/maps"), PathBuf::from);
+        .map_or_else(|| repo_root().join("../shared/maps"), PathBuf::from);
     assert!(
         dir.is_dir(),
         "real maps not found at {} (set WHEELCHAIR_SHARED_MAPS)",

@@ -81,6 +81,7 @@ pub struct RawConfig {
     pub autonomy: crate::autonomy::config::RawAutonomyConfig,
     /// the online mapper (`[map] known = false`; SPEC §15 revision 2)
     pub mapping: crate::mapping::MappingConfig,
+    pub search: crate::search::RawSearchConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -309,6 +310,7 @@ pub struct Config {
     pub modes: crate::supervisor::ModesConfig,
     pub autonomy: crate::autonomy::AutonomyConfig,
     pub mapping: crate::mapping::MappingConfig,
+    pub search: crate::search::SearchConfig,
 }
 
 impl Default for Config {
@@ -520,6 +522,7 @@ impl Config {
             modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,
             autonomy: crate::autonomy::AutonomyConfig::from_raw(&raw.autonomy)?,
             mapping: raw.mapping.validate()?,
+            search: crate::search::SearchConfig::from_raw(&raw.search)?,
         })
     }
 

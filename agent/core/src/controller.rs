@@ -18,6 +18,7 @@
 //! and everything decided leaves as data in [`Outputs`].
 
 mod driving;
+mod explore;
 mod io;
 mod mapping;
 mod planning;
@@ -77,12 +78,20 @@ pub struct Controller {
     last_watchdogs: Option<Watchdogs>,
     pending_events: Vec<ControllerEvent>,
 
-    /// the map the static layer holds (updated by [`Controller::install_map`])
-    map: OccupancyGrid,
+    /// the map the static layer holds (updated by [`Controller::install_map`]); the detector's
+    /// view is cast over it (occlusion) and the search's belief lives on it
+    map: Arc<OccupancyGrid>,
     /// the correction `map ← odom` the input poses are placed with, once one is installed
     map_from_odom: Option<Pose>,
     /// whether the chair builds its map as it drives ([`Controller::building_map`])
     builds_map: bool,
+    /// the object search of explore mode
+    explorer: crate::search::Explorer,
+    /// the pose of the last tick (where a search request plans from)
+    last_pose: Option<Pose>,
+    /// the map changed since the search's belief last followed it (it follows when explore
+    /// mode next uses it: [`Controller::detect`], [`Controller::search_request`])
+    search_map_stale: bool,
 }
 
 impl Controller {
@@ -113,9 +122,16 @@ impl Controller {
             last_intervention: Intervention::None,
             last_watchdogs: None,
             pending_events: Vec::new(),
-            map: map.clone(),
             map_from_odom: None,
             builds_map: false,
+            explorer: crate::search::Explorer::new(
+                config.search,
+                crate::search::Strategy::default(),
+                map,
+            ),
+            map: Arc::new(map.clone()),
+            last_pose: None,
+            search_map_stale: false,
             config,
         }
     }
@@ -179,6 +195,9 @@ impl Controller {
         self.assistance.observe(now_s, joystick, dead_band);
         let (pose, velocity) = (self.in_map_frame(&inputs.pose), inputs.velocity);
         let odometry_is_valid = pose.is_finite() && velocity.is_finite();
+        if pose.is_finite() {
+            self.last_pose = Some(pose);
+        }
 
         // The arcs the emergency layer simulates on this tick, against this tick's world: the
         // final check below reuses the arc of a command assistance or autonomy assessed.
@@ -323,7 +342,7 @@ impl Controller {
             self.tracker.set_probability(i, p, &prediction);
         }
         self.tell_mode_changes();
-        if !matches!(decision, Decision::Drive(_)) {
+        if !matches!(decision, Decision::Drive(_) | Decision::Explore) {
             self.autonomy.reset();
         }
         match decision {
@@ -345,6 +364,11 @@ impl Controller {
             Decision::Assist => {
                 let assisted = self.assist(&states, now_s, pose, velocity, cmd_user, arcs);
                 (assisted.command, Some(assisted), None)
+            }
+            Decision::Explore => {
+                let (command, leg) = self.explore_drive(now_s, pose, velocity, arcs);
+                self.assistance.stand_by(command);
+                (command, None, leg)
             }
             Decision::Drive(i) => {
                 let (command, leg) = self.drive_to(i, &fields, now_s, pose, velocity, arcs);

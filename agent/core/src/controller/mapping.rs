@@ -33,6 +33,8 @@
 //! at once (a goal inside a known obstacle is still refused). A goal that turns out to be
 //! inside a wall once the laser sees it becomes unreachable (`goal_indeterminate`).
 
+use std::sync::Arc;
+
 use nalgebra::Point2;
 use thiserror::Error;
 
@@ -133,7 +135,7 @@ impl Controller {
         }
         let installed = match lattice_offset(&self.map.geometry, &g) {
             None => {
-                self.map = patch.clone();
+                self.map = Arc::new(patch.clone());
                 self.rebuild_costmap();
                 MapInstalled::Replaced {
                     width: g.width,
@@ -148,7 +150,7 @@ impl Controller {
                     && oy + g.height as i64 <= m.height as i64;
                 if inside {
                     let (ox, oy) = (ox as usize, oy as usize);
-                    paste(&mut self.map, patch, ox, oy);
+                    paste(Arc::make_mut(&mut self.map), patch, ox, oy);
                     let window = CellWindow {
                         x_min: ox,
                         y_min: oy,
@@ -165,7 +167,7 @@ impl Controller {
                     );
                     self.grow(lo, hi);
                     let (px, py) = lattice_offset(&self.map.geometry, &g).unwrap_or((0, 0));
-                    paste(&mut self.map, patch, px as usize, py as usize);
+                    paste(Arc::make_mut(&mut self.map), patch, px as usize, py as usize);
                     self.rebuild_costmap();
                     MapInstalled::Grown {
                         width: self.map.geometry.width,
@@ -174,6 +176,7 @@ impl Controller {
                 }
             }
         };
+        self.search_map_stale = true;
         Ok(installed)
     }
 
@@ -190,6 +193,7 @@ impl Controller {
         let hi = ((cx + 1).max(m.width as i64), (cy + 1).max(m.height as i64));
         self.grow(lo, hi);
         self.rebuild_costmap();
+        self.search_map_stale = true;
         true
     }
 
@@ -213,7 +217,7 @@ impl Controller {
         };
         let mut grown = OccupancyGrid::filled(geometry, OCCUPANCY_UNKNOWN);
         paste(&mut grown, &self.map, (-x0) as usize, (-y0) as usize);
-        self.map = grown;
+        self.map = Arc::new(grown);
     }
 
     /// A new costmap on the current map, its version carried on from the old one.

@@ -1,8 +1,28 @@
-//! Searching a place the chair does not know (SPEC §15): where to drive next to see what is
-//! not yet seen.
+//! The object search (SPEC §15, issue 14): the sector detector, the object belief and the
+//! search POMDP that chooses where the chair looks next.
 //!
-//! - [`frontier`]: nearest-frontier exploration (Yamauchi 1997, explore_lite), the baseline.
+//! - [`config`]: `[search]` (detector, lattice, discount), validated;
+//! - [`detector`]: what the sector detector sees from a pose on a map (range, field of view,
+//!   occlusion), and the simulated detection with the caller's random draw;
+//! - [`belief`]: the object belief over free and unknown space, Bayes-updated by each
+//!   observation, following a growing map;
+//! - [`pomdp`]: states = reachable lattice cells × headings, rewards = expected detection,
+//!   value iteration with travel costs, the next pose;
+//! - [`frontier`]: nearest-frontier exploration (Yamauchi 1997, explore_lite), the baseline for
+//!   maps built online;
+//! - [`explore`]: the search as the controller runs it — observations on the tick, the next
+//!   pose chosen off the tick, the found decision.
 //!
-//! This module knows nothing about threads or clocks: the caller runs it off the tick.
+//! Pure: no clocks, threads or files; draws and time come from the caller.
 
+pub mod belief;
+pub mod config;
+pub mod detector;
+pub mod explore;
 pub mod frontier;
+pub mod pomdp;
+
+pub use belief::ObjectBelief;
+pub use config::{DetectorConfig, RawSearchConfig, SearchConfig};
+pub use detector::Detection;
+pub use explore::{Explorer, Found, SearchEvent, SearchPlan, SearchRequest, Strategy};
