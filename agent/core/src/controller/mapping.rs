@@ -167,7 +167,12 @@ impl Controller {
                     );
                     self.grow(lo, hi);
                     let (px, py) = lattice_offset(&self.map.geometry, &g).unwrap_or((0, 0));
-                    paste(Arc::make_mut(&mut self.map), patch, px as usize, py as usize);
+                    paste(
+                        Arc::make_mut(&mut self.map),
+                        patch,
+                        px as usize,
+                        py as usize,
+                    );
                     self.rebuild_costmap();
                     MapInstalled::Grown {
                         width: self.map.geometry.width,
