@@ -190,7 +190,11 @@ fn scenario_text(job: &Job, time_limit_s: f64) -> String {
         k = job.object,
         s = strategy_name(job.strategy),
         seed = job.seed,
-        yaml = job.yaml.display().to_string(),
+        // the scenario "file" sits beside the map's YAML, and its paths are relative to it
+        yaml = job
+            .yaml
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         x = job.start.x,
         y = job.start.y,
         th = job.start.theta,

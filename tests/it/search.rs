@@ -67,9 +67,11 @@ fn explore_finds_the_object_and_stops() {
 #[test]
 fn search_report_slice_both_strategies_find_and_stop() {
     use wheelchair_agent::search_report::{ReportSpec, report, run};
+    // a relative folder, as the command line's default `../shared/maps` is (tests run in
+    // `tests/`): the report must place the map right whatever the folder is relative to
     let maps = std::env::var_os("WHEELCHAIR_SHARED_MAPS")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| wheelchair_tests::repo_root().join("../shared/maps"));
+        .map_or_else(|| std::path::PathBuf::from("../../shared/maps"), Into::into);
+    assert!(maps.is_dir(), "real maps not found at {}", maps.display());
     let spec = ReportSpec {
         maps: vec![maps.join("aws_small_house")],
         objects: 1,
