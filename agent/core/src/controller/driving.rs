@@ -3,7 +3,7 @@
 
 use super::{Controller, ControllerEvent, obstacles};
 use crate::assistance::{Assisted, GoalTerm, Situation};
-use crate::autonomy::{Drive, Leg};
+use crate::autonomy::{Drive, Driven, Leg};
 use crate::geometry::{Pose, Twist};
 use crate::planner::{CostField, FieldSet, GoalId};
 use crate::prediction::GoalState;
@@ -88,16 +88,38 @@ impl Controller {
         let (Some(goal), Some(&key)) = (self.goals.goals().get(i), self.goal_keys.get(i)) else {
             return (Twist::ZERO, None);
         };
-        let Some(field) = fields.get(GoalId(key)).filter(|f| f.goal() == goal.pose) else {
+        let goal = goal.pose;
+        let Some(field) = fields.get(GoalId(key)).filter(|f| f.goal() == goal) else {
             return (Twist::ZERO, None);
         };
+        let driven = self.drive_along(now_s, pose, velocity, goal, field, arcs);
+        if driven.arrived && !self.reach[i].is_reached() {
+            self.reach[i].set_reached();
+            let id = self.goals.goals()[i].id.clone();
+            self.pending_events
+                .push(ControllerEvent::GoalReached { id });
+        }
+        (driven.command, Some(driven.leg))
+    }
+
+    /// One tick of autonomous driving toward `goal` down `field`, against this tick's obstacles:
+    /// a goal's leg ([`Controller::drive_to`]) or explore mode's next pose.
+    pub(super) fn drive_along(
+        &mut self,
+        now_s: f64,
+        pose: &Pose,
+        velocity: Twist,
+        goal: Pose,
+        field: &CostField,
+        arcs: &ArcMemo,
+    ) -> Driven {
         let obstacles = obstacles(&self.costmap, &self.laser_points, &self.config);
         let drive = Drive {
             now_s,
             tick_s: self.config.tick_s(),
             pose: *pose,
             velocity,
-            goal: goal.pose,
+            goal,
             field,
             costmap: self.costmap.master(),
             inflation: self.costmap.inflation(),
@@ -106,13 +128,6 @@ impl Controller {
             emergency: &self.emergency,
             arcs,
         };
-        let driven = self.autonomy.drive(&drive);
-        if driven.arrived && !self.reach[i].is_reached() {
-            self.reach[i].set_reached();
-            let id = goal.id.clone();
-            self.pending_events
-                .push(ControllerEvent::GoalReached { id });
-        }
-        (driven.command, Some(driven.leg))
+        self.autonomy.drive(&drive)
     }
 }

@@ -7,8 +7,8 @@
 
 use std::sync::Arc;
 
-use super::{Controller, ControllerEvent, obstacles};
-use crate::autonomy::{Drive, Leg};
+use super::{Controller, ControllerEvent};
+use crate::autonomy::Leg;
 use crate::geometry::{Pose, Twist};
 use crate::safety::emergency::ArcMemo;
 use crate::search::explore::{Explorer, SearchEvent};
@@ -102,22 +102,7 @@ impl Controller {
                 braking_command(velocity, e.brake_decel_mps2, e.brake_decel_radps2, tick_s);
             return (braking, None);
         };
-        let obstacles = obstacles(&self.costmap, &self.laser_points, &self.config);
-        let drive = Drive {
-            now_s,
-            tick_s: self.config.tick_s(),
-            pose: *pose,
-            velocity,
-            goal: target.pose,
-            field: target.field.as_ref(),
-            costmap: self.costmap.master(),
-            inflation: self.costmap.inflation(),
-            limits: &self.config.robot.limits,
-            world: &obstacles,
-            emergency: &self.emergency,
-            arcs,
-        };
-        let driven = self.autonomy.drive(&drive);
+        let driven = self.drive_along(now_s, pose, velocity, target.pose, &target.field, arcs);
         if driven.arrived {
             self.explorer.arrived();
             self.autonomy.reset();
