@@ -15,7 +15,8 @@
 //! `report.md` (paired comparisons with 95 % intervals, the issue's targets) and `runs.csv`
 //! with its plots into DIR (see `docs/wst.md`).
 //!
-//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml | --ros2 [--map MAP.yaml]] [--chair-id
+//! `wheelchair agent [--sim SCENARIO | --map MAP.yaml | --build-map | --ros2 [--map MAP.yaml |
+//! --build-map]] [--chair-id
 //! ID] [--rrd OUT.rrd] [--rerun-connect URL] [Zenoh flags]` runs the onboard agent at
 //! `control.rate_hz` in real time, on the simulator, on inputs over Zenoh, or as a ROS 2 node
 //! (`--ros2 [--ros-domain N] [--ros-namespace NS]`: inputs from the ROS topics, the command on
@@ -222,8 +223,14 @@ struct AgentArgs {
     /// without --sim: the map (map_server YAML); inputs arrive on input/joystick,
     /// input/scan and input/odometry, or on ROS 2 topics with --ros2 (which reads the map
     /// from the map topic when --map is not given)
-    #[arg(long, required_unless_present_any = ["sim", "ros2"])]
+    #[arg(long, required_unless_present_any = ["sim", "ros2", "build_map"])]
     map: Option<PathBuf>,
+    /// without --sim and --map: start with no map and build it from the scans as the chair
+    /// drives (input/scan and input/odometry, or /scan and /odom with --ros2; odometry in its
+    /// own frame, corrected by the mapper's scan matcher); the mapper is [mapping] of the
+    /// configuration
+    #[arg(long)]
+    build_map: bool,
     #[command(flatten)]
     ros: RosArgs,
     /// the chair's id: its keys are wheelchair/<ID>/...
@@ -520,7 +527,24 @@ fn tokio_runtime() -> Result<tokio::runtime::Runtime> {
 fn agent(args: AgentArgs) -> Result<()> {
     let chair = ChairId::parse(&args.chair_id).map_err(|e| anyhow!("--chair-id: {e}"))?;
     let source = ConfigSource::locate(args.config.as_deref())?;
+    match (args.build_map, &args.sim, &args.map) {
+        (true, Some(_), _) => {
+            return Err(anyhow!(
+                "--build-map cannot be used with --sim: a scenario says whether the chair knows \
+                 its map ([map] known = false builds it)"
+            ));
+        }
+        (true, _, Some(map)) => {
+            return Err(anyhow!(
+                "--build-map cannot be used with --map {}: the chair either starts from a map \
+                 file or builds its own",
+                map.display()
+            ));
+        }
+        _ => {}
+    }
     let (config, spec) = match (&args.sim, &args.map) {
+        (None, None) if args.build_map => (source.config()?, SourceSpec::BuildMap),
         (Some(file), _) => {
             let scenario = Scenario::load(file)?;
             let config =
@@ -532,7 +556,11 @@ fn agent(args: AgentArgs) -> Result<()> {
             (source.config()?, SourceSpec::External(Box::new(grid)))
         }
         (None, None) if args.ros.ros2 => (source.config()?, SourceSpec::MapFromRos2),
-        (None, None) => return Err(anyhow!("give --sim SCENARIO, --map MAP.yaml or --ros2")),
+        (None, None) => {
+            return Err(anyhow!(
+                "give --sim SCENARIO, --map MAP.yaml, --build-map or --ros2"
+            ));
+        }
     };
     let ros2 = if args.ros.ros2 {
         Some(source.ros2_config(&args.ros.names.overrides())?)

@@ -5,7 +5,9 @@
 //! Telemetry is forwarded as the agent wrote it (after a check that it is JSON), wrapped as
 //! `{"type":"msg","chair":ID,"topic":SUFFIX,"msg":...}`, so the dashboard does not re-encode
 //! the 50 Hz streams. The map and the goal set are queried when a chair appears (a late
-//! subscriber misses the agent's first puts).
+//! subscriber misses the agent's first puts). A chair that builds its map as it drives
+//! publishes `map` again as it grows: the newest version is kept and forwarded, an older one
+//! (a query's reply overtaken by a newer put) is dropped.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::sync::{Arc, RwLock};
@@ -56,6 +58,25 @@ struct ChairCache {
     alive: bool,
     latest: HashMap<&'static str, Arc<str>>,
     events: VecDeque<Arc<str>>,
+    /// the version of the cached `map` (reset when the chair appears: a restarted agent
+    /// counts from 0 again)
+    map_version: Option<u64>,
+}
+
+/// The version of a `map` payload (0 when it has none, as an older agent sends it); `None` when
+/// it is not JSON.
+fn map_version(text: &str) -> Option<u64> {
+    #[derive(serde::Deserialize)]
+    struct Versioned {
+        #[serde(default)]
+        version: u64,
+    }
+    serde_json::from_str::<Versioned>(text).ok().map(|m| m.version)
+}
+
+/// Whether a `map` of `version` replaces the cached one of `cached`: not when it is older.
+fn replaces_map(cached: Option<u64>, version: u64) -> bool {
+    cached.is_none_or(|c| version >= c)
 }
 
 /// A line of the chair list.
@@ -151,9 +172,17 @@ impl Bus {
         let Ok(text) = std::str::from_utf8(bytes) else {
             return;
         };
-        if serde_json::from_str::<serde::de::IgnoredAny>(text).is_err() {
-            return;
-        }
+        let version = if topic == suffix::MAP {
+            match map_version(text) {
+                Some(v) => Some(v),
+                None => return,
+            }
+        } else {
+            if serde_json::from_str::<serde::de::IgnoredAny>(text).is_err() {
+                return;
+            }
+            None
+        };
         let frame: Arc<str> = frame_text(chair.as_str(), topic, text).into();
         {
             let mut chairs = match self.chairs.write() {
@@ -161,6 +190,12 @@ impl Bus {
                 Err(p) => p.into_inner(),
             };
             let cache = chairs.entry(chair.to_string()).or_default();
+            if let Some(v) = version {
+                if !replaces_map(cache.map_version, v) {
+                    return;
+                }
+                cache.map_version = Some(v);
+            }
             if topic == suffix::EVENTS {
                 if cache.events.len() == EVENT_HISTORY {
                     cache.events.pop_front();
@@ -195,7 +230,9 @@ impl Bus {
                 Ok(c) => c,
                 Err(p) => p.into_inner(),
             };
-            chairs.entry(chair.to_string()).or_default().alive = present;
+            let cache = chairs.entry(chair.to_string()).or_default();
+            cache.alive = present;
+            cache.map_version = None;
         }
         if present {
             // the map and the goal set are published once or rarely: ask for them
@@ -376,6 +413,13 @@ mod tests {
             assert!(Bus::parse_key(bad).is_none(), "{bad}");
         }
         let f = frame_text("c1", "state", r#"{"t":1}"#);
+        assert_eq!(map_version(r#"{"version":7,"geometry":{}}"#), Some(7));
+        assert_eq!(map_version(r#"{"geometry":{}}"#), Some(0), "an older agent's map");
+        assert_eq!(map_version("not json"), None);
+        assert!(replaces_map(None, 0));
+        assert!(replaces_map(Some(3), 4));
+        assert!(replaces_map(Some(3), 3), "the same map again (a query's reply)");
+        assert!(!replaces_map(Some(4), 3), "an older map never replaces a newer one");
         let v: serde_json::Value = serde_json::from_str(&f).expect("frame is JSON");
         assert_eq!(v["msg"]["t"], 1);
     }

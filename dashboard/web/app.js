@@ -103,6 +103,7 @@ function watch(id, again) {
   if (S.watched !== id || !again) {
     if (S.replay) closeReplay(false);
     S.watched = id; S.live = S.data = fresh(); S.view.fitted = false; S.selected = null; renderGoals(); $("events").textContent = "";
+    delete canvas.dataset.mapVersion; delete canvas.dataset.mapGeometry;
   }
   if (S.ws && S.ws.readyState === 1) S.ws.send(JSON.stringify({ watch: id }));
   renderChairs(); S.dirty = true;
@@ -121,7 +122,7 @@ function onMessage(m) {
   const d = S.live, msg = m.msg, shown = !S.replay;
   switch (m.topic) {
     case "state": d.state = msg; if (shown) updateMode(); break;
-    case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); if (!shown) Object.assign(S.data, { map: d.map, mapImg: d.mapImg }); break;
+    case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); showMapVersion(msg); if (!shown) Object.assign(S.data, { map: d.map, mapImg: d.mapImg }); break;
     case "costmap": d.costGeom = msg.geometry; d.cost = b64(msg.cells_base64); d.costImg = gridImage(msg, costColour, d.cost); break;
     case "footprints": d.footprints = msg; break;
     case "goals": setGoals(msg); break;
@@ -136,6 +137,15 @@ function onMessage(m) {
 }
 
 // ---------------------------------------------------------------- grids
+// A chair that builds its map as it drives sends `map` again as it grows (the dashboard keeps
+// the newest version): the static layer is redrawn from it at its own size and origin, the
+// view (world coordinates) stays, so goals placed by touch keep their place. The canvas tells
+// the map it shows (tests, and anyone inspecting the page).
+function showMapVersion(m) {
+  const g = m.geometry;
+  canvas.dataset.mapVersion = String(m.version || 0);
+  canvas.dataset.mapGeometry = `${g.width}x${g.height}@${g.origin[0]},${g.origin[1]}/${g.resolution_m}`;
+}
 function b64(s) { const bin = atob(s); const a = new Uint8Array(bin.length); for (let i = 0; i < bin.length; i++) a[i] = bin.charCodeAt(i); return a; }
 function mapColour(v) { return v === 255 ? [201, 206, 212, 255] : v >= 65 ? [45, 54, 64, 255] : [250, 251, 252, 255]; }
 function costColour(v) {

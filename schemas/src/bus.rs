@@ -53,6 +53,20 @@ pub struct ScanInputMsg {
     pub ranges_m: Vec<Option<f64>>,
 }
 
+/// `input/detection` (→ agent): one observation of a real chair's object detector (SPEC §15,
+/// explore mode): whether it sees the object in its sector now. Used in explore mode only
+/// (ignored, and counted in `health`, in the other modes); the detector's field of view and
+/// probabilities are `[search]` of the configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct DetectionMsg {
+    pub detected: bool,
+    /// when the detector looked, on the agent's clock (the `t` of `state`), s; omitted or
+    /// `null`: when the message arrived. A stamp not newer than the previous observation's,
+    /// or ahead of the agent's clock, is not used
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stamp_s: Option<f64>,
+}
+
 /// `state` (agent →): pose, velocity, mode, tick and time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -192,10 +206,17 @@ pub struct GridGeometryMsg {
     pub origin: [f64; 3],
 }
 
-/// `map` (queryable, and published once at start): the static occupancy map.
+/// `map` (queryable, and published at start): the occupancy map the chair drives on. A chair
+/// that builds its map as it drives (`[map] known = false`, `wheelchair agent --build-map`)
+/// publishes it again when it changed, at most at `telemetry.map_hz`; its size and origin
+/// may change from one message to the next (the map grows), the map frame never does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MapMsg {
+    /// 0 for the map the chair started with, one more for each change installed since: of
+    /// two maps of one run, the larger version is the newer (an older agent omits it: 0)
+    #[serde(default)]
+    pub version: u64,
     pub geometry: GridGeometryMsg,
     /// `width × height` bytes, base64: 0 free … 100 occupied (nav_msgs values), 255 unknown
     pub cells_base64: String,
@@ -280,6 +301,35 @@ pub struct HealthMsg {
     /// expiry is seen before it bites; empty without TLS
     #[serde(default)]
     pub certificates: Vec<CertificateMsg>,
+    /// the mapper's thread of an agent that builds its map on external inputs
+    /// (`--build-map`); absent otherwise
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mapper: Option<MapperHealthMsg>,
+    /// `input/detection` messages since start
+    #[serde(default)]
+    pub detections: DetectionsHealthMsg,
+}
+
+/// The mapper's thread in [`HealthMsg`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MapperHealthMsg {
+    /// scans inserted into the map, since start
+    pub scans: u64,
+    /// scans the mapper never saw because a newer one replaced them while it was busy
+    pub skipped_scans: u64,
+    /// the mapper's time per scan (match and insert) over the last scans of the health window
+    pub scan_time: TimingMsg,
+}
+
+/// `input/detection` in [`HealthMsg`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DetectionsHealthMsg {
+    /// observations given to the search (explore mode)
+    pub used: u64,
+    /// observations ignored: not in explore mode, or a stamp not newer than the last one
+    pub ignored: u64,
 }
 
 /// One certificate's expiry in [`HealthMsg`].

@@ -48,6 +48,8 @@ pub mod suffix {
     pub const INPUT_SCAN: &str = "input/scan";
     /// [`crate::bus::OdometryMsg`] (→ agent, external inputs)
     pub const INPUT_ODOMETRY: &str = "input/odometry";
+    /// [`crate::bus::DetectionMsg`] (→ agent: a real chair's object detector, explore mode)
+    pub const INPUT_DETECTION: &str = "input/detection";
     /// [`crate::bus::CommandMsg`]
     pub const CMD_USER: &str = "cmd/user";
     /// [`crate::bus::CommandMsg`]
@@ -62,7 +64,8 @@ pub mod suffix {
     pub const GOALS: &str = "goals";
     /// [`crate::bus::ScanMsg`]
     pub const SCAN: &str = "scan";
-    /// [`crate::bus::MapMsg`]; a queryable (and published once at start)
+    /// [`crate::bus::MapMsg`]; a queryable (and published at start, and again when a map
+    /// built as the chair drives changed)
     pub const MAP: &str = "map";
     /// [`crate::bus::CostmapMsg`]
     pub const COSTMAP: &str = "costmap";

@@ -92,6 +92,9 @@ pub struct Controller {
     /// the map changed since the search's belief last followed it (it follows when explore
     /// mode next uses it: [`Controller::detect`], [`Controller::search_request`])
     search_map_stale: bool,
+    /// how many times the map changed since the start (an installed update, a growth for a
+    /// goal): what a publisher of the map compares to know it has something new to send
+    map_version: u64,
 }
 
 impl Controller {
@@ -132,6 +135,7 @@ impl Controller {
             map: Arc::new(map.clone()),
             last_pose: None,
             search_map_stale: false,
+            map_version: 0,
             config,
         }
     }

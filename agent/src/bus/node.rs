@@ -64,7 +64,7 @@ pub async fn start(
     inputs: InputSenders,
     zenoh_inputs: ZenohInputs,
     goals: watch::Receiver<Arc<Vec<u8>>>,
-    map: Arc<Vec<u8>>,
+    map: watch::Receiver<Arc<Vec<u8>>>,
     sessions: Option<Arc<SessionStore>>,
 ) -> Result<BusNode> {
     let zerr = |what: String| move |e: zenoh::Error| anyhow!("Zenoh: cannot declare {what}: {e}");
@@ -97,6 +97,8 @@ pub async fn start(
         (suffix::INPUT_JOYSTICK, 0, zenoh_inputs.joystick),
         (suffix::INPUT_ODOMETRY, 1, zenoh_inputs.odometry),
         (suffix::INPUT_SCAN, 2, zenoh_inputs.scan),
+        // the object detector has no ROS topic: always on Zenoh
+        (suffix::INPUT_DETECTION, 3, true),
     ] {
         if !wanted {
             continue;
@@ -110,7 +112,8 @@ pub async fn start(
                 match which {
                     0 => senders.offer(&bytes, &senders.joystick),
                     1 => senders.offer(&bytes, &senders.odometry),
-                    _ => senders.offer_scan(&bytes),
+                    2 => senders.offer_scan(&bytes),
+                    _ => senders.offer(&bytes, &senders.detection),
                 }
             })
             .background()
@@ -146,21 +149,18 @@ pub async fn start(
         }));
     }
 
-    // state queryables: the goal set (cached by the tick) and the map
+    // state queryables: the goal set and the newest map (both cached by the loop)
     let goals_key = key(chair, suffix::GOALS);
     let map_key = key(chair, suffix::MAP);
-    for (k, source) in [(goals_key, Some(goals)), (map_key, None)] {
+    for (k, source) in [(goals_key, goals), (map_key, map)] {
         let queryable = session
             .declare_queryable(k.clone())
             .await
             .map_err(zerr(format!("queryable {k}")))?;
-        let map = Arc::clone(&map);
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = queryable.recv_async().await {
-                let bytes = match &source {
-                    Some(goals) => goals.borrow().as_ref().clone(),
-                    None => map.as_ref().clone(),
-                };
+                let bytes = Arc::clone(&source.borrow());
+                let bytes = bytes.as_ref().clone();
                 if let Err(e) = query
                     .reply(k.clone(), bytes)
                     .encoding(Encoding::APPLICATION_JSON)

@@ -244,9 +244,12 @@ fn geometry(g: &GridGeometry) -> GridGeometryMsg {
 }
 
 /// The static map: nav_msgs values as bytes, unknown (−1) as 255.
-pub fn map(grid: &OccupancyGrid) -> MapMsg {
+/// The map as `map` carries it; `version`: [`Controller::map_version`] of the controller that
+/// holds it.
+pub fn map(grid: &OccupancyGrid, version: u64) -> MapMsg {
     let bytes: Vec<u8> = grid.data.iter().map(|&v| v as u8).collect();
     MapMsg {
+        version,
         geometry: geometry(&grid.geometry),
         cells_base64: BASE64.encode(bytes),
     }

@@ -52,6 +52,8 @@ pub struct Ros2Agent {
     commands: Option<tokio::task::JoinHandle<()>>,
     graph: Graph,
     _graph_watch: zenoh::pubsub::Subscriber<()>,
+    /// see [`Ros2Agent::build_map`]
+    builds_map: bool,
 }
 
 /// Conditions worth one line on stderr when they start (and one when they end).
@@ -81,6 +83,8 @@ struct Shared {
     tf: Mutex<TfBuffer>,
     map_frame: String,
     base_frame: String,
+    /// the agent builds its own map (`--build-map`): odometry is used in its own frame
+    builds_map: bool,
     /// the previous header stamp (ns) of `/odom`, `/scan`, `/joy`
     stamps: Mutex<[i64; 3]>,
     conditions: Conditions,
@@ -169,6 +173,7 @@ impl Ros2Agent {
             commands: None,
             graph,
             _graph_watch: graph_watch,
+            builds_map: false,
         })
     }
 
@@ -245,6 +250,12 @@ impl Ros2Agent {
             .context("the map subscription ended")
     }
 
+    /// The agent builds its own map (`--build-map`): `/odom` is used in its own frame (no
+    /// `map → odom` is looked up on TF; the agent's mapper corrects it), and no `/map` is read.
+    pub fn build_map(&mut self) {
+        self.builds_map = true;
+    }
+
     /// Subscribes the inputs and starts publishing `motor` on the command topic.
     pub async fn start(
         &mut self,
@@ -256,6 +267,7 @@ impl Ros2Agent {
             tf: Mutex::new(TfBuffer::new(MAX_TF_FRAMES)),
             map_frame: self.config.map_frame.clone(),
             base_frame: self.config.base_frame.clone(),
+            builds_map: self.builds_map,
             stamps: Mutex::new([0; 3]),
             conditions: Conditions::default(),
         });
@@ -390,11 +402,16 @@ fn on_odometry(shared: &Shared, (decoded, _): Received<msg::Odometry>, topic: &s
         "" => "odom",
         f => f,
     };
-    let map_from_frame = shared
-        .tf
-        .lock()
-        .unwrap_or_else(PoisonError::into_inner)
-        .lookup(&shared.map_frame, frame);
+    // an agent that builds its map places the odometry itself (its mapper's map ← odom)
+    let map_from_frame = if shared.builds_map {
+        Some(wheelchair_ros2::tf::Transform3::IDENTITY)
+    } else {
+        shared
+            .tf
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .lookup(&shared.map_frame, frame)
+    };
     let Some(map_from_frame) = map_from_frame else {
         shared.conditions.start("no map ← odom", || {
             format!(

@@ -6,7 +6,7 @@
 //! router or the network therefore cannot delay a tick or change a command.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -14,7 +14,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::time::MissedTickBehavior;
 use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
-use wheelchair_schemas::bus::{CertificateMsg, HealthMsg, WatchdogsMsg};
+use wheelchair_schemas::bus::{CertificateMsg, DetectionsHealthMsg, HealthMsg, WatchdogsMsg};
 use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
 use super::AgentStatus;
@@ -42,7 +42,7 @@ pub enum Source {
 }
 
 impl Source {
-    fn tick(&self) -> &AgentTick {
+    pub fn tick(&self) -> &AgentTick {
         match self {
             Source::Sim(sim) => sim.controller(),
             Source::External(tick) => tick,
@@ -75,7 +75,8 @@ pub struct LoopParts {
     pub status: watch::Sender<AgentStatus>,
     pub stop: Arc<AtomicBool>,
     pub duration: Option<Duration>,
-    pub map: Arc<Vec<u8>>,
+    /// what the `map` queryable answers (the newest map serialised), updated by the loop
+    pub map_cache: Arc<watch::Sender<Arc<Vec<u8>>>>,
     /// the Rerun recording, when asked for
     pub recorder: Option<RecorderThread>,
     /// the session store's writer (`[sessions] dir`, `--sessions`)
@@ -133,6 +134,61 @@ fn hand_over(
     }
 }
 
+/// `map` again when the controller's map changed (a map built as the chair drives): at most
+/// every `every` ticks, serialised on tokio's blocking pool, off the tick; the queryable's
+/// cache is updated with the same bytes. One serialisation at a time, so the cache only ever
+/// goes forward.
+#[derive(Debug)]
+struct MapPublisher {
+    cache: Arc<watch::Sender<Arc<Vec<u8>>>>,
+    tx: mpsc::Sender<Outgoing>,
+    every: u64,
+    /// the version published last (or being serialised)
+    version: u64,
+    at_tick: Option<u64>,
+    job: Option<tokio::task::JoinHandle<()>>,
+    /// map messages dropped because the publish queue was full
+    dropped: Arc<AtomicU64>,
+}
+
+impl MapPublisher {
+    /// After a tick: starts publishing the controller's map if it changed and is due; returns
+    /// the map handed over then when `keep` (for the recordings), else `None`.
+    fn after_tick(
+        &mut self,
+        controller: &wheelchair_core::controller::Controller,
+        tick: u64,
+        keep: bool,
+    ) -> Option<wheelchair_core::map::OccupancyGrid> {
+        let version = controller.map_version();
+        let due = version != self.version
+            && self.at_tick.is_none_or(|at| tick >= at + self.every)
+            && self.job.as_ref().is_none_or(tokio::task::JoinHandle::is_finished);
+        if !due {
+            return None;
+        }
+        self.version = version;
+        self.at_tick = Some(tick);
+        let for_job = controller.map().clone();
+        let grid = keep.then(|| for_job.clone());
+        let (cache, tx, dropped) = (
+            Arc::clone(&self.cache),
+            self.tx.clone(),
+            Arc::clone(&self.dropped),
+        );
+        self.job = Some(tokio::task::spawn_blocking(move || {
+            let Ok(bytes) = serde_json::to_vec(&telemetry::map(&for_job, version)) else {
+                return;
+            };
+            cache.send_replace(Arc::new(bytes.clone()));
+            if let Err(mpsc::error::TrySendError::Full(_)) = tx.try_send((Topic::Map, bytes)) {
+                dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }));
+        grid
+    }
+}
+
 /// The certificates' expiry as `health` reports it, now.
 fn certificates_msg(certificates: &[wheelchair_link::tls::Expiry]) -> Vec<CertificateMsg> {
     let now = wheelchair_link::tls::now_unix();
@@ -159,7 +215,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         status,
         stop,
         duration,
-        map,
+        map_cache,
         mut recorder,
         sessions,
         goals_store,
@@ -184,7 +240,16 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
     let mut previous_start: Option<tokio::time::Instant> = None;
     let is_sim = matches!(source, Source::Sim(_));
 
-    outbox.send_bytes(Topic::Map, map.as_ref().clone());
+    outbox.send_bytes(Topic::Map, map_cache.borrow().as_ref().clone());
+    let mut map_publisher = MapPublisher {
+        cache: map_cache,
+        tx: outbox.tx.clone(),
+        every: agent.map.0,
+        version: source.tick().controller.map_version(),
+        at_tick: None,
+        job: None,
+        dropped: Arc::new(AtomicU64::new(0)),
+    };
     loop {
         let scheduled = interval.tick().await;
         let started = tokio::time::Instant::now();
@@ -264,6 +329,8 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         let t = match &mut source {
             Source::Sim(sim) => {
                 let out = sim.step();
+                // the simulator records the map it builds itself
+                let _ = map_publisher.after_tick(&sim.controller().controller, out.record.tick, false);
                 current.contact_ticks += u64::from(out.record.collision);
                 current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
                 let t = out.record.t;
@@ -306,6 +373,8 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 };
                 tick.plan(now_s);
                 let out = tick.step(&inputs);
+                let keep = recorder.is_some() || sessions.is_some();
+                let built_map = map_publisher.after_tick(&tick.controller, out.tick, keep);
                 events.extend(out.events.iter().map(|e| EventRecord {
                     t: now_s,
                     kind: event_kind(e),
@@ -321,7 +390,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         scan: inputs.scan,
                         pedestrians: Vec::new(),
                         goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
-                        built_map: None,
+                        built_map,
                     };
                     hand_over(&mut recorder, sessions.as_ref(), Arc::new((record, scene)));
                 }
@@ -437,7 +506,8 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     period: timing.intervals.timing(),
                     overruns: timing.overruns,
                     missed_ticks: timing.missed_ticks,
-                    dropped_publishes: outbox.dropped,
+                    dropped_publishes: outbox.dropped
+                        + map_publisher.dropped.load(Ordering::Relaxed),
                     invalid_inputs: tick.inputs.invalid.load(Ordering::Relaxed),
                     watchdogs: WatchdogsMsg {
                         joystick: serde_name(&out.watchdogs.joystick),
@@ -453,6 +523,11 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     },
                     uptime_s: epoch.elapsed().as_secs_f64(),
                     certificates: certificates_msg(&certificates),
+                    mapper: tick.mapper.as_ref().map(super::mapper::MapperThread::health),
+                    detections: DetectionsHealthMsg {
+                        used: tick.detections.used,
+                        ignored: tick.detections.ignored,
+                    },
                 };
                 outbox.send(Topic::Health, &msg);
             }

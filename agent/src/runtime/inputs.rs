@@ -13,7 +13,7 @@ use wheelchair_core::controller::JoystickSample;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::sensing::joystick::Joystick;
 use wheelchair_core::sensing::scan::LaserScan;
-use wheelchair_schemas::bus::{JoystickMsg, OdometryMsg, ScanInputMsg};
+use wheelchair_schemas::bus::{DetectionMsg, JoystickMsg, OdometryMsg, ScanInputMsg};
 
 use crate::bus::telemetry::JoystickTrace;
 
@@ -64,6 +64,8 @@ pub struct InputSenders {
     pub joystick: Arc<watch::Sender<Option<Arrived<JoystickMsg>>>>,
     pub odometry: Arc<watch::Sender<Option<Arrived<OdometryMsg>>>>,
     pub scan: Arc<watch::Sender<Option<Arrived<ScanInput>>>>,
+    /// `input/detection`: a real chair's object detector
+    pub detection: Arc<watch::Sender<Option<Arrived<DetectionMsg>>>>,
     /// messages that did not parse
     pub invalid: Arc<AtomicU64>,
 }
@@ -74,6 +76,7 @@ pub struct InputBoard {
     joystick: watch::Receiver<Option<Arrived<JoystickMsg>>>,
     odometry: watch::Receiver<Option<Arrived<OdometryMsg>>>,
     scan: watch::Receiver<Option<Arrived<ScanInput>>>,
+    detection: watch::Receiver<Option<Arrived<DetectionMsg>>>,
     pub invalid: Arc<AtomicU64>,
 }
 
@@ -82,18 +85,21 @@ pub fn input_channels() -> (InputSenders, InputBoard) {
     let (joystick, joystick_rx) = watch::channel(None);
     let (odometry, odometry_rx) = watch::channel(None);
     let (scan, scan_rx) = watch::channel(None);
+    let (detection, detection_rx) = watch::channel(None);
     let invalid = Arc::new(AtomicU64::new(0));
     (
         InputSenders {
             joystick: Arc::new(joystick),
             odometry: Arc::new(odometry),
             scan: Arc::new(scan),
+            detection: Arc::new(detection),
             invalid: Arc::clone(&invalid),
         },
         InputBoard {
             joystick: joystick_rx,
             odometry: odometry_rx,
             scan: scan_rx,
+            detection: detection_rx,
             invalid,
         },
     )
@@ -172,6 +178,22 @@ impl InputBoard {
         let [x, y, theta] = arrived.msg.pose;
         let [v, w] = arrived.msg.velocity;
         Some((Pose::new(x, y, theta), Twist::new(v, w)))
+    }
+
+    /// A detection that arrived since the previous call, as `(stamp on the controller clock,
+    /// detected)`: its own stamp when it has one, else when it arrived (`now_s` is the tick's
+    /// time, as for the joystick).
+    pub fn new_detection(&mut self, now_s: f64) -> Option<(f64, bool)> {
+        if !self.detection.has_changed().unwrap_or(false) {
+            return None;
+        }
+        let guard = self.detection.borrow_and_update();
+        let arrived = guard.as_ref()?;
+        let stamp_s = arrived
+            .msg
+            .stamp_s
+            .unwrap_or_else(|| now_s - arrived.at.elapsed().as_secs_f64());
+        Some((stamp_s, arrived.msg.detected))
     }
 
     /// A scan that arrived since the previous call, from the sensor at its own mount (or

@@ -4,7 +4,8 @@
 //! `wheelchair/<chair-id>/`, and with ROS 2 the motor command on `/cmd_vel`.
 //!
 //! Threads: `control-tick` runs the loop ([`control_loop`]) on its own single-threaded tokio
-//! runtime; `planner` computes cost-to-go fields ([`planner`]); the caller's tokio runtime
+//! runtime; `planner` computes cost-to-go fields ([`planner`]); with `--build-map`, `mapper`
+//! builds the map from the scans ([`mapper`]); the caller's tokio runtime
 //! runs Zenoh and the bus tasks ([`crate::bus::node`]). Only channels that never block the tick
 //! connect them.
 
@@ -12,6 +13,7 @@ pub mod control_loop;
 pub mod goals_store;
 pub mod health;
 pub mod inputs;
+pub mod mapper;
 pub mod motor;
 pub mod planner;
 pub mod recording;
@@ -26,6 +28,7 @@ use tokio::sync::{mpsc, oneshot, watch};
 use wheelchair_core::config::Config;
 use wheelchair_core::controller::Controller;
 use wheelchair_core::map::OccupancyGrid;
+use wheelchair_core::mapping::unknown_grid;
 use wheelchair_schemas::EventRecord;
 use wheelchair_schemas::keys::ChairId;
 
@@ -42,12 +45,17 @@ use crate::sessions::writer::{OwnedWorld, SessionStart, SessionThread};
 use crate::sim::{Simulator, scenario_controller, scenario_grid};
 use control_loop::{LoopParts, Source};
 use motor::MotorCommand;
+use mapper::MapperThread;
 use planner::PlannerThread;
 use recording::RecorderThread;
 use tick::AgentTick;
 
 /// Requests that may wait for the tick at once.
 const CONTROL_QUEUE: usize = 32;
+
+/// Where the lattice of a map built on external inputs is anchored, and the point its first
+/// all-unknown grid holds: the odometry frame's origin.
+const BUILT_MAP_ANCHOR: nalgebra::Point2<f64> = nalgebra::Point2::new(0.0, 0.0);
 
 /// What the loop reports after every tick (for tests, tools and the exit summary).
 #[derive(Debug, Clone, PartialEq)]
@@ -104,6 +112,11 @@ pub enum SourceSpec {
     External(Box<OccupancyGrid>),
     /// inputs over ROS 2, on the map the ROS graph publishes (`ros2.map_topic`)
     MapFromRos2,
+    /// inputs over Zenoh or ROS 2 with no map (`--build-map`): the chair starts from an
+    /// all-unknown map around the odometry frame's origin and builds it from its scans on the
+    /// `mapper` thread; the odometry is taken in its own frame (ROS 2: `odom`, no `map → odom`
+    /// needed), the mapper's correction places it in the map
+    BuildMap,
 }
 
 /// Everything `wheelchair agent` was asked to do.
@@ -193,8 +206,18 @@ pub async fn start_with_ros2(
             Some(ros2) => ros2.wait_for_map().await?,
             None => return Err(anyhow!("the map from ROS 2 needs the agent's ROS 2 side")),
         },
+        SourceSpec::BuildMap => {
+            if let Some(ros2) = ros2.as_mut() {
+                ros2.build_map();
+            }
+            unknown_grid(
+                config.mapping.resolution_m,
+                BUILT_MAP_ANCHOR,
+                &[BUILT_MAP_ANCHOR],
+                config.mapping.growth_margin_m,
+            )
+        }
     };
-    let map = Arc::new(serde_json::to_vec(&telemetry::map(&grid))?);
     let (input_senders, input_board) = inputs::input_channels();
     let planner = PlannerThread::spawn().context("cannot start the planning thread")?;
     let initial_goals;
@@ -224,6 +247,7 @@ pub async fn start_with_ros2(
         mode: controller.mode().name().to_string(),
     };
     let world_and_start;
+    let builds = matches!(source, SourceSpec::BuildMap);
     let source = match source {
         SourceSpec::Sim(scenario) => {
             let mut controller = scenario_controller(&scenario, &config, &grid)?;
@@ -240,8 +264,13 @@ pub async fn start_with_ros2(
             );
             Source::Sim(Box::new(sim))
         }
-        SourceSpec::External(_) | SourceSpec::MapFromRos2 => {
-            let mut controller = Controller::new(config, &grid);
+        SourceSpec::External(_) | SourceSpec::MapFromRos2 | SourceSpec::BuildMap => {
+            let mapping = config.mapping;
+            let mut controller = if builds {
+                Controller::building_map(config, &grid)
+            } else {
+                Controller::new(config, &grid)
+            };
             restore(&mut controller);
             initial_goals = serde_json::to_vec(&telemetry::goals(&controller))?;
             let view = WorldView {
@@ -252,7 +281,14 @@ pub async fn start_with_ros2(
             };
             recorder = start_recorder(&rerun, &chair, &view, None)?;
             world_and_start = (owned(&view), session_start(None, &controller));
-            Source::External(Box::new(AgentTick::new(controller, planner, input_board)))
+            let mut tick = AgentTick::new(controller, planner, input_board);
+            if builds {
+                let mapper =
+                    MapperThread::spawn(mapping, BUILT_MAP_ANCHOR, agent.health_window_ticks)
+                        .context("cannot start the mapping thread")?;
+                tick = tick.with_mapper(mapper);
+            }
+            Source::External(Box::new(tick))
         }
     };
 
@@ -270,6 +306,10 @@ pub async fn start_with_ros2(
     let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE);
     // the goals queryable answers from the first moment with the initial set
     let (goals_tx, goals_rx) = watch::channel(Arc::new(initial_goals));
+    // the map queryable answers with the newest map the loop serialised
+    let controller = &source.tick().controller;
+    let initial_map = telemetry::map(controller.map(), controller.map_version());
+    let (map_tx, map_rx) = watch::channel(Arc::new(serde_json::to_vec(&initial_map)?));
     let node = node::start(
         &session,
         &chair,
@@ -278,7 +318,7 @@ pub async fn start_with_ros2(
         input_senders.clone(),
         zenoh_inputs,
         goals_rx,
-        Arc::clone(&map),
+        map_rx,
         store,
     )
     .await?;
@@ -303,7 +343,7 @@ pub async fn start_with_ros2(
         status: status_tx,
         stop: Arc::clone(&stop),
         duration,
-        map,
+        map_cache: Arc::new(map_tx),
         recorder,
         sessions,
         goals_store: match goals_file {

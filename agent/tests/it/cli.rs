@@ -268,3 +268,35 @@ fn plain_tcp_off_loopback_is_refused() {
         "{stderr}"
     );
 }
+
+#[test]
+fn build_map_is_refused_with_a_map_file_or_a_scenario() {
+    let out = wheelchair(&[
+        "agent",
+        "--build-map",
+        "--map",
+        "config/maps/office.yaml",
+        "--duration-s",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("--build-map cannot be used with --map config/maps/office.yaml"),
+        "{stderr}"
+    );
+    let out = wheelchair(&[
+        "agent",
+        "--build-map",
+        "--sim",
+        "config/scenarios/demo.toml",
+        "--duration-s",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("--build-map cannot be used with --sim") && stderr.contains("known = false"),
+        "{stderr}"
+    );
+}

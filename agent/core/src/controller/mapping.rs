@@ -90,6 +90,13 @@ impl Controller {
         &self.map
     }
 
+    /// How many times the map changed since the start: each installed update
+    /// ([`Controller::install_map`]) and each growth to hold a goal count one. Equal versions
+    /// are the same map; a publisher sends the map again when it grew.
+    pub fn map_version(&self) -> u64 {
+        self.map_version
+    }
+
     /// The correction `map ← odom` the poses are placed with (`None`: poses are taken as given,
     /// in the map frame).
     pub fn map_from_odom(&self) -> Option<Pose> {
@@ -182,6 +189,7 @@ impl Controller {
             }
         };
         self.search_map_stale = true;
+        self.map_version += 1;
         Ok(installed)
     }
 
@@ -199,6 +207,7 @@ impl Controller {
         self.grow(lo, hi);
         self.rebuild_costmap();
         self.search_map_stale = true;
+        self.map_version += 1;
         true
     }
 
@@ -313,7 +322,9 @@ mod tests {
             map_from_odom: Some(correction),
         };
         let v = c.costmap().version();
+        assert_eq!(c.map_version(), 0);
         let installed = c.install_map(&update).expect("installs");
+        assert_eq!(c.map_version(), 1, "an installed update is a new map version");
         // the map's cell (0, 0) is at (3, 3): the patch is cells 10..30
         assert_eq!(
             installed,
@@ -382,6 +393,7 @@ mod tests {
             .is_err()
         );
         assert_eq!(*c.map(), before);
+        assert_eq!(c.map_version(), 2, "a refused update is no new version");
     }
 
     #[test]
