@@ -62,9 +62,9 @@ function zenohConfig(host, mode, extra) {
   return file;
 }
 
-function agent(id) {
+function agent(id, scenario = SCENARIO) {
   const config = zenohConfig(id, "client", { connect: { endpoints: [`tls/localhost:${zenohPort}`] } });
-  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", id, "--zenoh-config", config], /running/);
+  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", scenario, "--chair-id", id, "--zenoh-config", config], /running/);
 }
 
 before(async () => {
@@ -72,7 +72,7 @@ before(async () => {
   tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dash-e2e-"));
   const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
   const tls = path.join(tmp, "tls");
-  execFileSync(WHEELCHAIR, ["certs", "--dir", tls, "--days", "2", "router=localhost,127.0.0.1", "dashboard=localhost,127.0.0.1", "chair-1", "chair-2", "chair-3", "chair-4"]);
+  execFileSync(WHEELCHAIR, ["certs", "--dir", tls, "--days", "2", "router=localhost,127.0.0.1", "dashboard=localhost,127.0.0.1", "chair-1", "chair-2", "chair-3", "chair-4", "chair-map"]);
   // Chromium's own certificate store, trusting the test CA (and nothing of this machine's)
   const home = path.join(tmp, "home"), nss = `sql:${path.join(home, ".pki/nssdb")}`;
   fs.mkdirSync(path.join(home, ".pki/nssdb"), { recursive: true });
@@ -322,7 +322,7 @@ test("signing out closes the session's live view in every tab at once", async ()
 });
 
 test("frame rate with 4 live chairs", async () => {
-  await Promise.all(["chair-2", "chair-3", "chair-4"].map(agent));
+  await Promise.all(["chair-2", "chair-3", "chair-4"].map((id) => agent(id)));
   await until("4 chairs in the list", 30, async () => (await clinician.$$(".chip")).length === 4);
   await clinician.click('.chip[data-chair="chair-2"]');
   await clinician.waitForFunction(() => window.__dash.data && window.__dash.data.map && window.__dash.data.state);
@@ -390,3 +390,53 @@ for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280
     await page.context().close();
   });
 }
+
+// Issue 14: a chair that does not know the office builds its map as it drives; the agent sends
+// `map` again as it grows and the page redraws the static layer from each new version, at its
+// own size and origin, while the view's world coordinates stay (a goal placed by touch lands
+// where it was pressed). Runs last: a fifth chair would change the tablet tests' four chips.
+test("a chair building its map: the drawn map grows and touch still places goals in the world", async () => {
+  await agent("chair-map", "config/scenarios/mapping_1_unknown_office.toml");
+  await until("the mapping chair in the list", 30, async () => (await clinician.$$('.chip[data-chair="chair-map"]')).length === 1);
+  await clinician.click('.chip[data-chair="chair-map"]');
+  // what the page drew: the version and geometry it marks on the canvas, and the known cells
+  // of the static layer's image (pixels that are not the unknown grey)
+  const drawn = () => clinician.evaluate(() => {
+    const S = window.__dash, c = document.getElementById("map"), img = S.data && S.data.mapImg;
+    if (!img || !c.dataset.mapVersion) return null;
+    const px = img.getContext("2d").getImageData(0, 0, img.width, img.height).data;
+    let known = 0;
+    for (let i = 0; i < px.length; i += 4) if (!(px[i] === 201 && px[i + 1] === 206 && px[i + 2] === 212)) known++;
+    return { version: +c.dataset.mapVersion, geometry: c.dataset.mapGeometry, known };
+  });
+  const first = await until("a map drawn for the mapping chair", 20, drawn);
+  const later = await until("a newer, larger map drawn", 30, async () => { const d = await drawn(); return d && d.version > first.version && d.known > first.known && d; });
+  console.log(`# built map on the page: v${first.version} ${first.geometry} ${first.known} known cells → v${later.version} ${later.geometry} ${later.known} known cells`);
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "built-map.png") });
+  // the page's own drawing of the map: the built map's wall cells are dark on the canvas
+  // (most of them: the laser's points and the chair are drawn over some)
+  const walls = await clinician.evaluate(() => {
+    const S = window.__dash, m = S.data.map, g = m.geometry, cells = atob(m.cells_base64);
+    const c = document.getElementById("map"), ctx = c.getContext("2d"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    window.__dashDraw();
+    let seen = 0, dark = 0;
+    for (let iy = 0; iy < g.height && seen < 200; iy++) for (let ix = 0; ix < g.width && seen < 200; ix++) {
+      const v = cells.charCodeAt(iy * g.width + ix);
+      if (v === 255 || v < 65) continue;
+      const x = g.origin[0] + (ix + 0.5) * g.resolution_m, y = g.origin[1] + (iy + 0.5) * g.resolution_m;
+      const [px, py] = S.worldToScreen(x, y), sx = Math.round((px - r.left) * dpr), sy = Math.round((py - r.top) * dpr);
+      if (sx < 0 || sy < 0 || sx >= c.width || sy >= c.height) continue;
+      const [r0, g0, b0] = ctx.getImageData(sx, sy, 1, 1).data;
+      seen++; dark += g0 < 150 ? 1 : 0; // dark, or red with the costmap or a laser point over it
+    }
+    return { seen, dark };
+  });
+  assert.ok(walls.seen >= 20 && walls.dark >= 0.8 * walls.seen, `dark wall cells on the canvas: ${JSON.stringify(walls)}`);
+  // a goal placed by touch after the map changed lands where it was pressed, in the map frame
+  await clinician.click("#place");
+  await clinician.fill("#goal-name", "built");
+  await pressDrag(clinician, [3.0, 3.0], 60, 0);
+  await until("the reply", 10, async () => (await clinician.getAttribute("#toast", "data-kind")) === "accepted");
+  const g = await until("the goal in the set", 10, () => clinician.evaluate(() => window.__dash.data.goals.find((g) => g.id === "built")));
+  assert.ok(Math.abs(g.pose[0] - 3.0) < 0.1 && Math.abs(g.pose[1] - 3.0) < 0.1 && Math.abs(g.pose[2]) < 0.05, JSON.stringify(g));
+});

@@ -8,6 +8,7 @@
 mod acl;
 pub(crate) mod harness;
 mod interop;
+mod live_map;
 mod path;
 mod requests;
 mod router_loss;
