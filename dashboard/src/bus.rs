@@ -71,7 +71,9 @@ fn map_version(text: &str) -> Option<u64> {
         #[serde(default)]
         version: u64,
     }
-    serde_json::from_str::<Versioned>(text).ok().map(|m| m.version)
+    serde_json::from_str::<Versioned>(text)
+        .ok()
+        .map(|m| m.version)
 }
 
 /// Whether a `map` of `version` replaces the cached one of `cached`: not when it is older.
@@ -414,12 +416,22 @@ mod tests {
         }
         let f = frame_text("c1", "state", r#"{"t":1}"#);
         assert_eq!(map_version(r#"{"version":7,"geometry":{}}"#), Some(7));
-        assert_eq!(map_version(r#"{"geometry":{}}"#), Some(0), "an older agent's map");
+        assert_eq!(
+            map_version(r#"{"geometry":{}}"#),
+            Some(0),
+            "an older agent's map"
+        );
         assert_eq!(map_version("not json"), None);
         assert!(replaces_map(None, 0));
         assert!(replaces_map(Some(3), 4));
-        assert!(replaces_map(Some(3), 3), "the same map again (a query's reply)");
-        assert!(!replaces_map(Some(4), 3), "an older map never replaces a newer one");
+        assert!(
+            replaces_map(Some(3), 3),
+            "the same map again (a query's reply)"
+        );
+        assert!(
+            !replaces_map(Some(4), 3),
+            "an older map never replaces a newer one"
+        );
         let v: serde_json::Value = serde_json::from_str(&f).expect("frame is JSON");
         assert_eq!(v["msg"]["t"], 1);
     }

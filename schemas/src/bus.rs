@@ -30,10 +30,12 @@ pub struct JoystickMsg {
 }
 
 /// `input/odometry` (→ agent): the chair's pose in the map frame and measured velocity, from a
-/// robot bridge (localisation + wheel odometry). Stale odometry stops the chair.
+/// robot bridge (localisation + wheel odometry); with `--build-map`, the pose in the odometry
+/// frame (wheel odometry alone: the agent's mapper places it in the map it builds). Stale
+/// odometry stops the chair.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct OdometryMsg {
-    /// `[x, y, theta]`, map frame
+    /// `[x, y, theta]`, map frame (odometry frame with `--build-map`)
     pub pose: [f64; 3],
     /// `[v, w]`, m/s and rad/s
     pub velocity: [f64; 2],

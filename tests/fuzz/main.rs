@@ -49,6 +49,7 @@ fuzz_targets!(
     input_joystick,
     input_scan,
     input_odometry,
+    input_detection,
     goals_file,
     dashboard_api,
 );

@@ -391,6 +391,8 @@ fn input_target(
             "\"ranges_m\"",
             "\"pose\"",
             "\"velocity\"",
+            "\"detected\"",
+            "\"stamp_s\"",
         ],
         move |bytes| {
             with_rig(|rig| {
@@ -470,6 +472,18 @@ pub fn input_odometry() -> Target {
             r#"{"pose": [4.9, 0.1, 3.1], "velocity": [-0.1, 0.5]}"#,
         ],
         |s, b| s.offer::<wheelchair_schemas::bus::OdometryMsg>(b, &s.odometry),
+    )
+}
+
+pub fn input_detection() -> Target {
+    input_target(
+        "input_detection",
+        &[
+            r#"{"detected": true}"#,
+            r#"{"detected": false, "stamp_s": 0.5}"#,
+            r#"{"detected": true, "stamp_s": null}"#,
+        ],
+        |s, b| s.offer::<wheelchair_schemas::bus::DetectionMsg>(b, &s.detection),
     )
 }
 

@@ -163,7 +163,10 @@ impl MapPublisher {
         let version = controller.map_version();
         let due = version != self.version
             && self.at_tick.is_none_or(|at| tick >= at + self.every)
-            && self.job.as_ref().is_none_or(tokio::task::JoinHandle::is_finished);
+            && self
+                .job
+                .as_ref()
+                .is_none_or(tokio::task::JoinHandle::is_finished);
         if !due {
             return None;
         }
@@ -330,7 +333,8 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
             Source::Sim(sim) => {
                 let out = sim.step();
                 // the simulator records the map it builds itself
-                let _ = map_publisher.after_tick(&sim.controller().controller, out.record.tick, false);
+                let _ =
+                    map_publisher.after_tick(&sim.controller().controller, out.record.tick, false);
                 current.contact_ticks += u64::from(out.record.collision);
                 current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
                 let t = out.record.t;
@@ -523,7 +527,10 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     },
                     uptime_s: epoch.elapsed().as_secs_f64(),
                     certificates: certificates_msg(&certificates),
-                    mapper: tick.mapper.as_ref().map(super::mapper::MapperThread::health),
+                    mapper: tick
+                        .mapper
+                        .as_ref()
+                        .map(super::mapper::MapperThread::health),
                     detections: DetectionsHealthMsg {
                         used: tick.detections.used,
                         ignored: tick.detections.ignored,

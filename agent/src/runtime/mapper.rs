@@ -52,7 +52,11 @@ pub struct MapperThread {
 impl MapperThread {
     /// Starts the thread with an empty map on the lattice anchored at `anchor` (that of the
     /// controller's starting grid); it ends when this handle is dropped.
-    pub fn spawn(config: MappingConfig, anchor: Point2<f64>, window: usize) -> std::io::Result<Self> {
+    pub fn spawn(
+        config: MappingConfig,
+        anchor: Point2<f64>,
+        window: usize,
+    ) -> std::io::Result<Self> {
         let (scans, scan_rx) = sync_channel::<LaserScan>(0);
         let (update_tx, updates) = sync_channel::<Mapped>(UPDATE_QUEUE);
         std::thread::Builder::new()

@@ -296,7 +296,8 @@ fn build_map_is_refused_with_a_map_file_or_a_scenario() {
     assert!(!out.status.success());
     let stderr = text(&out.stderr);
     assert!(
-        stderr.contains("--build-map cannot be used with --sim") && stderr.contains("known = false"),
+        stderr.contains("--build-map cannot be used with --sim")
+            && stderr.contains("known = false"),
         "{stderr}"
     );
 }

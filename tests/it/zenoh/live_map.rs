@@ -80,8 +80,7 @@ async fn external_agent(chair: &str, port: u16, source: SourceSpec) -> AgentHand
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_sim_agent_on_an_unknown_map_publishes_it_as_it_grows_and_the_query_answers_the_newest()
-{
+async fn a_sim_agent_on_an_unknown_map_publishes_it_as_it_grows_and_the_query_answers_the_newest() {
     let port = free_port();
     let router = plain_router(port).await;
     let watcher = client(port, None).await;
@@ -125,7 +124,12 @@ async fn a_sim_agent_on_an_unknown_map_publishes_it_as_it_grows_and_the_query_an
         later.geometry.width,
         later.geometry.height,
     );
-    assert!(later.version > first.version, "{} then {}", first.version, later.version);
+    assert!(
+        later.version > first.version,
+        "{} then {}",
+        first.version,
+        later.version
+    );
     assert!(occupied_later > 0, "the laser saw walls");
 
     // the queryable answers with the newest map: at least the later one
@@ -203,7 +207,10 @@ async fn external_inputs_with_build_map_publish_a_map_with_the_walls_the_scans_s
     let config = ConfigSource::read(&repo_root().join("config/agent.toml"))
         .and_then(|s| s.config())
         .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(config.mapping.resolution_m, 0.05, "the test's wall tolerance");
+    assert_eq!(
+        config.mapping.resolution_m, 0.05,
+        "the test's wall tolerance"
+    );
     let pose = Pose::new(2.0, 2.0, 0.3);
     let m = config.laser.mount;
     let sensor = Pose::new(
@@ -250,7 +257,8 @@ async fn external_inputs_with_build_map_publish_a_map_with_the_walls_the_scans_s
         let r = map.geometry.resolution_m;
         [-1.0, 0.0, 1.0].iter().any(|dx| {
             [-1.0, 0.0, 1.0].iter().any(|dy| {
-                value_at(map, x + dx * r * 0.9, y + dy * r * 0.9).is_some_and(|v| v != 255 && v >= 65)
+                value_at(map, x + dx * r * 0.9, y + dy * r * 0.9)
+                    .is_some_and(|v| v != 255 && v >= 65)
             })
         })
     };
@@ -258,7 +266,10 @@ async fn external_inputs_with_build_map_publish_a_map_with_the_walls_the_scans_s
         loop {
             let sample = maps.recv_async().await.expect("sample");
             let map = parse_map(&sample.payload().to_bytes());
-            let walls = wall_points.iter().filter(|p| occupied_near(&map, **p)).count();
+            let walls = wall_points
+                .iter()
+                .filter(|p| occupied_near(&map, **p))
+                .count();
             // a cell is free once a few beams crossed it (one miss is not enough evidence)
             let inside_free = inside.iter().all(|&(x, y)| value_at(&map, x, y) == Some(0));
             if walls * 10 >= wall_points.len() * 9 && inside_free {
@@ -293,7 +304,8 @@ async fn external_inputs_with_build_map_publish_a_map_with_the_walls_the_scans_s
     let h: HealthMsg = within(10.0, "health with the mapper", async {
         loop {
             let sample = health.recv_async().await.expect("sample");
-            let h: HealthMsg = serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
+            let h: HealthMsg =
+                serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
             if h.mapper.is_some_and(|m| m.scans > 0) {
                 break h;
             }
@@ -362,9 +374,13 @@ async fn detections_on_input_detection_find_the_object_in_explore_mode_and_chang
     let put = |key: &'static str, bytes: Vec<u8>| {
         let bridge = bridge.clone();
         async move {
-            within(5.0, "put", bridge.put(format!("wheelchair/chair-det/{key}"), bytes))
-                .await
-                .expect("put");
+            within(
+                5.0,
+                "put",
+                bridge.put(format!("wheelchair/chair-det/{key}"), bytes),
+            )
+            .await
+            .expect("put");
         }
     };
     // the detector and the odometry at their own rates (10 Hz), not a synchronisation
@@ -382,7 +398,8 @@ async fn detections_on_input_detection_find_the_object_in_explore_mode_and_chang
     let watch_health = async {
         loop {
             let sample = health.recv_async().await.expect("sample");
-            let h: HealthMsg = serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
+            let h: HealthMsg =
+                serde_json::from_slice(&sample.payload().to_bytes()).expect("health");
             if h.detections.ignored >= 3 && h.invalid_inputs >= 1 {
                 break h;
             }
@@ -412,22 +429,30 @@ async fn detections_on_input_detection_find_the_object_in_explore_mode_and_chang
     let watch_events = async {
         loop {
             let sample = events.recv_async().await.expect("sample");
-            let e: EventRecord = serde_json::from_slice(&sample.payload().to_bytes()).expect("event");
+            let e: EventRecord =
+                serde_json::from_slice(&sample.payload().to_bytes()).expect("event");
             if found(&e) {
                 break e;
             }
         }
     };
-    let e = within(15.0, "object_found after detections in explore mode", async {
-        tokio::select! {
-            e = watch_events => e,
-            () = feed() => unreachable!(),
-        }
-    })
+    let e = within(
+        15.0,
+        "object_found after detections in explore mode",
+        async {
+            tokio::select! {
+                e = watch_events => e,
+                () = feed() => unreachable!(),
+            }
+        },
+    )
     .await;
     eprintln!("{e:?}");
     if let EventKind::ObjectFound { pose, .. } = &e.kind {
-        assert!((pose[0] - 5.0).abs() < 1e-6 && (pose[1] - 5.0).abs() < 1e-6, "{pose:?}");
+        assert!(
+            (pose[0] - 5.0).abs() < 1e-6 && (pose[1] - 5.0).abs() < 1e-6,
+            "{pose:?}"
+        );
     }
 
     stop_agent(agent).await;

@@ -324,7 +324,11 @@ mod tests {
         let v = c.costmap().version();
         assert_eq!(c.map_version(), 0);
         let installed = c.install_map(&update).expect("installs");
-        assert_eq!(c.map_version(), 1, "an installed update is a new map version");
+        assert_eq!(
+            c.map_version(),
+            1,
+            "an installed update is a new map version"
+        );
         // the map's cell (0, 0) is at (3, 3): the patch is cells 10..30
         assert_eq!(
             installed,
