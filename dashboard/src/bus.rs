@@ -20,7 +20,7 @@ use zenoh::Session;
 use zenoh::sample::SampleKind;
 
 /// The telemetry suffixes forwarded to browsers.
-pub const TOPICS: [&str; 13] = [
+pub const TOPICS: [&str; 14] = [
     suffix::STATE,
     suffix::CMD_USER,
     suffix::CMD_ASSISTED,
@@ -34,6 +34,7 @@ pub const TOPICS: [&str; 13] = [
     suffix::EVENTS,
     suffix::HEALTH,
     suffix::PATH,
+    suffix::SEARCH,
 ];
 
 /// Events kept per chair for a browser that starts watching late.
@@ -366,6 +367,8 @@ mod tests {
         assert_eq!((id.as_str(), t), ("c-1", "cmd/safe"));
         let (_, t) = Bus::parse_key("wheelchair/c-1/path").expect("the planned path");
         assert_eq!(t, "path");
+        let (_, t) = Bus::parse_key("wheelchair/c-1/search").expect("the object search");
+        assert_eq!(t, "search");
         for bad in [
             "wheelchair/c1/input/joystick",
             "wheelchair/c1/ctl/goals",

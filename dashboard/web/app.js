@@ -11,14 +11,14 @@ const S = {
   me: null, ws: null, chairs: [], watched: null, data: null,
   view: { cx: 0, cy: 0, scale: 40, fitted: false }, placing: false, selected: null,
   dirty: true, stats: { frames: 0, drawMs: 0, msgs: 0 }, pointers: new Map(), gesture: null,
-  goalSeq: 1, lastReply: null, live: null, replay: null, view_: "live",
+  goalSeq: 1, lastReply: null, live: null, replay: null, view_: "live", showBelief: true,
 };
 window.__dash = S;
 
 function fresh() {
   return { map: null, mapImg: null, costImg: null, costGeom: null, state: null, footprints: null,
     goals: [], belief: null, cmdUser: null, cmdSafe: null, scan: null, events: [], path: null,
-    cost: null, lastIntervention: null };
+    cost: null, lastIntervention: null, search: null, searchImg: null };
 }
 
 // ---------------------------------------------------------------- API
@@ -120,7 +120,7 @@ function onMessage(m) {
   // and the goal set reach the screen (the replay draws on them)
   const d = S.live, msg = m.msg, shown = !S.replay;
   switch (m.topic) {
-    case "state": d.state = msg; if (shown) updateMode(); break;
+    case "state": d.state = msg; if (shown) { updateMode(); if (d.search) renderSearch(); } break;
     case "map": d.map = msg; d.mapImg = gridImage(msg, mapColour); if (!shown) Object.assign(S.data, { map: d.map, mapImg: d.mapImg }); break;
     case "costmap": d.costGeom = msg.geometry; d.cost = b64(msg.cells_base64); d.costImg = gridImage(msg, costColour, d.cost); break;
     case "footprints": d.footprints = msg; break;
@@ -131,6 +131,7 @@ function onMessage(m) {
     case "scan": d.scan = scanPoints(msg); break;
     case "events": d.events.push(msg); if (d.events.length > 80) d.events.shift(); if (shown) addEvent(msg); break;
     case "path": d.path = msg; if (shown) renderPathLegend(); break;
+    case "search": d.search = msg; d.searchImg = gridImage(msg, heatColour, b64(msg.heat_base64)); if (shown) renderSearch(); break;
   }
   S.dirty = true;
 }
@@ -142,6 +143,15 @@ function costColour(v) {
   if (v === 0 || v === 255) return [0, 0, 0, 0];
   if (v >= 253) return [207, 34, 46, 110];
   return [31, 111, 235, Math.round(20 + 90 * v / 252)];
+}
+// the object search's belief (`search`: 0..=254 linear in p / p_max, 255 outside its support):
+// dark purple, red, orange, yellow, more opaque where likelier, as the Rerun recording draws it
+const HEAT_STOPS = [[40, 11, 84], [120, 28, 109], [200, 60, 70], [245, 140, 30], [250, 230, 90]];
+function heatColour(v) {
+  if (v === 255) return [0, 0, 0, 0];
+  const x = v / 254 * (HEAT_STOPS.length - 1), i = Math.min(Math.floor(x), HEAT_STOPS.length - 2), f = x - i;
+  const c = (k) => Math.round(HEAT_STOPS[i][k] + f * (HEAT_STOPS[i + 1][k] - HEAT_STOPS[i][k]));
+  return [c(0), c(1), c(2), Math.round(70 + 150 * v / 254)];
 }
 function gridImage(msg, colour, cells) {
   const g = msg.geometry, c = cells || b64(msg.cells_base64);
@@ -226,6 +236,7 @@ function draw() {
   }
   ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.drawImage(bg.canvas, 0, 0); ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   const sc = S.view.scale;
+  drawSearch(d);
   // the path the chair plans (`path`, as the agent published it): dashed while it is only the
   // prediction's, solid when autonomous driving follows it
   const pts = d.path ? d.path.points : [];
@@ -379,6 +390,56 @@ function setGoals(msg) {
   d.goalsVersion = msg.version; d.goals = msg.goals;
   if (S.replay) S.data.goals = msg.goals; renderGoals();
 }
+// explore mode's search: shown while the chair explores, and once it ended (found, exhausted)
+function searchShown(d) {
+  return !!(d && d.search && (d.search.state !== "searching" || (d.state && d.state.mode === "explore")));
+}
+// the belief as a semi-transparent heat map over the map (the toggle hides it), the next pose
+// (a magenta diamond with its heading and a label), the poses given up and the object found;
+// `S.drawnSearch` and the canvas's data-search-* attributes say what was drawn
+function drawSearch(d) {
+  const s = searchShown(d) ? d.search : null, sc = S.view.scale;
+  S.drawnSearch = s && { tick: s.tick, heat: !!(S.showBelief && d.searchImg), nextPose: s.next_pose, state: s.state };
+  canvas.dataset.searchHeat = s && S.showBelief && d.searchImg ? String(s.tick) : "";
+  canvas.dataset.searchNext = s && s.next_pose ? s.next_pose.slice(0, 2).join(",") : "";
+  if (!s) return;
+  if (S.showBelief && d.searchImg) {
+    const g = s.geometry, [x0, y1] = W2S(g.origin[0], g.origin[1] + g.height * g.resolution_m);
+    ctx.save(); ctx.imageSmoothingEnabled = false; ctx.globalAlpha = 0.75;
+    ctx.drawImage(d.searchImg, x0, y1, g.width * g.resolution_m * sc, g.height * g.resolution_m * sc);
+    ctx.restore();
+  }
+  ctx.fillStyle = "#8c959f";
+  for (const [x, y] of s.given_up) { const [px, py] = W2S(x, y); ctx.fillRect(px - 3, py - 3, 6, 6); }
+  if (s.next_pose) {
+    const [x, y, th] = s.next_pose, [px, py] = W2S(x, y), R = 9;
+    ctx.fillStyle = "#d63384"; ctx.strokeStyle = "#fff"; ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.moveTo(px, py - R); ctx.lineTo(px + R, py); ctx.lineTo(px, py + R); ctx.lineTo(px - R, py); ctx.closePath(); ctx.fill(); ctx.stroke();
+    ctx.strokeStyle = "#d63384"; ctx.lineWidth = 3; ctx.beginPath(); ctx.moveTo(px, py);
+    ctx.lineTo(px + 2.4 * R * Math.cos(th), py - 2.4 * R * Math.sin(th)); ctx.stroke();
+    ctx.font = "600 13px system-ui, sans-serif"; const label = "next pose", tw = ctx.measureText(label).width;
+    ctx.fillStyle = "#ffffffd0"; ctx.fillRect(px + R + 4, py - 20, tw + 8, 18); ctx.fillStyle = "#99205e"; ctx.fillText(label, px + R + 8, py - 6);
+  }
+  if (s.estimate) {
+    const [px, py] = W2S(s.estimate[0], s.estimate[1]);
+    ctx.strokeStyle = "#1a7f37"; ctx.lineWidth = 3; ctx.beginPath(); ctx.arc(px, py, 12, 0, 7); ctx.stroke();
+    ctx.beginPath(); ctx.moveTo(px - 7, py); ctx.lineTo(px + 7, py); ctx.moveTo(px, py - 7); ctx.lineTo(px, py + 7); ctx.stroke();
+  }
+}
+function renderSearch() {
+  const d = S.data, s = searchShown(d) ? d.search : null, el = $("search-state");
+  $("belief-layer").hidden = !s; $("search-legend").hidden = !s; el.hidden = !s;
+  if (!s) return;
+  const at = (p) => `(${p[0].toFixed(1)}, ${p[1].toFixed(1)})`;
+  const text = s.state === "found" ? `Object found${s.estimate ? " at " + at(s.estimate) : ""}, belief ${Math.round((s.found_belief || 0) * 100)} %`
+    : s.state === "exhausted" ? "Search over: nothing left to see, object not found"
+    : `Searching (${s.strategy})${s.next_pose ? " · next pose " + at(s.next_pose) : " · choosing the next pose"}`;
+  el.dataset.state = s.state;
+  if (el.textContent !== text) el.textContent = text;
+}
+$("belief-layer").onclick = () => {
+  S.showBelief = !S.showBelief; $("belief-layer").setAttribute("aria-pressed", String(S.showBelief)); S.dirty = true;
+};
 function renderPathLegend() {
   const p = S.data.path, el = $("path-legend");
   const text = !p || !p.goal ? "no path" : p.kind === "followed" ? `path it follows to ${p.goal}` : `path to the likeliest goal (${p.goal})`;

@@ -230,6 +230,57 @@ pub struct ScanMsg {
     pub ranges_mm_base64: String,
 }
 
+/// Where the object search of explore mode is, in [`SearchMsg`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStateMsg {
+    /// explore mode, still looking
+    Searching,
+    /// over: the object was found (`estimate` says where)
+    Found,
+    /// over: nothing reachable is left to see, the object was not found
+    Exhausted,
+}
+
+/// `search` (agent →, explore mode; issue 14): what the object search is doing — its belief
+/// over where the object is as a heat map, the next pose the chair drives to, the poses given
+/// up, and the find. Published at most once a second while the chair explores, and once more
+/// when the search ends (found or exhausted); never outside explore mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SearchMsg {
+    pub t: f64,
+    pub tick: u64,
+    /// `pomdp` | `frontier`
+    pub strategy: String,
+    pub state: SearchStateMsg,
+    /// the heat map's grid: blocks of `block_cells × block_cells` map cells (row-major, row 0
+    /// at the bottom, origin at the map's), at most 65 536 of them whatever the map's size;
+    /// its last row and column may reach past the map
+    pub geometry: GridGeometryMsg,
+    /// map cells per block side
+    pub block_cells: u32,
+    /// the probability of the likeliest block (the blocks' probabilities sum to 1 over the
+    /// support: free and unknown space joined to the free space)
+    pub p_max: f64,
+    /// `width × height` bytes, base64, one per block: `0..=254` linear in `p / p_max`
+    /// (`round(254 · p / p_max)`: 254 is the likeliest block, 0 a block the search has all but
+    /// ruled out), `255` for a block outside the belief's support (walls, sealed-off space)
+    pub heat_base64: String,
+    /// `[x, y, theta]` where the chair drives to look next, map frame; `null` while it is being
+    /// chosen and once the search is over
+    pub next_pose: Option<[f64; 3]>,
+    /// `[x, y]` poses given up (unreachable, not reached in time, or frontiers already
+    /// visited), oldest first, the newest 64 at most
+    pub given_up: Vec<[f64; 2]>,
+    pub found: bool,
+    /// `[x, y]` the object's estimated position once found (the belief-weighted centre of the
+    /// detector's view), map frame
+    pub estimate: Option<[f64; 2]>,
+    /// the belief within the view when the object was found
+    pub found_belief: Option<f64>,
+}
+
 /// Percentiles of a duration over the health window, ms.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

@@ -31,6 +31,7 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         one::<EventRecord>("event"),
         one::<HealthMsg>("health"),
         one::<PathMsg>("path"),
+        one::<SearchMsg>("search"),
         one::<GoalRequest>("goal_request"),
         one::<ModeRequestMsg>("mode_request"),
         one::<StopRequest>("stop_request"),
@@ -59,6 +60,7 @@ pub const SCHEMA_OF_KEY: &[(&str, &str)] = &[
     ("events", "event"),
     ("health", "health"),
     ("path", "path"),
+    ("search", "search"),
     ("sessions", "sessions"),
     ("sessions/*", "session_chunk"),
 ];

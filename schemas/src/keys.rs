@@ -72,6 +72,8 @@ pub mod suffix {
     pub const HEALTH: &str = "health";
     /// [`crate::bus::PathMsg`] (revision 2)
     pub const PATH: &str = "path";
+    /// [`crate::bus::SearchMsg`] (explore mode, issue 14)
+    pub const SEARCH: &str = "search";
     /// liveliness token, no payload
     pub const ALIVE: &str = "alive";
     /// queryable: [`crate::bus::GoalRequest`] → [`crate::bus::ControlReply`]

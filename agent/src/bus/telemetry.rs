@@ -8,11 +8,12 @@ use wheelchair_core::controller::{Controller, Outputs, PlannedPath};
 use wheelchair_core::costmap::Costmap;
 use wheelchair_core::geometry::{Pose, Twist};
 use wheelchair_core::map::{GridGeometry, OccupancyGrid};
+use wheelchair_core::search::SearchSnapshot;
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_core::supervisor::Mode;
 use wheelchair_schemas::bus::{
     BeliefMsg, CommandMsg, CostmapMsg, FootprintsMsg, GoalBeliefMsg, GoalMsg, GoalsMsg,
-    GridGeometryMsg, MapMsg, PathKind, PathMsg, ScanMsg, StateMsg,
+    GridGeometryMsg, MapMsg, PathKind, PathMsg, ScanMsg, SearchMsg, SearchStateMsg, StateMsg,
 };
 use wheelchair_schemas::keys::suffix;
 
@@ -35,10 +36,11 @@ pub enum Topic {
     Events,
     Health,
     Path,
+    Search,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 13] = [
+    pub const ALL: [Topic; 14] = [
         Topic::State,
         Topic::CmdUser,
         Topic::CmdAssisted,
@@ -52,6 +54,7 @@ impl Topic {
         Topic::Events,
         Topic::Health,
         Topic::Path,
+        Topic::Search,
     ];
 
     /// The commands, sent unbatched on a higher-priority lane (`cmd/safe` is what the motors
@@ -75,6 +78,7 @@ impl Topic {
             Topic::Events => suffix::EVENTS,
             Topic::Health => suffix::HEALTH,
             Topic::Path => suffix::PATH,
+            Topic::Search => suffix::SEARCH,
         }
     }
 
@@ -174,6 +178,46 @@ pub fn path(
             .iter()
             .map(|p| [millimetre(p.x), millimetre(p.y)])
             .collect(),
+    }
+}
+
+/// Explore mode's search as `search` carries it: the belief per block as one byte each
+/// (`BeliefSnapshot::heat_bytes`: 0..=254 linear in p / p_max, 255 outside the support),
+/// base64, with the block grid's geometry; the next pose, the poses given up and the find.
+/// Poses rounded to the millimetre. One pass over at most 65 536 blocks: the snapshot, this
+/// encoding and the JSON together take 0.5 ms at the median on willow_garage (344 k cells,
+/// 189 × 203 blocks, 51 KB; the optimised test profile, `tests/it/zenoh/search.rs`), on the
+/// control thread once a second.
+pub fn search(t: f64, tick: u64, snapshot: &SearchSnapshot) -> SearchMsg {
+    let millimetre = |v: f64| (v * 1000.0).round() / 1000.0;
+    let b = &snapshot.belief;
+    let state = match (&snapshot.found, snapshot.exhausted) {
+        (Some(_), _) => SearchStateMsg::Found,
+        (None, true) => SearchStateMsg::Exhausted,
+        (None, false) => SearchStateMsg::Searching,
+    };
+    SearchMsg {
+        t,
+        tick,
+        strategy: serde_name(&snapshot.strategy),
+        state,
+        geometry: geometry(&b.geometry),
+        block_cells: u32::try_from(b.block_cells).unwrap_or(u32::MAX),
+        p_max: b.max_probability(),
+        heat_base64: BASE64.encode(b.heat_bytes()),
+        next_pose: snapshot
+            .next_pose
+            .map(|p| [millimetre(p.x), millimetre(p.y), millimetre(p.theta)]),
+        given_up: snapshot
+            .given_up
+            .iter()
+            .map(|p| [millimetre(p.x), millimetre(p.y)])
+            .collect(),
+        found: snapshot.found.is_some(),
+        estimate: snapshot
+            .found
+            .map(|f| [millimetre(f.object.x), millimetre(f.object.y)]),
+        found_belief: snapshot.found.map(|f| f.belief),
     }
 }
 

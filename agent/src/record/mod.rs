@@ -124,6 +124,9 @@ pub struct TickScene {
     /// the map the chair is building (`[map] known = false`), after this tick: when it changed,
     /// at most once per [`crate::sim::BUILT_MAP_PERIOD_S`]
     pub built_map: Option<wheelchair_core::map::OccupancyGrid>,
+    /// explore mode's search (belief per block, next pose, find), after this tick: at most
+    /// once per [`crate::sim::SEARCH_SNAPSHOT_PERIOD_S`] while searching, and once when it ends
+    pub search: Option<std::sync::Arc<wheelchair_core::search::SearchSnapshot>>,
 }
 
 /// Sends every line to two recorders, `first` then `second` (a JSONL file and a Rerun

@@ -18,6 +18,10 @@
 //! | `world` | `Transform3D`: scale (1, −1, 1) | static |
 //! | `world/map` | `Image` (RGB, the dashboard's colours for free, occupied and unknown cells, its top row the grid's last), placed by a `Transform3D` (the grid's origin and cell size) | static |
 //! | `world/built_map` | `Image` as `world/map`, the map the chair builds (`[map] known = false`), drawn over the true one | when it changed, at most once a second |
+//! | `world/search/belief` | `Image` (RGBA, a colormap of the object belief per block: dark purple unlikely … yellow the likeliest, transparent outside its support, more opaque where likelier) placed as `world/map`, over it (draw order −9) | explore mode, at most once a second, and once when the search ends |
+//! | `world/search/next_pose` | `Arrows2D`: the pose the search drives to, labelled with the strategy (empty when none) | with `world/search/belief` |
+//! | `world/search/given_up` | `Points2D`: the poses given up, grey | with `world/search/belief` |
+//! | `world/search/object` | `Points2D`: the object's estimated position, labelled with its belief (empty until found) | with `world/search/belief` |
 //! | `world/chair` | `Transform3D` (chair pose) | every tick |
 //! | `world/chair/footprint` | `LineStrips2D` (unpadded footprint, chair frame) | static |
 //! | `world/goals` | `Points2D` with the goal ids as labels | start, and when the goals change |
@@ -28,6 +32,7 @@
 //! | `world/pedestrians` | `Points2D` with radii | every tick, when there are any |
 //! | `world/path` | `LineStrips2D`: the path the chair plans (SPEC §11 `path`), labelled with its goal and kind | at the path rate (empty when none) |
 //! | `belief/<goal id>` | `Scalars` (nothing while indeterminate) | every tick |
+//! | `search/p_max` | `Scalars`: the object belief of the likeliest block of `world/search/belief` | with `world/search/belief` |
 //! | `cmd/{user,assisted,safe}/{v,w}` | `Scalars`, m/s and rad/s | every tick |
 //! | `velocity/{v,w}`, `joystick/{forward,turn}` | `Scalars` | every tick |
 //! | `safety/clearance_m`, `safety/intervention` (0 none, 1 slow, 2 stop) | `Scalars` | every tick |
@@ -57,13 +62,14 @@ use rerun::external::re_uri;
 use rerun::log::ChunkBatcherConfig;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{
-    Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Rgba32,
+    Arrows2D, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Rgba32,
     RotationAxisAngle, Scalars, SeriesLines, TextLog, Transform3D,
 };
 use wheelchair_core::controller::{PathKind, PlannedPath};
 use wheelchair_core::geometry::Pose;
 use wheelchair_core::goals::Goal;
 use wheelchair_core::map::{GridGeometry, OccupancyGrid};
+use wheelchair_core::search::SearchSnapshot;
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{EventRecord, InterventionKind, SummaryRecord, TickRecord};
 
@@ -99,6 +105,8 @@ const BLUE: Rgba32 = Rgba32::from_rgb(60, 120, 230);
 const GREY: Rgba32 = Rgba32::from_rgb(150, 150, 150);
 /// the dashboard's colour of the planned path
 const PURPLE: Rgba32 = Rgba32::from_rgb(130, 80, 223);
+/// the search's next pose (the dashboard's colour of it)
+const MAGENTA: Rgba32 = Rgba32::from_rgb(214, 51, 132);
 
 /// The map's cells as the dashboard draws them: free, occupied (65 and above), unknown.
 const MAP_FREE: [u8; 3] = [250, 251, 252];
@@ -115,6 +123,10 @@ const PATH_LINE_RADIUS_PT: f32 = 2.0;
 const LASER_POINT_RADIUS_M: f32 = 0.02;
 /// Size of a goal marker, m.
 const GOAL_POINT_RADIUS_M: f32 = 0.08;
+/// Length of the search's next-pose arrow, m.
+const NEXT_POSE_ARROW_M: f64 = 0.8;
+/// Draw order of the belief image: over the maps (images draw at −10), under lines and points.
+const BELIEF_DRAW_ORDER: f32 = -9.0;
 
 /// Draws a run into a Rerun recording stream (see the module docs for what goes where).
 #[derive(Debug)]
@@ -126,6 +138,8 @@ pub struct RerunRecorder {
     belief_series: Vec<String>,
     /// the tick of the latest tick line (events are logged at it)
     last_tick: u64,
+    /// whether `search/p_max` has its series style
+    search_series: bool,
 }
 
 impl RerunRecorder {
@@ -168,6 +182,7 @@ impl RerunRecorder {
             footprint_in_chair: Vec::new(),
             belief_series: Vec::new(),
             last_tick: 0,
+            search_series: false,
         }
     }
 
@@ -236,6 +251,65 @@ impl RerunRecorder {
             .with_radii([GOAL_POINT_RADIUS_M])
             .with_colors([BLUE])
             .with_show_labels(true),
+        )
+    }
+
+    /// Explore mode's search: the belief as a heat map over the map, the next pose, the poses
+    /// given up and the object once found.
+    fn log_search(&mut self, search: &SearchSnapshot) -> io::Result<()> {
+        let g = search.belief.geometry;
+        let too_big = |_| io::Error::other(format!("belief of {}×{} blocks", g.width, g.height));
+        let width = u32::try_from(g.width).map_err(too_big)?;
+        let height = u32::try_from(g.height).map_err(too_big)?;
+        let image = Image::from_rgba32(
+            belief_rgba_top_row_first(&search.belief.heat_bytes(), g.width),
+            [width, height],
+        )
+        .with_draw_order(BELIEF_DRAW_ORDER);
+        self.log("world/search/belief", &grid_placement(&g))?;
+        self.log("world/search/belief", &image)?;
+        if !self.search_series {
+            self.log_series_style("search/p_max", "object belief, likeliest block", None)?;
+            self.search_series = true;
+        }
+        self.scalar("search/p_max", search.belief.max_probability())?;
+        let strategy = serde_json::to_value(search.strategy)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default();
+        let next: Vec<Pose> = search.next_pose.into_iter().collect();
+        self.log(
+            "world/search/next_pose",
+            &Arrows2D::from_vectors(next.iter().map(|p| {
+                [
+                    (NEXT_POSE_ARROW_M * p.theta.cos()) as f32,
+                    (NEXT_POSE_ARROW_M * p.theta.sin()) as f32,
+                ]
+            }))
+            .with_origins(next.iter().map(|p| to_plane(p.position())))
+            .with_labels(next.iter().map(|_| format!("next pose ({strategy})")))
+            .with_colors([MAGENTA])
+            .with_radii([Radius::new_ui_points(PATH_LINE_RADIUS_PT)])
+            .with_show_labels(true),
+        )?;
+        self.log(
+            "world/search/given_up",
+            &Points2D::new(search.given_up.iter().copied().map(to_plane))
+                .with_radii([GOAL_POINT_RADIUS_M])
+                .with_colors([GREY]),
+        )?;
+        let found: Vec<_> = search.found.into_iter().collect();
+        self.log(
+            "world/search/object",
+            &Points2D::new(found.iter().map(|f| to_plane(f.object)))
+                .with_labels(
+                    found
+                        .iter()
+                        .map(|f| format!("object found (belief {:.2})", f.belief)),
+                )
+                .with_radii([2.0 * GOAL_POINT_RADIUS_M])
+                .with_colors([GREEN])
+                .with_show_labels(true),
         )
     }
 
@@ -324,6 +398,9 @@ impl Recorder for RerunRecorder {
             let (image, placement) = map_image(built)?;
             self.log("world/built_map", &placement)?;
             self.log("world/built_map", &image)?;
+        }
+        if let Some(search) = &scene.search {
+            self.log_search(search)?;
         }
         let [x, y, theta] = record.pose;
         self.log(
@@ -497,14 +574,51 @@ fn map_image(grid: &OccupancyGrid) -> io::Result<(Image, Transform3D)> {
     let width = u32::try_from(g.width).map_err(too_big)?;
     let height = u32::try_from(g.height).map_err(too_big)?;
     let image = Image::from_rgb24(grid_rgb_top_row_first(grid), [width, height]);
+    Ok((image, grid_placement(&g)))
+}
+
+/// The transform that lays an image of grid `g` (its top row the grid's last) on the map frame.
+fn grid_placement(g: &GridGeometry) -> Transform3D {
     let res = g.resolution_m;
-    let top_left = map_top_left(&g);
-    let placement = Transform3D::from_translation_rotation_scale(
+    let top_left = map_top_left(g);
+    Transform3D::from_translation_rotation_scale(
         [top_left.x as f32, top_left.y as f32, 0.0],
         RotationAxisAngle::new([0.0, 0.0, 1.0], Angle::from_radians(g.origin.theta as f32)),
         [res as f32, -(res as f32), 1.0],
-    );
-    Ok((image, placement))
+    )
+}
+
+/// The belief's bytes (`BeliefSnapshot::heat_bytes`: 0..=254 linear in p / p_max, 255 outside
+/// the support) as RGBA pixels through [`heat_color`], the top row (the grid's last) first.
+fn belief_rgba_top_row_first(bytes: &[u8], width: usize) -> Vec<u8> {
+    let mut rgba = Vec::with_capacity(bytes.len() * 4);
+    for row in bytes.chunks(width.max(1)).rev() {
+        for &v in row {
+            rgba.extend(heat_color(v));
+        }
+    }
+    rgba
+}
+
+/// A colormap of the belief (inferno-like: dark purple, red, orange, yellow), more opaque where
+/// likelier; transparent for 255 (outside the support).
+fn heat_color(v: u8) -> [u8; 4] {
+    const STOPS: [[f64; 3]; 5] = [
+        [40.0, 11.0, 84.0],
+        [120.0, 28.0, 109.0],
+        [200.0, 60.0, 70.0],
+        [245.0, 140.0, 30.0],
+        [250.0, 230.0, 90.0],
+    ];
+    if v == 255 {
+        return [0, 0, 0, 0];
+    }
+    let x = f64::from(v) / 254.0 * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let c = |k: usize| (STOPS[i][k] + f * (STOPS[i + 1][k] - STOPS[i][k])).round() as u8;
+    let alpha = (70.0 + 150.0 * f64::from(v) / 254.0).round() as u8;
+    [c(0), c(1), c(2), alpha]
 }
 
 /// The map point of the grid's top-left corner (the far corner of its last row's first cell):

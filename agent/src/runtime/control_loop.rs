@@ -14,6 +14,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::time::MissedTickBehavior;
 use wheelchair_core::controller::{ControllerEvent, Inputs};
 use wheelchair_core::geometry::{Pose, Twist};
+use wheelchair_core::search::{SearchSnapshot, SnapshotPacer};
 use wheelchair_schemas::bus::{CertificateMsg, HealthMsg, WatchdogsMsg};
 use wheelchair_schemas::{EventKind, EventRecord, InterventionKind};
 
@@ -30,7 +31,7 @@ use crate::bus::telemetry::{self, Topic};
 use crate::record::TickScene;
 use crate::record::events::{event_kind, intervention_kind, serde_name, tick_record};
 use crate::sessions::writer::{SessionLine, SessionThread};
-use crate::sim::{ControlTick, Simulator};
+use crate::sim::{ControlTick, SEARCH_SNAPSHOT_PERIOD_S, Simulator};
 
 /// Where the tick's world comes from.
 #[derive(Debug)]
@@ -133,6 +134,18 @@ fn hand_over(
     }
 }
 
+/// Explore mode's search snapshot after a tick on external inputs, when `pacer` says one is
+/// due (the simulator paces its own, in its `TickScene`).
+fn search_snapshot_due(
+    pacer: &mut SnapshotPacer,
+    controller: &wheelchair_core::controller::Controller,
+    now_s: f64,
+) -> Option<Arc<SearchSnapshot>> {
+    pacer
+        .due(now_s, controller.search_phase())
+        .then(|| Arc::new(controller.search_snapshot()))
+}
+
 /// The certificates' expiry as `health` reports it, now.
 fn certificates_msg(certificates: &[wheelchair_link::tls::Expiry]) -> Vec<CertificateMsg> {
     let now = wheelchair_link::tls::now_unix();
@@ -183,6 +196,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
     let mut ended = false;
     let mut previous_start: Option<tokio::time::Instant> = None;
     let is_sim = matches!(source, Source::Sim(_));
+    let mut search_pacer = SnapshotPacer::new(SEARCH_SNAPSHOT_PERIOD_S);
 
     outbox.send_bytes(Topic::Map, map.as_ref().clone());
     loop {
@@ -261,9 +275,11 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
         }
 
         // the tick
+        let mut search_snapshot = None;
         let t = match &mut source {
             Source::Sim(sim) => {
                 let out = sim.step();
+                search_snapshot.clone_from(&out.scene.search);
                 current.contact_ticks += u64::from(out.record.collision);
                 current.min_clearance_m = current.min_clearance_m.min(out.record.clearance_m);
                 let t = out.record.t;
@@ -306,6 +322,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                 };
                 tick.plan(now_s);
                 let out = tick.step(&inputs);
+                search_snapshot = search_snapshot_due(&mut search_pacer, &tick.controller, now_s);
                 events.extend(out.events.iter().map(|e| EventRecord {
                     t: now_s,
                     kind: event_kind(e),
@@ -322,6 +339,7 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                         pedestrians: Vec::new(),
                         goals: goals_changed.then(|| tick.controller.goals().goals().to_vec()),
                         built_map: None,
+                        search: search_snapshot.clone(),
                     };
                     hand_over(&mut recorder, sessions.as_ref(), Arc::new((record, scene)));
                 }
@@ -376,6 +394,9 @@ pub async fn run(parts: LoopParts) -> AgentStatus {
                     (None, Some(s)) => s.send(SessionLine::Path(line(planned))),
                     (None, None) => {}
                 }
+            }
+            if let Some(snapshot) = &search_snapshot {
+                outbox.send(Topic::Search, &telemetry::search(t, n, snapshot));
             }
             if agent.footprints.is_due(n) {
                 let msg = telemetry::footprints(t, &tick.controller, out, agent.footprint_poses);

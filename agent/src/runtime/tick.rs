@@ -88,4 +88,12 @@ impl ControlTick for AgentTick {
     fn object_found(&self) -> bool {
         self.controller.explorer().found().is_some()
     }
+
+    fn search_phase(&self) -> wheelchair_core::search::SearchPhase {
+        self.controller.search_phase()
+    }
+
+    fn search_snapshot(&self) -> Option<wheelchair_core::search::SearchSnapshot> {
+        Some(self.controller.search_snapshot())
+    }
 }

@@ -68,7 +68,7 @@ use wheelchair_core::map::world::{WorldError, rasterize};
 use wheelchair_core::mapping::{MapFeed, MapUpdate, OdometryDrift, compose, unknown_grid};
 use wheelchair_core::metrics::{Sample, TaskFacts};
 use wheelchair_core::planner::field::CostField;
-use wheelchair_core::search::{Detection, detector};
+use wheelchair_core::search::{Detection, SearchPhase, SearchSnapshot, SnapshotPacer, detector};
 use wheelchair_core::sensing::scan::LaserScan;
 use wheelchair_schemas::{
     EventKind, EventRecord, InterventionCounts, InterventionKind, Summary, SummaryRecord,
@@ -89,6 +89,10 @@ use solid_map::SolidMap;
 
 /// The built map goes to recorders at most this often (when it changed), s.
 pub const BUILT_MAP_PERIOD_S: f64 = 1.0;
+
+/// Explore mode's search snapshot goes to recorders at most this often (and once when the
+/// search ends), s.
+pub const SEARCH_SNAPSHOT_PERIOD_S: f64 = 1.0;
 
 /// The ChaCha8 stream of the odometry's drift (stream 0 is the run's other randomness).
 const ODOMETRY_STREAM: u64 = 1;
@@ -224,6 +228,16 @@ pub trait ControlTick {
     fn object_found(&self) -> bool {
         false
     }
+
+    /// Where explore mode's search is (idle by default).
+    fn search_phase(&self) -> SearchPhase {
+        SearchPhase::Idle
+    }
+
+    /// What explore mode's search is doing, for recordings and telemetry (none by default).
+    fn search_snapshot(&self) -> Option<SearchSnapshot> {
+        None
+    }
 }
 
 impl ControlTick for Controller {
@@ -256,6 +270,14 @@ impl ControlTick for Controller {
 
     fn object_found(&self) -> bool {
         self.explorer().found().is_some()
+    }
+
+    fn search_phase(&self) -> SearchPhase {
+        Controller::search_phase(self)
+    }
+
+    fn search_snapshot(&self) -> Option<SearchSnapshot> {
+        Some(Controller::search_snapshot(self))
     }
 
     /// Refusals need no handling here: the controller records them as events.
@@ -320,6 +342,8 @@ pub struct Simulator<C: ControlTick = Controller> {
     odometry: Option<(OdometryDrift, ChaCha8Rng)>,
     /// `[map] known = false`: the mapper beside the controller, and the time its scans took
     mapper: Option<MapperStats>,
+    /// when explore mode's search snapshot is next due in a [`TickScene`]
+    search_pacer: SnapshotPacer,
     /// index of the next tick
     tick_index: u64,
     last_joystick: Option<JoystickSample>,
@@ -419,6 +443,17 @@ pub fn scenario_controller(
 }
 
 impl<C: ControlTick> Simulator<C> {
+    /// Explore mode's search snapshot after the tick at `t`, when one is due (at most once per
+    /// [`SEARCH_SNAPSHOT_PERIOD_S`] while searching, and once when the search ends).
+    fn search_snapshot_due(&mut self, t: f64) -> Option<Arc<SearchSnapshot>> {
+        let phase = self.controller.search_phase();
+        if self.search_pacer.due(t, phase) {
+            self.controller.search_snapshot().map(Arc::new)
+        } else {
+            None
+        }
+    }
+
     /// A simulator around any control tick (the core's controller, or a test stand-in).
     pub fn with_controller(
         scenario: Scenario,
@@ -504,6 +539,7 @@ impl<C: ControlTick> Simulator<C> {
                 changed: false,
                 recorded_at_s: None,
             }),
+            search_pacer: SnapshotPacer::new(SEARCH_SNAPSHOT_PERIOD_S),
             laser: Laser::new(config.laser),
             faults: FaultSchedule::new(&scenario.faults),
             scenario,
@@ -769,12 +805,14 @@ impl<C: ControlTick> Simulator<C> {
             }
             _ => None,
         };
+        let search = self.search_snapshot_due(t);
         let scene = TickScene {
             simulated: std::mem::take(&mut out.emergency.simulated),
             scan: inputs.scan,
             pedestrians: pedestrians_now,
             goals: goals_changed.then(|| self.controller.goal_list().to_vec()),
             built_map,
+            search,
         };
         // physics
         let h = dt / f64::from(PHYSICS_SUBSTEPS);

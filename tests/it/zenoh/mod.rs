@@ -11,6 +11,7 @@ mod interop;
 mod path;
 mod requests;
 mod router_loss;
+mod search;
 mod sessions;
 mod telemetry;
 mod tls;

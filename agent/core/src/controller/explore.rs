@@ -12,13 +12,32 @@ use crate::autonomy::Leg;
 use crate::geometry::{Pose, Twist};
 use crate::safety::emergency::ArcMemo;
 use crate::search::explore::{Explorer, SearchEvent};
-use crate::search::{Detection, SearchPlan, SearchRequest, Strategy};
+use crate::search::{Detection, SearchPhase, SearchPlan, SearchRequest, SearchSnapshot, Strategy};
 use crate::supervisor::{Mode, braking_command};
 
 impl Controller {
     /// The search's state: belief, target, the find.
     pub fn explorer(&self) -> &Explorer {
         &self.explorer
+    }
+
+    /// What the search is doing, for display ([`Explorer::snapshot`]: the belief per block,
+    /// the next pose, the poses given up, the find).
+    pub fn search_snapshot(&self) -> SearchSnapshot {
+        self.explorer.snapshot()
+    }
+
+    /// Where the search is: over (found, exhausted), going on in explore mode, or idle.
+    pub fn search_phase(&self) -> SearchPhase {
+        if self.explorer.found().is_some() {
+            SearchPhase::Found
+        } else if self.explorer.is_over() {
+            SearchPhase::Exhausted
+        } else if *self.supervisor.mode() == Mode::Explore {
+            SearchPhase::Searching
+        } else {
+            SearchPhase::Idle
+        }
     }
 
     /// Chooses how explore mode picks its next pose (the scenario's `[search] strategy`).

@@ -12,6 +12,11 @@
 //! the cells in view by `p_d / p_f`, a non-detection by `(1 − p_d) / (1 − p_f)`. Ratios are
 //! clamped to `[1e-100, 1e100]` so that a cell swept thousands of times neither underflows to
 //! zero (the object could still be there: a missed detection) nor overflows.
+//!
+//! For display ([`ObjectBelief::snapshot`]) the ratios are also kept summed per square block
+//! of cells, the block side the smallest that keeps the block grid within
+//! [`DISPLAY_MAX_CELLS`]: an observation adds its change to the blocks of the cells it touched,
+//! so a snapshot costs one pass over the blocks (≤ 65 536), never one over the map.
 
 use nalgebra::Point2;
 
@@ -22,6 +27,10 @@ use crate::map::{GridGeometry, OccupancyGrid};
 const MIN_RATIO: f64 = 1e-100;
 const MAX_RATIO: f64 = 1e100;
 
+/// At most this many blocks in a [`BeliefSnapshot`] (256 × 256): a message of at most 64 KiB of
+/// cells (87 KiB in base64) whatever the map's size.
+pub const DISPLAY_MAX_CELLS: usize = 1 << 16;
+
 /// The object belief on a map's lattice.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectBelief {
@@ -31,6 +40,109 @@ pub struct ObjectBelief {
     /// Σ ratio (recomputed exactly every few updates against rounding drift)
     total: f64,
     updates: u64,
+    /// Σ ratio per display block, kept with `total`
+    blocks: Blocks,
+}
+
+/// The ratios summed over square blocks of `side × side` cells (row-major, row 0 at the
+/// bottom, as the map), for [`ObjectBelief::snapshot`].
+#[derive(Debug, Clone, PartialEq)]
+struct Blocks {
+    side: usize,
+    width: usize,
+    height: usize,
+    sum: Vec<f64>,
+    /// whether the block holds a cell of the support
+    support: Vec<bool>,
+}
+
+impl Blocks {
+    /// The blocks of `geometry` (the smallest side within [`DISPLAY_MAX_CELLS`]), summing
+    /// `ratio`.
+    fn new(geometry: &GridGeometry, ratio: &[f64]) -> Self {
+        let (w, h) = (geometry.width.max(1), geometry.height.max(1));
+        let mut side = ((w * h) as f64 / DISPLAY_MAX_CELLS as f64)
+            .sqrt()
+            .floor()
+            .max(1.0) as usize;
+        while w.div_ceil(side) * h.div_ceil(side) > DISPLAY_MAX_CELLS {
+            side += 1;
+        }
+        let (width, height) = (w.div_ceil(side), h.div_ceil(side));
+        let mut blocks = Self {
+            side,
+            width,
+            height,
+            sum: vec![0.0; width * height],
+            support: vec![false; width * height],
+        };
+        for (i, &r) in ratio.iter().enumerate() {
+            if r > 0.0 {
+                let b = blocks.of(geometry, i);
+                blocks.sum[b] += r;
+                blocks.support[b] = true;
+            }
+        }
+        blocks
+    }
+
+    /// The block of cell `index`.
+    fn of(&self, geometry: &GridGeometry, index: usize) -> usize {
+        let (ix, iy) = geometry.cell(index);
+        (iy / self.side) * self.width + ix / self.side
+    }
+
+    /// Sums `ratio` again (the support does not change between two maps).
+    fn resum(&mut self, geometry: &GridGeometry, ratio: &[f64]) {
+        self.sum.iter_mut().for_each(|s| *s = 0.0);
+        for (i, &r) in ratio.iter().enumerate() {
+            if r > 0.0 {
+                let b = self.of(geometry, i);
+                self.sum[b] += r;
+            }
+        }
+    }
+}
+
+/// The belief for display: the probability per block of cells, normalised over the support
+/// (the blocks' probabilities sum to 1), on the block grid's geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeliefSnapshot {
+    /// the block grid: the belief's origin, cells of `block_cells × resolution`, row 0 at the
+    /// bottom (its last row and column may reach past the map)
+    pub geometry: GridGeometry,
+    /// map cells per block side
+    pub block_cells: usize,
+    /// the probability that the object is in each block (row-major), 0 outside the support
+    pub probabilities: Vec<f64>,
+    /// whether each block holds a cell of the support
+    pub in_support: Vec<bool>,
+}
+
+impl BeliefSnapshot {
+    /// The largest block probability (0 for an empty support).
+    pub fn max_probability(&self) -> f64 {
+        self.probabilities.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// One byte per block: `0..=254` linear in `p / p_max` (rounded; 254 is the likeliest
+    /// block), `255` for a block outside the support.
+    pub fn heat_bytes(&self) -> Vec<u8> {
+        let max = self.max_probability();
+        self.probabilities
+            .iter()
+            .zip(&self.in_support)
+            .map(|(&p, &inside)| {
+                if !inside {
+                    255
+                } else if max > 0.0 {
+                    (254.0 * p / max).round().clamp(0.0, 254.0) as u8
+                } else {
+                    0
+                }
+            })
+            .collect()
+    }
 }
 
 impl ObjectBelief {
@@ -42,11 +154,36 @@ impl ObjectBelief {
         let support = support(map);
         let ratio: Vec<f64> = support.iter().map(|&s| if s { 1.0 } else { 0.0 }).collect();
         let total = ratio.iter().sum();
+        let blocks = Blocks::new(&map.geometry, &ratio);
         Self {
             geometry: map.geometry,
             ratio,
             total,
             updates: 0,
+            blocks,
+        }
+    }
+
+    /// The belief per display block (at most [`DISPLAY_MAX_CELLS`] blocks), normalised over
+    /// the support; one pass over the blocks.
+    pub fn snapshot(&self) -> BeliefSnapshot {
+        let b = &self.blocks;
+        let total: f64 = b.sum.iter().sum();
+        let probabilities = b
+            .sum
+            .iter()
+            .map(|&s| if total > 0.0 { s / total } else { 0.0 })
+            .collect();
+        BeliefSnapshot {
+            geometry: GridGeometry {
+                width: b.width,
+                height: b.height,
+                resolution_m: self.geometry.resolution_m * b.side as f64,
+                origin: self.geometry.origin,
+            },
+            block_cells: b.side,
+            probabilities,
+            in_support: b.support.clone(),
         }
     }
 
@@ -107,6 +244,8 @@ impl ObjectBelief {
             if *r > 0.0 {
                 let new = (*r * factor).clamp(MIN_RATIO, MAX_RATIO);
                 delta += new - *r;
+                let block = self.blocks.of(&self.geometry, i);
+                self.blocks.sum[block] += new - *r;
                 *r = new;
             }
         }
@@ -114,6 +253,7 @@ impl ObjectBelief {
         self.updates += 1;
         if self.updates.is_multiple_of(64) || self.total.is_nan() || self.total <= 0.0 {
             self.total = self.ratio.iter().sum();
+            self.blocks.resum(&self.geometry, &self.ratio);
         }
         self.mass(visible)
     }
@@ -162,6 +302,7 @@ impl ObjectBelief {
             };
         }
         self.total = ratio.iter().sum();
+        self.blocks = Blocks::new(new, &ratio);
         self.ratio = ratio;
         self.geometry = *new;
     }
@@ -375,6 +516,72 @@ mod tests {
             "kept by position: {r} vs {ratio_unseen}"
         );
         assert!((sum(&b) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_snapshot_sums_to_one_over_the_support_and_blocks_hold_their_cells_mass() {
+        // 600 × 400 cells: blocks of 2 × 2 keep the grid within the display bound
+        let map = room(600, 400);
+        let d = detector();
+        let mut b = ObjectBelief::uniform(&map);
+        for (i, x) in [1.0, 5.0, 12.0, 30.0].into_iter().enumerate() {
+            let visible = visible_cells(&d, &map, &Pose::new(x, 2.0, 0.3 * i as f64));
+            b.observe(&d, &visible, i == 2);
+        }
+        let snap = b.snapshot();
+        assert_eq!(snap.block_cells, 2);
+        assert_eq!((snap.geometry.width, snap.geometry.height), (300, 200));
+        assert!(snap.probabilities.len() <= DISPLAY_MAX_CELLS);
+        let total: f64 = snap.probabilities.iter().sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+        // each block's probability is its cells' belief, and outside the support there is none
+        let cells = b.probabilities();
+        let mut expected = vec![0.0; snap.probabilities.len()];
+        let mut support = vec![false; snap.probabilities.len()];
+        for (i, &p) in cells.iter().enumerate() {
+            let (ix, iy) = map.geometry.cell(i);
+            let block = (iy / 2) * 300 + ix / 2;
+            expected[block] += p;
+            support[block] |= p > 0.0;
+        }
+        for (k, (&got, &want)) in snap.probabilities.iter().zip(&expected).enumerate() {
+            assert!((got - want).abs() < 1e-12, "block {k}: {got} vs {want}");
+        }
+        assert_eq!(snap.in_support, support);
+        let bytes = snap.heat_bytes();
+        let likeliest = expected
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(k, _)| k)
+            .unwrap();
+        assert_eq!(bytes[likeliest], 254);
+        assert_eq!(bytes[100 * 300 + 298], 255, "sealed off outside the wall");
+    }
+
+    #[test]
+    fn a_miss_lowers_the_displayed_values_in_view() {
+        let map = room(60, 40);
+        let d = detector();
+        let mut b = ObjectBelief::uniform(&map);
+        let before = b.snapshot();
+        assert_eq!(before.block_cells, 1);
+        let visible = visible_cells(&d, &map, &Pose::new(1.0, 2.0, 0.0));
+        b.observe(&d, &visible, false);
+        let after = b.snapshot();
+        let bytes = after.heat_bytes();
+        let in_view: Vec<usize> = visible
+            .into_iter()
+            .filter(|&i| before.probabilities[i] > 0.0)
+            .collect();
+        assert!(in_view.len() > 100);
+        for &i in &in_view {
+            assert!(after.probabilities[i] < before.probabilities[i], "cell {i}");
+            assert!(bytes[i] < 254, "cell {i} in view drawn below the maximum");
+        }
+        let unseen = map.geometry.index(40, 30);
+        assert!(after.probabilities[unseen] > before.probabilities[unseen]);
+        assert_eq!(bytes[unseen], 254);
     }
 
     proptest! {

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
-use super::belief::ObjectBelief;
+use super::belief::{BeliefSnapshot, ObjectBelief};
 use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
 use super::frontier::{FrontierConfig, nearest_frontier};
@@ -106,20 +106,6 @@ pub struct SearchPlan {
     /// states of the lattice and value-iteration sweeps
     pub states: usize,
     pub sweeps: usize,
-    /// the belief summed over the reward squares, for the display: (geometry, probabilities)
-    pub heat: Heat,
-}
-
-/// The belief on a coarse grid, for drawing.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Heat {
-    /// lower-left corner of the grid in the map frame, cell side, width, height
-    pub origin: [f64; 2],
-    pub cell_m: f64,
-    pub width: usize,
-    pub height: usize,
-    /// row-major, row 0 at the bottom
-    pub probabilities: Vec<f64>,
 }
 
 impl SearchRequest {
@@ -162,7 +148,6 @@ impl SearchRequest {
                     unreachable: Vec::new(),
                     states: 0,
                     sweeps: 0,
-                    heat: heat(&self.belief, self.config.reward_cell_m),
                 };
             }
         }
@@ -200,28 +185,77 @@ impl SearchRequest {
             unreachable,
             states: solution.states.len(),
             sweeps: solution.sweeps,
-            heat: heat(&self.belief, self.config.reward_cell_m),
         }
     }
 }
 
-fn heat(belief: &ObjectBelief, cell_m: f64) -> Heat {
-    let g = belief.geometry();
-    let k = ((cell_m / g.resolution_m).round() as usize).max(1);
-    let (w, h) = (g.width.div_ceil(k), g.height.div_ceil(k));
-    let mut p = vec![0.0; w * h];
-    for (i, v) in belief.probabilities().into_iter().enumerate() {
-        if v > 0.0 {
-            let (ix, iy) = g.cell(i);
-            p[(iy / k) * w + ix / k] += v;
+/// At most this many given-up poses in a [`SearchSnapshot`] (the newest).
+pub const SNAPSHOT_GIVEN_UP: usize = 64;
+
+/// What the search is doing, for display ([`Explorer::snapshot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchSnapshot {
+    pub belief: BeliefSnapshot,
+    pub strategy: Strategy,
+    /// where the chair is driving to look next
+    pub next_pose: Option<Pose>,
+    /// the poses given up (unreachable, not reached in time, or frontiers already visited),
+    /// oldest first
+    pub given_up: Vec<Point2<f64>>,
+    pub found: Option<Found>,
+    /// nothing left to see: over without the object
+    pub exhausted: bool,
+}
+
+/// Where a search is, for whoever shows it ([`SnapshotPacer`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchPhase {
+    /// no search going on (not in explore mode, and none over)
+    Idle,
+    /// explore mode, still looking
+    Searching,
+    /// over: the object found
+    Found,
+    /// over: nothing left to see
+    Exhausted,
+}
+
+/// When to show a snapshot: at most once per `period_s` while searching, and once when the
+/// search ends (found or exhausted), whatever the time since the last; never when idle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SnapshotPacer {
+    period_s: f64,
+    last_s: Option<f64>,
+    /// the end was shown
+    ended: bool,
+}
+
+impl SnapshotPacer {
+    pub fn new(period_s: f64) -> Self {
+        Self {
+            period_s,
+            last_s: None,
+            ended: false,
         }
     }
-    Heat {
-        origin: [g.origin.x, g.origin.y],
-        cell_m: k as f64 * g.resolution_m,
-        width: w,
-        height: h,
-        probabilities: p,
+
+    /// Whether a snapshot is due at `now_s` in `phase` (and takes it as shown).
+    pub fn due(&mut self, now_s: f64, phase: SearchPhase) -> bool {
+        let due = match phase {
+            SearchPhase::Idle => false,
+            SearchPhase::Searching => {
+                self.ended = false;
+                self.last_s
+                    .is_none_or(|t| now_s - t >= self.period_s - 1e-9)
+            }
+            SearchPhase::Found | SearchPhase::Exhausted => {
+                !std::mem::replace(&mut self.ended, true)
+            }
+        };
+        if due {
+            self.last_s = Some(now_s);
+        }
+        due
     }
 }
 
@@ -240,7 +274,6 @@ pub struct Explorer {
     exhausted: bool,
     requested: u64,
     installed: u64,
-    heat: Option<Arc<Heat>>,
     events: Vec<SearchEvent>,
 }
 
@@ -259,7 +292,6 @@ impl Explorer {
             exhausted: false,
             requested: 0,
             installed: 0,
-            heat: None,
             events: Vec::new(),
         }
     }
@@ -284,9 +316,26 @@ impl Explorer {
         self.found.as_ref()
     }
 
-    /// The newest belief heat map (from the last request's run).
-    pub fn heat(&self) -> Option<&Arc<Heat>> {
-        self.heat.as_ref()
+    /// What the search is doing, for display: the belief per block (normalised over its
+    /// support, at most [`super::belief::DISPLAY_MAX_CELLS`] blocks), the next pose, the poses
+    /// given up (the newest [`SNAPSHOT_GIVEN_UP`]), the find. One pass over the blocks: cheap
+    /// enough for the tick at the display's rate (0.4 ms on willow_garage's 344 k cells in the
+    /// optimised test profile, `tests/it/search/snapshot.rs`).
+    pub fn snapshot(&self) -> SearchSnapshot {
+        let skip = self.given_up.len().saturating_sub(SNAPSHOT_GIVEN_UP);
+        SearchSnapshot {
+            belief: self.belief.snapshot(),
+            strategy: self.strategy,
+            next_pose: self.target.as_ref().map(|t| t.pose),
+            given_up: self.given_up[skip..].to_vec(),
+            found: self.found,
+            exhausted: self.exhausted,
+        }
+    }
+
+    /// Whether the search is over: the object found, or nothing left to see.
+    pub fn is_over(&self) -> bool {
+        self.found.is_some() || self.exhausted
     }
 
     /// The events since the last call.
@@ -383,7 +432,6 @@ impl Explorer {
             return;
         }
         self.installed = plan.sequence;
-        self.heat = Some(Arc::new(plan.heat));
         for p in plan.unreachable {
             self.give_up(Pose::new(p.x, p.y, 0.0), "unreachable");
         }
@@ -483,6 +531,58 @@ mod tests {
             }
         }
         m
+    }
+
+    #[test]
+    fn snapshots_are_paced_once_a_second_while_searching_and_once_at_the_end() {
+        let mut pacer = SnapshotPacer::new(1.0);
+        assert!(!pacer.due(0.0, SearchPhase::Idle), "never outside a search");
+        let due: Vec<f64> = (0..200)
+            .map(|i| f64::from(i) * 0.02)
+            .filter(|&t| pacer.due(t, SearchPhase::Searching))
+            .collect();
+        assert_eq!(due.len(), 4, "{due:?}");
+        assert!(due.windows(2).all(|w| w[1] - w[0] >= 1.0 - 1e-9), "{due:?}");
+        assert!(pacer.due(4.01, SearchPhase::Found), "the end, at once");
+        assert!(!pacer.due(6.0, SearchPhase::Found), "and only once");
+        assert!(!pacer.due(9.0, SearchPhase::Idle));
+        // a search that starts again after an exhausted one is shown again, and its end too
+        let mut pacer = SnapshotPacer::new(1.0);
+        assert!(pacer.due(10.0, SearchPhase::Searching));
+        assert!(pacer.due(10.2, SearchPhase::Exhausted));
+        assert!(!pacer.due(10.4, SearchPhase::Exhausted));
+        assert!(pacer.due(11.2, SearchPhase::Searching));
+        assert!(pacer.due(11.5, SearchPhase::Exhausted));
+    }
+
+    #[test]
+    fn the_snapshot_says_what_the_search_is_doing() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = Arc::new(
+            LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint)
+                .master()
+                .clone(),
+        );
+        let mut e = Explorer::new(SearchConfig::default(), Strategy::Frontier, &map);
+        let s = e.snapshot();
+        assert_eq!(
+            (s.strategy, s.next_pose, s.found, s.exhausted),
+            (Strategy::Frontier, None, None, false)
+        );
+        let from = Pose::new(1.0, 1.0, 0.0);
+        let footprint = config.padded_footprint();
+        let req = e
+            .request(&map, &costmap, from, &config.planner, &footprint)
+            .unwrap();
+        e.install(req.run(), 0.0);
+        let target = e.target().expect("a next pose").pose;
+        assert_eq!(e.snapshot().next_pose, Some(target));
+        assert!(e.target_at(1000.0, &from).is_none(), "timed out");
+        let s = e.snapshot();
+        assert_eq!(s.next_pose, None);
+        assert_eq!(s.given_up, vec![target.position()]);
+        assert!((s.belief.probabilities.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
 
     #[test]

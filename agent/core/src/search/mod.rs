@@ -22,7 +22,10 @@ pub mod explore;
 pub mod frontier;
 pub mod pomdp;
 
-pub use belief::ObjectBelief;
+pub use belief::{BeliefSnapshot, DISPLAY_MAX_CELLS, ObjectBelief};
 pub use config::{DetectorConfig, RawSearchConfig, SearchConfig};
 pub use detector::Detection;
-pub use explore::{Explorer, Found, SearchEvent, SearchPlan, SearchRequest, Strategy};
+pub use explore::{
+    Explorer, Found, SearchEvent, SearchPhase, SearchPlan, SearchRequest, SearchSnapshot,
+    SnapshotPacer, Strategy,
+};

@@ -757,3 +757,99 @@ fn the_built_map_is_logged_on_the_timeline_at_most_once_a_second() {
         0
     );
 }
+
+/// The rows of every printed chunk of `entity` that hold `column`.
+fn printed_rows<'a>(
+    chunks: &'a [PrintedChunk],
+    entity: &str,
+    column: &str,
+) -> Vec<&'a BTreeMap<String, String>> {
+    chunks
+        .iter()
+        .filter(|c| c.entity == entity)
+        .flat_map(|c| c.rows.iter())
+        .filter(|r| r.get(column).is_some_and(|v| !v.is_empty() && v != "null"))
+        .collect()
+}
+
+/// The `tick` of a printed row.
+fn tick_of(row: &BTreeMap<String, String>) -> u64 {
+    row.get("tick")
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no tick in {row:?}"))
+}
+
+/// Issue 14 item 5: an explore run draws the object belief as an image on the timeline, at
+/// most once a second (`sim::SEARCH_SNAPSHOT_PERIOD_S`: 50 ticks apart at 50 Hz) and once
+/// more when the search ends; the belief changes as the detector sweeps (its likeliest block
+/// gains what the swept space loses), the next pose moves, and the object found is drawn. A run
+/// outside explore mode draws none.
+#[test]
+fn the_search_belief_is_on_the_timeline_at_most_once_a_second_and_changes() {
+    run_rerun(&["--version"]);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (rrd, lines) = record("explore_1_find_in_rooms.toml", dir.path());
+    let found = lines.iter().any(
+        |l| matches!(l, RecordLine::Event(e) if matches!(e.kind, EventKind::ObjectFound { .. })),
+    );
+    assert!(found, "the scenario finds its object");
+    let (printed, print) = run_rerun(&["rrd", "print", "-vvv", rrd.to_str().expect("utf-8")]);
+    assert!(printed, "{print}");
+    let chunks = chunks_of(&print);
+    let images = printed_rows(&chunks, "/world/search/belief", "Image:buffer");
+    let placements = printed_rows(&chunks, "/world/search/belief", "Transform3D:scale");
+    assert!(images.len() >= 20, "{} belief images", images.len());
+    assert_eq!(placements.len(), images.len());
+    let mut ticks: Vec<u64> = images.iter().map(|r| tick_of(r)).collect();
+    ticks.sort_unstable();
+    // every gap a second or more, but the last one (the end of the search, whenever it comes)
+    for pair in ticks[..ticks.len() - 1].windows(2) {
+        assert!(pair[1] - pair[0] >= 50, "belief images at ticks {pair:?}");
+    }
+    for row in &images {
+        assert!(
+            row["Image:format"].contains("width: 240, height: 140"),
+            "the 12 × 7 m world's 5 cm cells, one block each: {}",
+            row["Image:format"]
+        );
+    }
+    let p_max: Vec<f64> = printed_rows(&chunks, "/search/p_max", "Scalars:scalars")
+        .iter()
+        .map(|r| {
+            list_items(&r["Scalars:scalars"])[0]
+                .parse()
+                .expect("a number")
+        })
+        .collect();
+    assert_eq!(p_max.len(), images.len());
+    assert!(
+        p_max[p_max.len() - 1] > 2.0 * p_max[0],
+        "the likeliest block's belief went from {} to {}",
+        p_max[0],
+        p_max[p_max.len() - 1]
+    );
+    let next: BTreeSet<String> =
+        printed_rows(&chunks, "/world/search/next_pose", "Arrows2D:origins")
+            .iter()
+            .map(|r| r["Arrows2D:origins"].clone())
+            .filter(|o| o != "[]")
+            .collect();
+    assert!(next.len() >= 2, "next poses drawn: {next:?}");
+    let objects = printed_rows(&chunks, "/world/search/object", "Points2D:positions");
+    let last = objects
+        .iter()
+        .max_by_key(|r| tick_of(r))
+        .expect("object rows");
+    assert_ne!(
+        last["Points2D:positions"], "[]",
+        "the object found is drawn"
+    );
+    assert!(last["Points2D:labels"].contains("object found"));
+
+    let (known, _) = record("demo.toml", dir.path());
+    let (_, print) = run_rerun(&["rrd", "print", known.to_str().expect("utf-8")]);
+    assert_eq!(
+        rows_of(&entities_of(&print), "/world/search/belief", "Image:buffer"),
+        0
+    );
+}
