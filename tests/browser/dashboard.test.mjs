@@ -62,9 +62,9 @@ function zenohConfig(host, mode, extra) {
   return file;
 }
 
-function agent(id) {
+function agent(id, scenario = SCENARIO) {
   const config = zenohConfig(id, "client", { connect: { endpoints: [`tls/localhost:${zenohPort}`] } });
-  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", SCENARIO, "--chair-id", id, "--zenoh-config", config], /running/);
+  return start(`agent ${id}`, WHEELCHAIR, ["agent", "--sim", scenario, "--chair-id", id, "--zenoh-config", config], /running/);
 }
 
 before(async () => {
@@ -72,7 +72,7 @@ before(async () => {
   tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dash-e2e-"));
   const hash = (pw) => execFileSync(DASHBOARD, ["hash-password"], { input: pw + "\n" }).toString().trim();
   const tls = path.join(tmp, "tls");
-  execFileSync(WHEELCHAIR, ["certs", "--dir", tls, "--days", "2", "router=localhost,127.0.0.1", "dashboard=localhost,127.0.0.1", "chair-1", "chair-2", "chair-3", "chair-4"]);
+  execFileSync(WHEELCHAIR, ["certs", "--dir", tls, "--days", "2", "router=localhost,127.0.0.1", "dashboard=localhost,127.0.0.1", "chair-1", "chair-2", "chair-3", "chair-4", "chair-5"]);
   // Chromium's own certificate store, trusting the test CA (and nothing of this machine's)
   const home = path.join(tmp, "home"), nss = `sql:${path.join(home, ".pki/nssdb")}`;
   fs.mkdirSync(path.join(home, ".pki/nssdb"), { recursive: true });
@@ -102,13 +102,13 @@ after(async () => {
   if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
 });
 
-/** Signs in as `role` in a new context; `page.frames` keeps every `path` and `belief` frame the
- * page's WebSocket received, as the dashboard forwarded them from the agent. */
+/** Signs in as `role` in a new context; `page.frames` keeps every `path`, `belief` and `search`
+ * frame the page's WebSocket received, as the dashboard forwarded them from the agent. */
 async function signIn(role, viewport = { width: 1280, height: 800 }) {
   const context = await browser.newContext({ viewport, hasTouch: true });
   const page = await context.newPage();
   page.setDefaultTimeout(15000);
-  const frames = { path: [], belief: [] };
+  const frames = { path: [], belief: [], search: [] };
   page.on("websocket", (ws) => ws.on("framereceived", (f) => {
     const m = JSON.parse(f.payload);
     if (m.type === "msg" && frames[m.topic]) frames[m.topic].push(m);
@@ -390,3 +390,61 @@ for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280
     await page.context().close();
   });
 }
+
+// Last, so that the layouts above see their 4 chairs: a fifth chair searching for an object
+// (explore mode, issue 14) draws its belief as a heat map over the map, the next pose it drives
+// to and its search's state beside the mode, from the `search` frames the agent published.
+test("a chair in explore mode: the belief heat map over the map, the next pose and the search's state", async () => {
+  await agent("chair-5", "config/scenarios/explore_1_find_in_rooms.toml");
+  await until("chair-5 in the list", 30, async () => (await clinician.$$('.chip[data-chair="chair-5"]')).length === 1);
+  await clinician.click('.chip[data-chair="chair-5"]');
+  await clinician.waitForFunction(() => window.__dash.watched === "chair-5" && window.__dash.data.map && window.__dash.data.state);
+  // the heat map and the next pose of the newest `search` frame, drawn
+  const held = await until("the heat map and the next pose drawn", 30, () => clinician.evaluate(() => {
+    const S = window.__dash, s = S.data.search, c = document.getElementById("map");
+    return s && s.next_pose && S.drawnSearch && S.drawnSearch.tick === s.tick && S.drawnSearch.heat
+      && c.dataset.searchHeat === String(s.tick) && c.dataset.searchNext === s.next_pose.slice(0, 2).join(",") && { search: s };
+  }));
+  const frame = clinician.frames.search.find((m) => m.chair === "chair-5" && m.msg.tick === held.search.tick);
+  assert.ok(frame, `no search frame of tick ${held.search.tick} among ${clinician.frames.search.length}`);
+  assert.deepEqual(held.search, frame.msg);
+  const ticks = clinician.frames.search.filter((m) => m.chair === "chair-5").map((m) => m.msg.t);
+  for (let i = 1; i < ticks.length; i++) assert.ok(ticks[i] - ticks[i - 1] >= 1 - 1e-6, `search frames at ${ticks}`);
+  // the search's state beside the mode
+  await until("the mode badge to say explore", 10, async () => (await page_text(clinician, "#mode-badge")) === "explore");
+  await until("the search's state", 10, async () => /^Searching \(pomdp\) · next pose \(/.test(await page_text(clinician, "#search-state")));
+  assert.equal(await clinician.isVisible("#belief-layer"), true);
+  await clinician.screenshot({ path: path.join(ARTEFACTS, "explore.png") });
+  // the right-hand room, not yet seen, is the likeliest: tinted by the heat map, its free cells
+  // white without it (the Belief toggle)
+  const sample = () => clinician.evaluate(() => {
+    const S = window.__dash, c = document.getElementById("map"), g = c.getContext("2d"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    window.__dashDraw();
+    const out = [];
+    for (let x = 8; x <= 11; x += 0.5) for (let y = 1.5; y <= 5.5; y += 0.5) {
+      const [px, py] = S.worldToScreen(x, y);
+      out.push([...g.getImageData(Math.round((px - r.left) * dpr), Math.round((py - r.top) * dpr), 1, 1).data]);
+    }
+    return out;
+  });
+  const shown = await sample();
+  await clinician.click("#belief-layer");
+  assert.equal(await clinician.getAttribute("#belief-layer", "aria-pressed"), "false");
+  const hidden = await sample();
+  assert.equal(await clinician.evaluate(() => document.getElementById("map").dataset.searchHeat), "");
+  const warm = shown.filter(([r, , b]) => r > 200 && b < 170).length, white = hidden.filter(([r, g, b]) => r > 240 && g > 240 && b > 240).length;
+  assert.ok(warm >= shown.length * 0.8, `heat map over ${warm} of ${shown.length} points: ${JSON.stringify(shown.slice(0, 4))}`);
+  assert.ok(white >= hidden.length * 0.8, `map alone at ${white} of ${hidden.length} points: ${JSON.stringify(hidden.slice(0, 4))}`);
+  await clinician.click("#belief-layer");
+  // the next pose marker: a search fed in with a pose in the empty right-hand room is a magenta
+  // diamond there
+  const magenta = await clinician.evaluate((s) => {
+    const S = window.__dash;
+    window.__dashMessage({ type: "msg", chair: S.watched, topic: "search", msg: { ...s, next_pose: [9.5, 3.5, 0] } });
+    window.__dashDraw();
+    const c = document.getElementById("map"), g = c.getContext("2d"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+    const [px, py] = S.worldToScreen(9.5, 3.5);
+    return [...g.getImageData(Math.round((px - r.left) * dpr), Math.round((py - r.top) * dpr), 1, 1).data];
+  }, held.search);
+  assert.ok(Math.abs(magenta[0] - 0xd6) < 30 && Math.abs(magenta[1] - 0x33) < 30 && Math.abs(magenta[2] - 0x84) < 30, `next pose pixel ${magenta}`);
+});
