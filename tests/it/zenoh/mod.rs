@@ -12,6 +12,7 @@ mod live_map;
 mod path;
 mod requests;
 mod router_loss;
+mod search;
 mod sessions;
 mod telemetry;
 mod tls;
