@@ -669,6 +669,48 @@ mod tests {
     }
 
     #[test]
+    fn a_slanted_corridor_keeps_a_state_in_every_square_it_crosses() {
+        // two rooms joined by a 1 m wide corridor slanting at about 27° (x from 3 to 9 m): the
+        // band the chair's centre may use crosses squares whose centres lie outside it, which a
+        // lattice of square centres loses and this one keeps
+        let (x0, y0, slope) = (3.0, 1.5, 0.5f64);
+        let m = map(240, 140, |ix, iy| {
+            let (x, y) = (ix as f64 * 0.05 + 0.025, iy as f64 * 0.05 + 0.025);
+            let off_line = (y - y0 - slope * (x - x0)).abs() / slope.hypot(1.0);
+            (3.0..9.0).contains(&x) && off_line > 0.5
+        });
+        let belief = ObjectBelief::uniform(&m);
+        let (solution, costmap, _) = solve_on(&m, &belief, Pose::new(1.5, 1.5, 0.0), &[]);
+        let square = |x: f64, y: f64| ((x / 0.5).floor() as i64, (y / 0.5).floor() as i64);
+        let inside = |(bx, _): (i64, i64)| (7..17).contains(&bx); // x in [3.5, 8.5)
+        // the squares of the corridor holding a cell the chair's centre may occupy
+        let g = costmap.geometry;
+        let mut expected: Vec<(i64, i64)> = (0..g.cell_count())
+            .filter(|&i| costmap.cells[i] < crate::costmap::INSCRIBED)
+            .map(|i| {
+                let (ix, iy) = g.cell(i);
+                let c = g.cell_center(ix, iy);
+                square(c.x, c.y)
+            })
+            .filter(|&b| inside(b))
+            .collect();
+        expected.sort_unstable();
+        expected.dedup();
+        let mut kept: Vec<(i64, i64)> = solution
+            .states
+            .iter()
+            .step_by(solution.orientations)
+            .map(|s| square(s.pose.x, s.pose.y))
+            .filter(|&b| inside(b))
+            .collect();
+        kept.sort_unstable();
+        assert!(expected.len() >= 20, "{} squares", expected.len());
+        assert_eq!(kept, expected, "the corridor's squares with a state");
+        // and the far room is reached through it
+        assert!(solution.states.iter().any(|s| s.pose.x > 9.5));
+    }
+
+    #[test]
     fn unreachable_poses_are_dropped() {
         // a closed 2 m room on the right: free, in the belief, never a state
         let m = map(200, 100, |ix, iy| {
