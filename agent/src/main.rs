@@ -93,7 +93,7 @@ enum Command {
     /// and distance with 95 % intervals, paired (issue 14).
     SearchReport {
         /// map folders (each with one map_server YAML) [default: willow_garage,
-        /// aws_small_house, yujin_ctrl_room under --maps-dir]
+        /// aws_small_house, nav2_depot under --maps-dir]
         #[arg(long, value_delimiter = ',')]
         maps: Option<Vec<String>>,
         /// where the maps are
@@ -113,6 +113,10 @@ enum Command {
         /// worker threads [default: all cores]
         #[arg(long)]
         threads: Option<usize>,
+        /// give the chair the map from the start (`[map] known = true`) instead of exploring a
+        /// place it does not know
+        #[arg(long)]
+        known_map: bool,
         /// also write the report here
         #[arg(long)]
         out: Option<PathBuf>,
@@ -363,6 +367,7 @@ fn run(cli: Cli) -> Result<()> {
             time_limit_s,
             quick,
             threads,
+            known_map,
             out,
             config,
         } => {
@@ -386,6 +391,7 @@ fn run(cli: Cli) -> Result<()> {
                     wheelchair_core::search::Strategy::Pomdp,
                     wheelchair_core::search::Strategy::Frontier,
                 ],
+                map_known: known_map,
             };
             let config = ConfigSource::locate(config.as_deref())?.config()?;
             let results = search_report::run(&spec, &config)?;

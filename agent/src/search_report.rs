@@ -36,7 +36,9 @@ use crate::scenario::Scenario;
 use crate::sim::Simulator;
 
 /// The maps of the full report (folders of `../shared/maps` with one map_server YAML each).
-pub const DEFAULT_MAPS: &[&str] = &["willow_garage", "aws_small_house", "yujin_ctrl_room"];
+/// (`yujin_ctrl_room` and `nav2_tb3_sandbox` are rooms for a small robot: 37 and 20 m² of free
+/// floor, where a chair with a 4 m detector sees nearly everything from its start.)
+pub const DEFAULT_MAPS: &[&str] = &["willow_garage", "aws_small_house", "nav2_depot"];
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -48,6 +50,9 @@ pub struct ReportSpec {
     pub time_limit_s: f64,
     pub threads: usize,
     pub strategies: Vec<Strategy>,
+    /// whether the chair knows the map (`[map] known`); the search of issue 14 explores a place
+    /// it does not know, which is where frontiers mean something
+    pub map_known: bool,
 }
 
 /// One run's result.
@@ -120,6 +125,7 @@ fn places(
         .collect();
     // the start: a clear cell from which a good part of the map is reachable
     let std_arc = std::sync::Arc::new(master.clone());
+    let mut best_share = 0.0_f64;
     for _ in 0..50 {
         if clear.is_empty() {
             break;
@@ -141,6 +147,7 @@ fn places(
             .collect();
         // a start in a closet would make a poor test: at least a fifth of the free cells
         let free = grid.data.iter().filter(|&&v| v == 0).count();
+        best_share = best_share.max(reachable.len() as f64 / free.max(1) as f64);
         if reachable.len() * 5 < free {
             continue;
         }
@@ -154,8 +161,12 @@ fn places(
         return Ok((start, out));
     }
     Err(anyhow!(
-        "{}: no start pose with most of the map reachable",
-        yaml.display()
+        "{}: no start pose among 50 drawn from which a fifth of the free cells is reachable \
+         farther than the detector's {} m (at best {:.0} %): the map is too small or too \
+         narrow for the chair's footprint",
+        yaml.display(),
+        config.search.detector.range_m,
+        100.0 * best_share
     ))
 }
 
@@ -181,10 +192,10 @@ impl Recorder for Keep {
 }
 
 /// The scenario of one job, as a scenario file would say it.
-fn scenario_text(job: &Job, time_limit_s: f64) -> String {
+fn scenario_text(job: &Job, time_limit_s: f64, map_known: bool) -> String {
     format!(
         "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {time_limit_s}\nseed = {seed}\n\
-         [map]\nyaml = {yaml:?}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
+         [map]\nyaml = {yaml:?}\nknown = {known}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
          [search]\nobject = [{ox}, {oy}]\nstrategy = \"{s}\"\n",
         map = job.map,
         k = job.object,
@@ -200,14 +211,15 @@ fn scenario_text(job: &Job, time_limit_s: f64) -> String {
         th = job.start.theta,
         ox = job.object_at[0],
         oy = job.object_at[1],
+        known = map_known,
     )
 }
 
-fn run_job(job: &Job, config: &Config, time_limit_s: f64) -> Result<RunResult> {
+fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
     let file = job
         .yaml
         .with_file_name(format!("search-{}.toml", job.object));
-    let scenario = Scenario::from_toml(&scenario_text(job, time_limit_s), &file)?;
+    let scenario = Scenario::from_toml(&scenario_text(job, spec.time_limit_s, spec.map_known), &file)?;
     let mut sim = Simulator::new(scenario, config.clone())?;
     sim.discard_samples();
     let mut keep = Keep::default();
@@ -273,7 +285,7 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(job) = jobs.get(i) else { break };
-                        let r = run_job(job, config, spec.time_limit_s);
+                        let r = run_job(job, config, spec);
                         if let Ok(mut all) = results.lock() {
                             all[i] = Some(r);
                         }
@@ -312,10 +324,15 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Object search: POMDP against nearest frontier\n\n{} map(s), {} object(s) each, seed {}, \
-         time limit {} s; found = the `object_found` event, then the chair at rest (outcome \
+        "# Object search: POMDP against nearest frontier\n\n{} map(s), {}, {} object(s) each, \
+         seed {}, time limit {} s; found = the `object_found` event, then the chair at rest (outcome \
          `found`), within the limit. Means with 95 % Student-t intervals.\n",
         spec.maps.len(),
+        if spec.map_known {
+            "the map known"
+        } else {
+            "the map unknown at the start and built as the chair drives"
+        },
         spec.objects,
         spec.seed,
         spec.time_limit_s

@@ -82,6 +82,7 @@ fn search_report_slice_both_strategies_find_and_stop() {
             wheelchair_core::search::Strategy::Pomdp,
             wheelchair_core::search::Strategy::Frontier,
         ],
+        map_known: false,
     };
     let config = wheelchair_core::config::Config::default();
     let results = run(&spec, &config).unwrap_or_else(|e| panic!("{e:#}"));
