@@ -35,7 +35,7 @@ use crate::sensing::scan::LaserScan;
 
 /// How far past a return its endpoint is taken along the beam, m: a simulated return lies
 /// exactly on the face of the cell it hit, and rounding must not put it in the free cell before.
-const HIT_DEPTH_M: f64 = 1e-6;
+pub(super) const HIT_DEPTH_M: f64 = 1e-6;
 
 /// A log-odds occupancy grid on a fixed lattice that grows to what the scans reach.
 #[derive(Debug, Clone)]

@@ -11,8 +11,17 @@
 //! each return then adds the likelihoods of its window of cells to the window of candidates'
 //! scores, row by row: the search costs one (vectorised) addition per return and candidate. The best candidate's score is the mean likelihood of its returns (0–1); a small
 //! prior toward the guess (a thousandth of the score per window half-width, squared) breaks the
-//! ties of a featureless corridor in the odometry's favour. The winner is refined below one
-//! cell and one heading step by a parabola through its neighbours' scores on each axis.
+//! ties of a featureless corridor in the odometry's favour. The answer is the best candidate
+//! itself, the guess moved by whole cells and heading steps, so a right guess stays exactly
+//! right, and a guess off by a fraction of a cell stays within about a cell. It is not refined
+//! below that: a parabola through the neighbours' scores once did it, but those scores are a
+//! staircase, not a parabola, and its vertex moved right guesses by up to half a cell — on
+//! willow_garage at 10 cm with perfect odometry the map built with matching agreed with the
+//! truth on 90.8 % of the seen cells, against 99.0 % without (`agent/core/tests/it/mapping/`).
+//! A finer search of the same staircase (quarter cells and steps) found no better pose than
+//! the lattice's. The returns are taken as deep as the insertion takes them
+//! (`log_odds::HIT_DEPTH_M`), so that one on a cell's face scores in the cell it hit from
+//! whichever side it came.
 //!
 //! On willow_garage (5 cm cells, 720 beams, the default ±0.2 m × ±0.1 rad window: 9 × 9
 //! translations × 33 headings) a whole [`super::Mapper::insert`] takes 1.4 ms per scan at the
@@ -187,44 +196,11 @@ pub fn match_scan(
     let ti = best / (side * side);
     let yi = (best % (side * side)) / side;
     let xi = best % side;
-    let at = |t: usize, y: usize, x: usize| scores[t * side * side + y * side + x];
-    // sub-step refinement: the vertex of the parabola through the best and its neighbours
-    let refine = |lo: Option<f64>, mid: f64, hi: Option<f64>| match (lo, hi) {
-        (Some(a), Some(b)) => {
-            let den = a - 2.0 * mid + b;
-            if den < 0.0 {
-                (0.5 * (a - b) / den).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            }
-        }
-        _ => 0.0,
-    };
-    let last = side - 1;
-    let fx = refine(
-        (xi > 0).then(|| at(ti, yi, xi - 1)),
-        best_score,
-        (xi < last).then(|| at(ti, yi, xi + 1)),
-    );
-    let fy = refine(
-        (yi > 0).then(|| at(ti, yi - 1, xi)),
-        best_score,
-        (yi < last).then(|| at(ti, yi + 1, xi)),
-    );
-    let tlast = (2 * m) as usize;
-    let ft = refine(
-        (ti > 0).then(|| at(ti - 1, yi, xi)),
-        best_score,
-        (ti < tlast).then(|| at(ti + 1, yi, xi)),
-    );
-    let dx = (xi as f64 - n as f64 + fx) * r;
-    let dy = (yi as f64 - n as f64 + fy) * r;
-    let dt = (ti as f64 - m as f64 + ft) * dtheta;
     Some(Match {
         pose: Pose::new(
-            guess.x + dx,
-            guess.y + dy,
-            normalize_angle(guess.theta + dt),
+            guess.x + (xi as f64 - n as f64) * r,
+            guess.y + (yi as f64 - n as f64) * r,
+            normalize_angle(guess.theta + (ti as f64 - m as f64) * dtheta),
         ),
         score: best_score + prior(xi as i64 - n, yi as i64 - n, ti as i64 - m),
         candidates: scores.len(),
@@ -234,6 +210,7 @@ pub fn match_scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mapping::log_odds::HIT_DEPTH_M;
     use crate::sensing::scan::LaserScan;
 
     /// An L-shaped room corner seen from inside: returns on two walls.
@@ -288,7 +265,7 @@ mod tests {
             .enumerate()
             .filter(|&(_, &r)| scan.is_hit(r))
             .map(|(i, &r)| {
-                let a = scan.beam_angle(i);
+                let (a, r) = (scan.beam_angle(i), r + HIT_DEPTH_M);
                 Point2::new(r * a.cos(), r * a.sin())
             })
             .collect();
@@ -296,10 +273,48 @@ mod tests {
         let likelihood = LikelihoodGrid::around(&map, guess.position(), 9.0, 0.05);
         let m = match_scan(&points, &guess, &likelihood, &config).expect("returns");
         assert!(m.score > 0.7, "{m:?}");
+        // within a cell and a heading step (the lattice of candidates): the guess was 2.4
+        // cells, 1.8 cells and 4.4 steps off
+        let r = config.resolution_m;
+        let far = points.iter().map(|p| p.coords.norm()).fold(r, f64::max);
         assert!(
-            (m.pose.x - moved.x).abs() < 0.02 && (m.pose.y - moved.y).abs() < 0.02,
+            (m.pose.x - moved.x).abs() <= r && (m.pose.y - moved.y).abs() <= r,
             "{m:?} vs {moved:?}"
         );
-        assert!((m.pose.theta - moved.theta).abs() < 0.005, "{m:?}");
+        assert!((m.pose.theta - moved.theta).abs() <= r / far, "{m:?}");
+    }
+
+    #[test]
+    fn a_right_guess_stays_right() {
+        // the guess is the truth: whatever the walls around, the match is the guess exactly
+        let config = MappingConfig::default();
+        let mut map = LogOddsGrid::new(&config, Point2::origin());
+        let truth = Pose::new(1.53, 1.21, 0.3);
+        for _ in 0..3 {
+            map.insert(&room_scan(&truth), &truth);
+        }
+        for moved in [
+            Pose::new(2.11, 1.64, 0.25),
+            Pose::new(0.7, 2.4, -1.2),
+            Pose::new(3.3, 0.6, 2.0),
+        ] {
+            let scan = room_scan(&moved);
+            let points: Vec<Point2<f64>> = scan
+                .ranges
+                .iter()
+                .enumerate()
+                .filter(|&(_, &r)| scan.is_hit(r))
+                .map(|(i, &r)| {
+                    let (a, r) = (scan.beam_angle(i), r + HIT_DEPTH_M);
+                    Point2::new(r * a.cos(), r * a.sin())
+                })
+                .collect();
+            let likelihood = LikelihoodGrid::around(&map, moved.position(), 9.0, 0.05);
+            let m = match_scan(&points, &moved, &likelihood, &config).expect("returns");
+            assert!(
+                m.pose.distance_to(&moved) < 1e-9 && (m.pose.theta - moved.theta).abs() < 1e-9,
+                "{m:?} vs {moved:?}"
+            );
+        }
     }
 }

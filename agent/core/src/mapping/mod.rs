@@ -114,6 +114,9 @@ impl Mapper {
                     .enumerate()
                     .filter(|&(_, &r)| scan.is_hit(r))
                     .map(|(i, &r)| {
+                        // as deep as the insertion takes a return, so that one on a cell's face
+                        // scores in the cell it hit from whichever side it came
+                        let r = r + log_odds::HIT_DEPTH_M;
                         let (s, c) = scan.beam_angle(i).sin_cos();
                         Point2::new(r * c, r * s)
                     }),

@@ -66,6 +66,22 @@ fn perfect_odometry_map_agrees_with_willow_garage_where_the_laser_saw() {
     assert!(share >= 0.98, "agreement {share}");
 }
 
+/// The scan matcher on, though odometry is perfect: matching must not move the poses off the
+/// truth by itself (as on a chair whose odometry is good, or before drift shows).
+#[test]
+fn perfect_odometry_map_with_the_matcher_on_still_agrees_with_willow_garage() {
+    let truth = truth("willow_garage", "willow-2010-02-18-0.10.yaml");
+    let poses = truth.drive(&WILLOW_WAYPOINTS, 0.4, 0.5, 0.1);
+    let (share, seen) = map_with_perfect_odometry(&truth, &poses, MappingConfig::default());
+    eprintln!(
+        "willow_garage, matcher on: {} scans, {seen} cells seen, agreement {:.2} %",
+        poses.len(),
+        100.0 * share
+    );
+    assert!(seen > 20_000, "{seen}");
+    assert!(share >= 0.98, "agreement {share}");
+}
+
 #[test]
 fn perfect_odometry_map_agrees_with_aws_small_house_where_the_laser_saw() {
     let truth = truth("aws_small_house", "map.yaml");
