@@ -37,14 +37,14 @@ pub(crate) fn ray_step_rad(cell_m: f64, range_m: f64) -> f64 {
 }
 
 /// Casts one ray from `from` at `angle` up to `range_m` over the cells of `map`, calling
-/// `visit(index)` for each cell it passes through before the first occluding one (which is not
-/// visited). Stops at the edge of the grid.
+/// `visit(ix, iy, index)` for each cell it passes through before the first occluding one (which
+/// is not visited). Stops at the edge of the grid.
 pub(crate) fn cast_ray(
     map: &OccupancyGrid,
     from: Point2<f64>,
     angle: f64,
     range_m: f64,
-    mut visit: impl FnMut(usize),
+    mut visit: impl FnMut(usize, usize, usize),
 ) {
     let g = &map.geometry;
     let to = Point2::new(
@@ -57,11 +57,12 @@ pub(crate) fn cast_ray(
         if cx < 0 || cy < 0 || cx as usize >= g.width || cy as usize >= g.height {
             return false;
         }
-        let i = g.index(cx as usize, cy as usize);
+        let (cx, cy) = (cx as usize, cy as usize);
+        let i = g.index(cx, cy);
         if is_occluding(map.data[i]) {
             return false;
         }
-        visit(i);
+        visit(cx, cy, i);
         true
     });
 }
@@ -91,7 +92,7 @@ pub fn visible_cells(detector: &DetectorConfig, map: &OccupancyGrid, pose: &Pose
     let from = pose.position();
     for k in 0..count {
         let angle = first + spacing * k as f64;
-        cast_ray(map, from, angle, detector.range_m, |i| cells.push(i));
+        cast_ray(map, from, angle, detector.range_m, |_, _, i| cells.push(i));
     }
     cells.sort_unstable();
     cells.dedup();

@@ -461,8 +461,7 @@ fn rewards(problem: &Problem<'_>, positions: &[Position]) -> Vec<f64> {
             let angle = TAU * r as f64 / rays as f64;
             let start = blocks.len();
             let mut last = u32::MAX;
-            cast_ray(map, from, angle, d.range_m, |i| {
-                let (ix, iy) = g.cell(i);
+            cast_ray(map, from, angle, d.range_m, |ix, iy, _| {
                 let b = ((iy / k) * bw + ix / k) as u32;
                 if b != last {
                     blocks.push(b);
