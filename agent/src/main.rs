@@ -104,9 +104,10 @@ enum Command {
         objects: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// a run that has not found the object and stopped by then fails, s
-        #[arg(long, default_value_t = 900.0)]
-        time_limit_s: f64,
+        /// a run that has not found the object and stopped by then fails, s [default: per
+        /// map, from its floor area, the detector's range and the autonomous speed]
+        #[arg(long)]
+        time_limit_s: Option<f64>,
         /// a CI-sized run: aws_small_house only, 3 objects (other flags still apply)
         #[arg(long)]
         quick: bool,

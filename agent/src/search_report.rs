@@ -6,7 +6,9 @@
 //! the objects on free cells whose centre the chair can reach from the start, at least the
 //! detector's range away from it. Each (map, object) runs once per strategy with the same seed,
 //! so the runs pair up. A run is found-and-stopped when it ends with the outcome `found` (the
-//! `object_found` event, then the chair at rest) within `time_limit_s`. The report prints the
+//! `object_found` event, then the chair at rest) within the time limit (`time_limit_s`, or
+//! each map's [`time_limit_for`] its floor area; the map unknown at the start unless
+//! `map_known`). The report prints the
 //! found rate, the mean time to find and the mean distance driven per strategy with 95 %
 //! intervals, and the paired comparison over the objects both strategies found (Student-t on
 //! the differences, `wheelchair_core::metrics::paired`), with the ratio of mean times.
@@ -47,12 +49,26 @@ pub struct ReportSpec {
     pub maps: Vec<PathBuf>,
     pub objects: usize,
     pub seed: u64,
-    pub time_limit_s: f64,
+    /// a run that has not found the object and stopped by then fails, s; `None`: each map's
+    /// [`time_limit_for`]
+    pub time_limit_s: Option<f64>,
     pub threads: usize,
     pub strategies: Vec<Strategy>,
     /// whether the chair knows the map (`[map] known`); the search of issue 14 explores a place
     /// it does not know, which is where frontiers mean something
     pub map_known: bool,
+}
+
+/// The time limit of a map whose floor reachable from the start is `area_m2`: the time of a
+/// tour that brings every reachable place within the detector's `range_m`, driven at the
+/// autonomous `speed_mps`, twice over, and never less than five minutes. Lanes `2·range_m`
+/// apart sweep a floor in `area / (2·range·speed)`; a real floor's rooms, doors and dead ends
+/// make the tour longer than the lanes, and a search that does not know the floor does not
+/// drive the shortest tour: the factor of 4 over the lanes (twice a tour of twice the lanes'
+/// length) is what the limit allows for both. The five minutes are a small flat's floor at a
+/// person's pace.
+pub fn time_limit_for(area_m2: f64, range_m: f64, speed_mps: f64) -> f64 {
+    (4.0 * area_m2 / (2.0 * range_m * speed_mps)).max(300.0)
 }
 
 /// One run's result.
@@ -70,6 +86,8 @@ pub struct RunResult {
     pub distance_m: f64,
     /// the search's choices of a next pose
     pub poses: usize,
+    /// the run's time limit, s
+    pub time_limit_s: f64,
 }
 
 /// One (map, object, strategy) to run.
@@ -82,6 +100,7 @@ struct Job {
     object_at: [f64; 2],
     strategy: Strategy,
     seed: u64,
+    time_limit_s: f64,
 }
 
 fn strategy_name(s: Strategy) -> &'static str {
@@ -105,13 +124,14 @@ fn map_yaml(folder: &Path) -> Result<PathBuf> {
 }
 
 /// The start and object places of one map (see the module docs).
+/// The start, the object places and the floor area reachable from the start, m².
 fn places(
     yaml: &Path,
     name: &str,
     config: &Config,
     objects: usize,
     seed: u64,
-) -> Result<(Pose, Vec<[f64; 2]>)> {
+) -> Result<(Pose, Vec<[f64; 2]>, f64)> {
     let grid = load_map(yaml).with_context(|| format!("{}", yaml.display()))?;
     let costmap = LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint);
     let master = costmap.master();
@@ -137,6 +157,11 @@ fn places(
         let start = Pose::new(c.x, c.y, theta);
         let field = CostField::compute(std::sync::Arc::clone(&std_arc), start, &config.planner);
         let range = config.search.detector.range_m;
+        let area_m2 = (0..g.cell_count())
+            .filter(|&j| grid.data[j] == 0 && field.values_m()[j].is_finite())
+            .count() as f64
+            * g.resolution_m
+            * g.resolution_m;
         let reachable: Vec<usize> = (0..g.cell_count())
             .filter(|&j| {
                 grid.data[j] == 0 && field.values_m()[j].is_finite() && {
@@ -158,7 +183,7 @@ fn places(
             let p = g.cell_center(jx, jy);
             out.push([p.x, p.y]);
         }
-        return Ok((start, out));
+        return Ok((start, out, area_m2));
     }
     Err(anyhow!(
         "{}: no start pose among 50 drawn from which a fifth of the free cells is reachable \
@@ -192,9 +217,9 @@ impl Recorder for Keep {
 }
 
 /// The scenario of one job, as a scenario file would say it.
-fn scenario_text(job: &Job, time_limit_s: f64, map_known: bool) -> String {
+fn scenario_text(job: &Job, map_known: bool) -> String {
     format!(
-        "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {time_limit_s}\nseed = {seed}\n\
+        "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {limit}\nseed = {seed}\n\
          [map]\nyaml = {yaml:?}\nknown = {known}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
          [search]\nobject = [{ox}, {oy}]\nstrategy = \"{s}\"\n",
         map = job.map,
@@ -212,6 +237,7 @@ fn scenario_text(job: &Job, time_limit_s: f64, map_known: bool) -> String {
         ox = job.object_at[0],
         oy = job.object_at[1],
         known = map_known,
+        limit = job.time_limit_s,
     )
 }
 
@@ -219,7 +245,7 @@ fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
     let file = job
         .yaml
         .with_file_name(format!("search-{}.toml", job.object));
-    let scenario = Scenario::from_toml(&scenario_text(job, spec.time_limit_s, spec.map_known), &file)?;
+    let scenario = Scenario::from_toml(&scenario_text(job, spec.map_known), &file)?;
     let mut sim = Simulator::new(scenario, config.clone())?;
     sim.discard_samples();
     let mut keep = Keep::default();
@@ -245,6 +271,7 @@ fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
         time_s,
         distance_m: summary.summary.distance_m,
         poses,
+        time_limit_s: job.time_limit_s,
     })
 }
 
@@ -257,7 +284,14 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let yaml = map_yaml(folder)?;
-        let (start, objects) = places(&yaml, &name, config, spec.objects, spec.seed)?;
+        let (start, objects, area_m2) = places(&yaml, &name, config, spec.objects, spec.seed)?;
+        let time_limit_s = spec.time_limit_s.unwrap_or_else(|| {
+            time_limit_for(
+                area_m2,
+                config.search.detector.range_m,
+                config.autonomy.max_speed_mps,
+            )
+        });
         for (k, object_at) in objects.into_iter().enumerate() {
             for &strategy in &spec.strategies {
                 jobs.push(Job {
@@ -268,6 +302,7 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
                     object_at,
                     strategy,
                     seed: spec.seed + k as u64,
+                    time_limit_s,
                 });
             }
         }
@@ -325,7 +360,7 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
     let _ = writeln!(
         out,
         "# Object search: POMDP against nearest frontier\n\n{} map(s), {}, {} object(s) each, \
-         seed {}, time limit {} s; found = the `object_found` event, then the chair at rest (outcome \
+         seed {}, time limit {}; found = the `object_found` event, then the chair at rest (outcome \
          `found`), within the limit. Means with 95 % Student-t intervals.\n",
         spec.maps.len(),
         if spec.map_known {
@@ -335,14 +370,19 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
         },
         spec.objects,
         spec.seed,
-        spec.time_limit_s
+        match spec.time_limit_s {
+            Some(t) => format!("{t} s"),
+            None => "per map: 4 × floor area / (2 × detector range × autonomous speed), at least \
+                     300 s (`time_limit_for`)"
+                .into(),
+        }
     );
     let mut maps: Vec<String> = results.iter().map(|r| r.map.clone()).collect();
     maps.dedup();
     maps.push("all".into());
     let _ = writeln!(
         out,
-        "| map | strategy | found and stopped | mean time to find, s | mean distance, m | poses chosen |\n|---|---|---|---|---|---|"
+        "| map | limit, s | strategy | found and stopped | mean time to find, s | mean distance, m | poses chosen |\n|---|---|---|---|---|---|---|"
     );
     for map in &maps {
         for &s in &spec.strategies {
@@ -354,9 +394,13 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
             let times: Vec<f64> = found.iter().filter_map(|r| r.time_s).collect();
             let dist: Vec<f64> = found.iter().map(|r| r.distance_m).collect();
             let poses: usize = runs.iter().map(|r| r.poses).sum();
+            let limit = match runs.first() {
+                Some(r) if map != "all" => format!("{:.0}", r.time_limit_s),
+                _ => "–".into(),
+            };
             let _ = writeln!(
                 out,
-                "| {map} | {} | {}/{} ({:.0} %) | {} | {} | {:.1} |",
+                "| {map} | {limit} | {} | {}/{} ({:.0} %) | {} | {} | {:.1} |",
                 strategy_name(s),
                 found.len(),
                 runs.len(),

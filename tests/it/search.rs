@@ -76,7 +76,7 @@ fn search_report_slice_both_strategies_find_and_stop() {
         maps: vec![maps.join("aws_small_house")],
         objects: 1,
         seed: 1,
-        time_limit_s: 600.0,
+        time_limit_s: Some(600.0),
         threads: 2,
         strategies: vec![
             wheelchair_core::search::Strategy::Pomdp,

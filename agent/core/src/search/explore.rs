@@ -123,7 +123,8 @@ pub struct Heat {
 }
 
 impl SearchRequest {
-    /// Solves for the next pose (pure; tens of ms on a building's map in a release build).
+    /// Solves for the next pose (pure; on willow_garage, 31 k states, 0.4–0.8 s in a release
+    /// build, a nearest frontier 30–80 ms: `cargo bench -p wheelchair-core --bench search`).
     pub fn run(self) -> SearchPlan {
         let problem = Problem {
             map: &self.map,
