@@ -308,12 +308,13 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
         }
     }
     let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<RunResult>>>> =
         Mutex::new((0..jobs.len()).map(|_| None).collect());
     std::thread::scope(|scope| -> Result<()> {
         let mut handles = Vec::new();
         for w in 0..spec.threads.max(1) {
-            let (jobs, next, results) = (&jobs, &next, &results);
+            let (jobs, next, done, results) = (&jobs, &next, &done, &results);
             let handle = std::thread::Builder::new()
                 .name(format!("search-report-{w}"))
                 .spawn_scoped(scope, move || {
@@ -321,6 +322,22 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(job) = jobs.get(i) else { break };
                         let r = run_job(job, config, spec);
+                        // a long report tells how far it is, on stderr
+                        let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                        let how = match &r {
+                            Ok(r) => match (r.found, r.time_s) {
+                                (true, Some(t)) => format!("found at {t:.0} s"),
+                                _ => format!("not found within {:.0} s", r.time_limit_s),
+                            },
+                            Err(e) => format!("failed: {e:#}"),
+                        };
+                        eprintln!(
+                            "search-report: {k}/{} {} object {} {}: {how}",
+                            jobs.len(),
+                            job.map,
+                            job.object,
+                            strategy_name(job.strategy)
+                        );
                         if let Ok(mut all) = results.lock() {
                             all[i] = Some(r);
                         }
