@@ -118,6 +118,9 @@ enum Command {
         /// place it does not know
         #[arg(long)]
         known_map: bool,
+        /// also write each run's scenario into this folder, to replay one with `wheelchair sim`
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
         /// also write the report here
         #[arg(long)]
         out: Option<PathBuf>,
@@ -369,6 +372,7 @@ fn run(cli: Cli) -> Result<()> {
             quick,
             threads,
             known_map,
+            scenarios,
             out,
             config,
         } => {
@@ -393,6 +397,7 @@ fn run(cli: Cli) -> Result<()> {
                     wheelchair_core::search::Strategy::Frontier,
                 ],
                 map_known: known_map,
+                scenarios_dir: scenarios,
             };
             let config = ConfigSource::locate(config.as_deref())?.config()?;
             let results = search_report::run(&spec, &config)?;

@@ -57,6 +57,9 @@ pub struct ReportSpec {
     /// whether the chair knows the map (`[map] known`); the search of issue 14 explores a place
     /// it does not know, which is where frontiers mean something
     pub map_known: bool,
+    /// also write each run's scenario here (`search-<map>-<object>-<strategy>.toml`, the map by
+    /// its absolute path), to replay one with `wheelchair sim --rrd`
+    pub scenarios_dir: Option<PathBuf>,
 }
 
 /// The time limit of a map whose floor reachable from the start is `area_m2`: the time of a
@@ -217,7 +220,8 @@ impl Recorder for Keep {
 }
 
 /// The scenario of one job, as a scenario file would say it.
-fn scenario_text(job: &Job, map_known: bool) -> String {
+/// `yaml` as the scenario names it: relative to the scenario's own folder, or absolute.
+fn scenario_text(job: &Job, map_known: bool, yaml: &str) -> String {
     format!(
         "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {limit}\nseed = {seed}\n\
          [map]\nyaml = {yaml:?}\nknown = {known}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
@@ -226,11 +230,7 @@ fn scenario_text(job: &Job, map_known: bool) -> String {
         k = job.object,
         s = strategy_name(job.strategy),
         seed = job.seed,
-        // the scenario "file" sits beside the map's YAML, and its paths are relative to it
-        yaml = job
-            .yaml
-            .file_name()
-            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        yaml = yaml,
         x = job.start.x,
         y = job.start.y,
         th = job.start.theta,
@@ -245,7 +245,12 @@ fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
     let file = job
         .yaml
         .with_file_name(format!("search-{}.toml", job.object));
-    let scenario = Scenario::from_toml(&scenario_text(job, spec.map_known), &file)?;
+    // the scenario "file" sits beside the map's YAML, and its paths are relative to it
+    let yaml = job
+        .yaml
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let scenario = Scenario::from_toml(&scenario_text(job, spec.map_known, &yaml), &file)?;
     let mut sim = Simulator::new(scenario, config.clone())?;
     sim.discard_samples();
     let mut keep = Keep::default();
@@ -307,6 +312,9 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
             }
         }
     }
+    if let Some(dir) = &spec.scenarios_dir {
+        write_scenarios(dir, &jobs, spec.map_known)?;
+    }
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<RunResult>>>> =
@@ -358,6 +366,26 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
         .into_iter()
         .map(|r| r.unwrap_or_else(|| Err(anyhow!("a job did not run"))))
         .collect()
+}
+
+/// Each job's scenario in `dir`, naming its map by an absolute path.
+fn write_scenarios(dir: &Path, jobs: &[Job], map_known: bool) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the scenarios folder", dir.display()))?;
+    for job in jobs {
+        let yaml =
+            std::fs::canonicalize(&job.yaml).with_context(|| format!("{}", job.yaml.display()))?;
+        let path = dir.join(format!(
+            "search-{}-{}-{}.toml",
+            job.map,
+            job.object,
+            strategy_name(job.strategy)
+        ));
+        let text = scenario_text(job, map_known, &yaml.to_string_lossy());
+        std::fs::write(&path, text)
+            .with_context(|| format!("{}: cannot write the scenario", path.display()))?;
+    }
+    Ok(())
 }
 
 fn mean_ci(values: &[f64]) -> String {

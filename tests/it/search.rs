@@ -83,6 +83,7 @@ fn search_report_slice_both_strategies_find_and_stop() {
             wheelchair_core::search::Strategy::Frontier,
         ],
         map_known: false,
+        scenarios_dir: None,
     };
     let config = wheelchair_core::config::Config::default();
     let results = run(&spec, &config).unwrap_or_else(|e| panic!("{e:#}"));
@@ -91,5 +92,48 @@ fn search_report_slice_both_strategies_find_and_stop() {
     assert!(
         results.iter().all(|r| r.found && r.time_s.is_some()),
         "{text}"
+    );
+}
+
+/// willow_garage unknown at the start: the first next pose lies 4.7 m away through space the
+/// chair has not seen. The field that came with the pose led into walls the laser then found
+/// (the chair pushed along them, each pose timing out after 60 s, and nothing was found in
+/// 389 s); the planner's field for the pose, repaired with every scan, leads round them.
+#[test]
+fn explore_on_an_unknown_floor_follows_its_next_pose_round_the_walls_it_finds() {
+    let yaml = std::env::var_os("WHEELCHAIR_SHARED_MAPS")
+        .map_or_else(
+            || wheelchair_tests::repo_root().join("../shared/maps"),
+            Into::into,
+        )
+        .join("willow_garage/willow-2010-02-18-0.10.yaml");
+    assert!(yaml.is_file(), "real maps not found at {}", yaml.display());
+    let run = Run::toml(&format!(
+        r#"
+name = "explore-willow-unknown"
+mode = "explore"
+duration_s = 90.0
+seed = 1
+[map]
+yaml = "{yaml}"
+known = false
+[chair]
+start = [41.15, 20.55, 2.5047]
+[driver]
+kind = "none"
+[search]
+object = [40.05, 24.65]
+strategy = "pomdp"
+"#,
+        yaml = yaml.display()
+    ));
+    assert_eq!(run.collision_ticks(), 0);
+    let given_up = run.events_where(|k| matches!(k, EventKind::SearchPoseGivenUp { .. }));
+    assert!(given_up.is_empty(), "{given_up:?}");
+    assert_eq!(run.summary.outcome, "found", "{:?}", run.summary);
+    assert!(
+        run.summary.time_s < 60.0,
+        "found at {} s",
+        run.summary.time_s
     );
 }

@@ -92,6 +92,10 @@ pub struct Controller {
     /// the map changed since the search's belief last followed it (it follows when explore
     /// mode next uses it: [`Controller::detect`], [`Controller::search_request`])
     search_map_stale: bool,
+    /// the search's next pose as the planner was last given it, and how many times that changed
+    /// (the planner keeps its field beside the goals': `controller/explore.rs`)
+    search_goal: Option<Pose>,
+    search_goal_version: u64,
 }
 
 impl Controller {
@@ -132,6 +136,8 @@ impl Controller {
             map: Arc::new(map.clone()),
             last_pose: None,
             search_map_stale: false,
+            search_goal: None,
+            search_goal_version: 0,
             config,
         }
     }

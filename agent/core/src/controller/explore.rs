@@ -10,10 +10,14 @@ use std::sync::Arc;
 use super::{Controller, ControllerEvent};
 use crate::autonomy::Leg;
 use crate::geometry::{Pose, Twist};
+use crate::planner::{Goal, GoalId};
 use crate::safety::emergency::ArcMemo;
 use crate::search::explore::{Explorer, SearchEvent};
 use crate::search::{Detection, SearchPlan, SearchRequest, Strategy};
 use crate::supervisor::{Mode, braking_command};
+
+/// The planner's key of the search's next pose (goals count their keys up from 0).
+const SEARCH_GOAL: GoalId = GoalId(u32::MAX);
 
 impl Controller {
     /// The search's state: belief, target, the find.
@@ -39,7 +43,11 @@ impl Controller {
         if *self.supervisor.mode() != Mode::Explore {
             return;
         }
-        self.follow_map_in_search();
+        // the view is cast on the map as it is now, so the belief must share its lattice; the
+        // rest of a map's changes (walls found, space cut off) wait for the next request
+        if self.explorer.belief().geometry() != &self.map.geometry {
+            self.follow_map_in_search();
+        }
         // the detector's pose as given (odometry), placed in the map like every input pose
         let detection = Detection {
             pose: self.in_map_frame(&detection.pose),
@@ -56,7 +64,7 @@ impl Controller {
     /// The choice of the next pose, when explore mode needs one. Run it off the tick
     /// ([`SearchRequest::run`]) and hand the result to [`Controller::install_search`].
     pub fn search_request(&mut self) -> Option<SearchRequest> {
-        if *self.supervisor.mode() != Mode::Explore {
+        if *self.supervisor.mode() != Mode::Explore || !self.explorer.wants_request() {
             return None;
         }
         let pose = self.last_pose?;
@@ -68,12 +76,35 @@ impl Controller {
     }
 
     /// The belief follows the map installed since it last did (the map built online): new
-    /// space gets its prior mass, cells found occupied lose theirs. Once per use rather than
-    /// per installed scan, as it walks the whole map.
+    /// space gets its prior mass, cells found occupied lose theirs. It walks the whole map
+    /// (tens of ms on a building's), so not per installed scan nor per detection: when a next
+    /// pose is requested, and when a detection finds the map grown.
     fn follow_map_in_search(&mut self) {
         if std::mem::take(&mut self.search_map_stale) {
             self.explorer.follow_map(&self.map);
         }
+    }
+
+    /// The search's next pose as one more goal of the planner's, keyed apart from the goals:
+    /// its field is then repaired with every scan like theirs. The field that came with the
+    /// pose was computed once, on the costmap of its request; on a map being built, the way it
+    /// leads through unknown space meets walls, and a chair that followed it pushed along them
+    /// until the pose timed out. `None` out of explore mode or without a target. Counts the
+    /// changes of the pose, for the planner's request.
+    pub(super) fn search_goal(&mut self) -> Option<Goal> {
+        let pose = if *self.supervisor.mode() == Mode::Explore {
+            self.explorer.target().map(|t| t.pose)
+        } else {
+            None
+        };
+        if pose != self.search_goal {
+            self.search_goal = pose;
+            self.search_goal_version += 1;
+        }
+        pose.map(|pose| Goal {
+            id: SEARCH_GOAL,
+            pose,
+        })
     }
 
     /// Installs the next pose computed by a [`SearchRequest`]; with nothing left to see the
@@ -92,7 +123,13 @@ impl Controller {
         velocity: Twist,
         arcs: &ArcMemo,
     ) -> (Twist, Option<Leg>) {
-        let target = self.explorer.target_at(now_s, pose).cloned();
+        // the planner's field once it has one (repaired as the map grows), else the request's
+        let fields = Arc::clone(self.replanner.fields());
+        let fresh = self
+            .explorer
+            .target()
+            .and_then(|t| fields.get(SEARCH_GOAL).filter(|f| f.goal() == t.pose));
+        let target = self.explorer.target_at(now_s, pose, fresh).cloned();
         self.tell_search_events();
         let Some(target) = target else {
             self.autonomy.reset();
@@ -102,7 +139,8 @@ impl Controller {
                 braking_command(velocity, e.brake_decel_mps2, e.brake_decel_radps2, tick_s);
             return (braking, None);
         };
-        let driven = self.drive_along(now_s, pose, velocity, target.pose, &target.field, arcs);
+        let field = fresh.unwrap_or(&target.field);
+        let driven = self.drive_along(now_s, pose, velocity, target.pose, field, arcs);
         if driven.arrived {
             self.explorer.arrived();
             self.autonomy.reset();

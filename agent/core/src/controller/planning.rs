@@ -63,7 +63,7 @@ impl Controller {
     /// every scan. Run it off the tick and hand the result to [`Controller::install_fields`].
     pub fn planning_request(&mut self, now_s: f64) -> Option<PlanningRequest> {
         let period_s = self.config.planner.replan_period_s;
-        let goals = self
+        let mut goals: Vec<crate::planner::Goal> = self
             .goals
             .goals()
             .iter()
@@ -73,10 +73,16 @@ impl Controller {
                 pose: g.pose,
             })
             .collect();
+        // explore mode's next pose, planned with the goals (and repaired with every scan)
+        goals.extend(self.search_goal());
+        let version = self
+            .goals
+            .version()
+            .wrapping_add(self.search_goal_version << 32);
         self.replanner.request(
             now_s,
             goals,
-            self.goals.version(),
+            version,
             self.costmap.master(),
             self.costmap.version(),
             &self.config.planner,

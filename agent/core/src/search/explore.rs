@@ -346,8 +346,16 @@ impl Explorer {
             .is_none_or(|t| now_s - t >= 1.0 / self.config.rate_hz - 1e-9)
     }
 
-    /// The request for a next pose, when one is needed (no target, none requested since the
-    /// last install, not found, not exhausted).
+    /// Whether a next pose is needed: no target, none requested since the last install, not
+    /// found, not exhausted.
+    pub fn wants_request(&self) -> bool {
+        self.target.is_none()
+            && self.found.is_none()
+            && !self.exhausted
+            && self.requested <= self.installed
+    }
+
+    /// The request for a next pose, when one is needed ([`Explorer::wants_request`]).
     pub fn request(
         &mut self,
         map: &Arc<OccupancyGrid>,
@@ -356,11 +364,7 @@ impl Explorer {
         planner: &PlannerConfig,
         footprint: &Footprint,
     ) -> Option<SearchRequest> {
-        if self.target.is_some()
-            || self.found.is_some()
-            || self.exhausted
-            || self.requested > self.installed
-        {
+        if !self.wants_request() {
             return None;
         }
         self.requested += 1;
@@ -414,13 +418,19 @@ impl Explorer {
     }
 
     /// The target to drive to at `now_s` from `pose`; a target not reached within
-    /// `search.pose_timeout_s`, or whose field no longer reaches the chair, is given up (and
-    /// the next requested).
-    pub fn target_at(&mut self, now_s: f64, pose: &Pose) -> Option<&Target> {
+    /// `search.pose_timeout_s`, or whose field (`field`, the planner's newest, else the one it
+    /// came with) no longer reaches the chair, is given up (and the next requested).
+    pub fn target_at(
+        &mut self,
+        now_s: f64,
+        pose: &Pose,
+        field: Option<&CostField>,
+    ) -> Option<&Target> {
         let t = self.target.as_ref()?;
+        let field = field.unwrap_or(&t.field);
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
-        } else if !t.field.is_reachable_from(pose) {
+        } else if !field.is_reachable_from(pose) {
             Some("unreachable")
         } else {
             None
@@ -546,12 +556,12 @@ mod tests {
             "one at a time"
         );
         e.install(req.run(), 0.0);
-        let target = e.target_at(1.0, &from).expect("a next pose").pose;
+        let target = e.target_at(1.0, &from, None).expect("a next pose").pose;
         assert!(matches!(
             e.take_events().as_slice(),
             [SearchEvent::NextPose { .. }]
         ));
-        assert!(e.target_at(1000.0, &from).is_none(), "timed out");
+        assert!(e.target_at(1000.0, &from, None).is_none(), "timed out");
         assert!(matches!(
             e.take_events().as_slice(),
             [SearchEvent::GivenUp {
@@ -569,7 +579,7 @@ mod tests {
             )
             .unwrap();
         e.install(req.run(), 1000.0);
-        let next = e.target_at(1000.0, &from).unwrap().pose;
+        let next = e.target_at(1000.0, &from, None).unwrap().pose;
         assert!(
             (next.position() - target.position()).norm() >= 0.5,
             "the given-up pose lost its value"
