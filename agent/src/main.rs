@@ -94,7 +94,7 @@ enum Command {
     /// and distance with 95 % intervals, paired (issue 14).
     SearchReport {
         /// map folders (each with one map_server YAML) [default: willow_garage,
-        /// aws_small_house, yujin_ctrl_room under --maps-dir]
+        /// aws_small_house, nav2_depot under --maps-dir]
         #[arg(long, value_delimiter = ',')]
         maps: Option<Vec<String>>,
         /// where the maps are
@@ -105,15 +105,23 @@ enum Command {
         objects: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// a run that has not found the object and stopped by then fails, s
-        #[arg(long, default_value_t = 900.0)]
-        time_limit_s: f64,
+        /// a run that has not found the object and stopped by then fails, s [default: per
+        /// map, from its floor area, the detector's range and the autonomous speed]
+        #[arg(long)]
+        time_limit_s: Option<f64>,
         /// a CI-sized run: aws_small_house only, 3 objects (other flags still apply)
         #[arg(long)]
         quick: bool,
         /// worker threads [default: all cores]
         #[arg(long)]
         threads: Option<usize>,
+        /// give the chair the map from the start (`[map] known = true`) instead of exploring a
+        /// place it does not know
+        #[arg(long)]
+        known_map: bool,
+        /// also write each run's scenario into this folder, to replay one with `wheelchair sim`
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
         /// also write the report here
         #[arg(long)]
         out: Option<PathBuf>,
@@ -370,6 +378,8 @@ fn run(cli: Cli) -> Result<()> {
             time_limit_s,
             quick,
             threads,
+            known_map,
+            scenarios,
             out,
             config,
         } => {
@@ -393,6 +403,8 @@ fn run(cli: Cli) -> Result<()> {
                     wheelchair_core::search::Strategy::Pomdp,
                     wheelchair_core::search::Strategy::Frontier,
                 ],
+                map_known: known_map,
+                scenarios_dir: scenarios,
             };
             let config = ConfigSource::locate(config.as_deref())?.config()?;
             let results = search_report::run(&spec, &config)?;

@@ -95,6 +95,10 @@ pub struct Controller {
     /// how many times the map changed since the start (an installed update, a growth for a
     /// goal): what a publisher of the map compares to know it has something new to send
     map_version: u64,
+    /// the search's next pose as the planner was last given it, and how many times that changed
+    /// (the planner keeps its field beside the goals': `controller/explore.rs`)
+    search_goal: Option<Pose>,
+    search_goal_version: u64,
 }
 
 impl Controller {
@@ -136,6 +140,8 @@ impl Controller {
             last_pose: None,
             search_map_stale: false,
             map_version: 0,
+            search_goal: None,
+            search_goal_version: 0,
             config,
         }
     }
