@@ -191,6 +191,7 @@ impl MapPublisher {
         }));
         grid
     }
+}
 
 /// Explore mode's search snapshot after a tick on external inputs, when `pacer` says one is
 /// due (the simulator paces its own, in its `TickScene`).

@@ -589,7 +589,7 @@ mod tests {
         e.install(req.run(), 0.0);
         let target = e.target().expect("a next pose").pose;
         assert_eq!(e.snapshot().next_pose, Some(target));
-        assert!(e.target_at(1000.0, &from).is_none(), "timed out");
+        assert!(e.target_at(1000.0, &from, None).is_none(), "timed out");
         let s = e.snapshot();
         assert_eq!(s.next_pose, None);
         assert_eq!(s.given_up, vec![target.position()]);
