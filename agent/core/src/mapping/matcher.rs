@@ -33,8 +33,9 @@
 use nalgebra::Point2;
 
 use super::config::MappingConfig;
-use super::log_odds::LogOddsGrid;
+use super::log_odds::{HIT_DEPTH_M, LogOddsGrid};
 use crate::geometry::{Pose, floor_to_i64, normalize_angle};
+use crate::sensing::scan::LaserScan;
 
 /// Likelihood of a return by the distance to the nearest occupied cell, on a window of the
 /// map's cells.
@@ -106,6 +107,20 @@ impl LikelihoodGrid {
     pub fn is_empty(&self) -> bool {
         self.values.iter().all(|&v| v == 0.0)
     }
+}
+
+/// A scan's returns in the sensor frame, each taken as deep as the insertion takes it
+/// (`log_odds::HIT_DEPTH_M`), so that one on a cell's face scores in the cell it hit from
+/// whichever side it came.
+pub fn returns(scan: &LaserScan) -> impl Iterator<Item = Point2<f64>> + '_ {
+    scan.ranges
+        .iter()
+        .enumerate()
+        .filter(|&(_, &r)| scan.is_hit(r))
+        .map(|(i, &r)| {
+            let (a, r) = (scan.beam_angle(i), r + HIT_DEPTH_M);
+            Point2::new(r * a.cos(), r * a.sin())
+        })
 }
 
 /// The matcher's answer.
@@ -210,7 +225,6 @@ pub fn match_scan(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mapping::log_odds::HIT_DEPTH_M;
     use crate::sensing::scan::LaserScan;
 
     /// An L-shaped room corner seen from inside: returns on two walls.
@@ -259,16 +273,7 @@ mod tests {
         }
         let moved = Pose::new(2.11, 1.64, 0.25);
         let scan = room_scan(&moved);
-        let points: Vec<Point2<f64>> = scan
-            .ranges
-            .iter()
-            .enumerate()
-            .filter(|&(_, &r)| scan.is_hit(r))
-            .map(|(i, &r)| {
-                let (a, r) = (scan.beam_angle(i), r + HIT_DEPTH_M);
-                Point2::new(r * a.cos(), r * a.sin())
-            })
-            .collect();
+        let points: Vec<Point2<f64>> = returns(&scan).collect();
         let guess = Pose::new(moved.x - 0.12, moved.y + 0.09, moved.theta + 0.05);
         let likelihood = LikelihoodGrid::around(&map, guess.position(), 9.0, 0.05);
         let m = match_scan(&points, &guess, &likelihood, &config).expect("returns");
@@ -299,16 +304,7 @@ mod tests {
             Pose::new(3.3, 0.6, 2.0),
         ] {
             let scan = room_scan(&moved);
-            let points: Vec<Point2<f64>> = scan
-                .ranges
-                .iter()
-                .enumerate()
-                .filter(|&(_, &r)| scan.is_hit(r))
-                .map(|(i, &r)| {
-                    let (a, r) = (scan.beam_angle(i), r + HIT_DEPTH_M);
-                    Point2::new(r * a.cos(), r * a.sin())
-                })
-                .collect();
+            let points: Vec<Point2<f64>> = returns(&scan).collect();
             let likelihood = LikelihoodGrid::around(&map, moved.position(), 9.0, 0.05);
             let m = match_scan(&points, &moved, &likelihood, &config).expect("returns");
             assert!(

@@ -108,19 +108,7 @@ impl Mapper {
         };
         if self.config.match_scans && self.grid.scans_inserted() >= self.config.warmup_scans {
             self.points.clear();
-            self.points.extend(
-                scan.ranges
-                    .iter()
-                    .enumerate()
-                    .filter(|&(_, &r)| scan.is_hit(r))
-                    .map(|(i, &r)| {
-                        // as deep as the insertion takes a return, so that one on a cell's face
-                        // scores in the cell it hit from whichever side it came
-                        let r = r + log_odds::HIT_DEPTH_M;
-                        let (s, c) = scan.beam_angle(i).sin_cos();
-                        Point2::new(r * c, r * s)
-                    }),
-            );
+            self.points.extend(matcher::returns(scan));
             let half =
                 scan.range_max_m + self.config.search_xy_m + self.grid.geometry().resolution_m;
             let likelihood = LikelihoodGrid::around(
