@@ -523,6 +523,12 @@ mod tests {
     use crate::costmap::LayeredCostmap;
     use crate::map::GridGeometry;
 
+    /// The master costmap of `map` under `config`, as a request takes it.
+    fn master(map: &OccupancyGrid, config: &Config) -> Arc<Costmap> {
+        let layered = LayeredCostmap::new(map, &config.costmap, &config.robot.footprint);
+        Arc::new(layered.master().clone())
+    }
+
     fn open_room() -> OccupancyGrid {
         let mut m = OccupancyGrid::filled(
             GridGeometry {
@@ -570,11 +576,7 @@ mod tests {
     fn the_snapshot_says_what_the_search_is_doing() {
         let map = Arc::new(open_room());
         let config = Config::default();
-        let costmap = Arc::new(
-            LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint)
-                .master()
-                .clone(),
-        );
+        let costmap = master(&map, &config);
         let mut e = Explorer::new(SearchConfig::default(), Strategy::Frontier, &map);
         let s = e.snapshot();
         assert_eq!(
@@ -628,11 +630,7 @@ mod tests {
     fn request_install_and_drive_cycle() {
         let map = Arc::new(open_room());
         let config = Config::default();
-        let costmap = Arc::new(
-            LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint)
-                .master()
-                .clone(),
-        );
+        let costmap = master(&map, &config);
         let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
         let from = Pose::new(1.0, 1.0, 0.0);
         let req = e
