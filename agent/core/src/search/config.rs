@@ -37,6 +37,9 @@ pub struct RawSearchConfig {
     pub horizon_m: f64,
     /// a next pose not reached within this time is given up (it loses its value), s
     pub pose_timeout_s: f64,
+    /// a next pose the chair has come no nearer to, by a quarter metre along its field, for
+    /// this long is given up, s (a chair boxed in by furniture tries elsewhere)
+    pub progress_timeout_s: f64,
 }
 
 impl Default for RawSearchConfig {
@@ -56,6 +59,7 @@ impl Default for RawSearchConfig {
             turn_cost_m_per_rad: 1.0,
             horizon_m: 60.0,
             pose_timeout_s: 60.0,
+            progress_timeout_s: 15.0,
         }
     }
 }
@@ -74,6 +78,7 @@ pub struct SearchConfig {
     pub turn_cost_m_per_rad: f64,
     pub horizon_m: f64,
     pub pose_timeout_s: f64,
+    pub progress_timeout_s: f64,
 }
 
 /// The simulated sector detector (thesis §5.7's virtual detector).
@@ -170,6 +175,7 @@ impl SearchConfig {
             )?,
             horizon_m: positive("search.horizon_m", raw.horizon_m)?,
             pose_timeout_s: positive("search.pose_timeout_s", raw.pose_timeout_s)?,
+            progress_timeout_s: positive("search.progress_timeout_s", raw.progress_timeout_s)?,
         })
     }
 }

@@ -59,6 +59,10 @@ pub struct Target {
     pub reward: f64,
     pub value: f64,
     pub since_s: f64,
+    /// the least distance to go along the field the chair has reached, m, and when it last came
+    /// [`PROGRESS_M`] nearer (`search.progress_timeout_s`)
+    nearest_m: f64,
+    nearer_since_s: f64,
 }
 
 /// What changed in the search on this tick, for the events.
@@ -71,7 +75,7 @@ pub enum SearchEvent {
         reward: f64,
         value: f64,
     },
-    /// a pose was given up: unreachable, or not reached in time
+    /// a pose was given up: unreachable, not reached in time, or no nearer for a while
     GivenUp {
         pose: Pose,
         why: &'static str,
@@ -193,6 +197,10 @@ impl SearchRequest {
 /// At most this many given-up poses in a [`SearchSnapshot`] (the newest).
 pub const SNAPSHOT_GIVEN_UP: usize = 64;
 
+/// How much nearer along its field the chair must come to a next pose to count as progress
+/// (`search.progress_timeout_s`), m: more than the to and fro of a chair boxed in by furniture.
+pub const PROGRESS_M: f64 = 0.25;
+
 /// What the search is doing, for display ([`Explorer::snapshot`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchSnapshot {
@@ -200,7 +208,7 @@ pub struct SearchSnapshot {
     pub strategy: Strategy,
     /// where the chair is driving to look next
     pub next_pose: Option<Pose>,
-    /// the poses given up (unreachable, not reached in time, or frontiers already visited),
+    /// the poses given up (unreachable, not reached in time, no nearer, or frontiers visited),
     /// oldest first
     pub given_up: Vec<Point2<f64>>,
     pub found: Option<Found>,
@@ -456,6 +464,8 @@ impl Explorer {
                     reward: state.reward,
                     value: state.value,
                     since_s: now_s,
+                    nearest_m: f64::INFINITY,
+                    nearer_since_s: now_s,
                 });
             }
             None => {
@@ -466,8 +476,10 @@ impl Explorer {
     }
 
     /// The target to drive to at `now_s` from `pose`; a target not reached within
-    /// `search.pose_timeout_s`, or whose field (`field`, the planner's newest, else the one it
-    /// came with) no longer reaches the chair, is given up (and the next requested).
+    /// `search.pose_timeout_s`, one the chair has come no nearer to for
+    /// `search.progress_timeout_s` (by [`PROGRESS_M`] along the field), or one whose field
+    /// (`field`, the planner's newest, else the one it came with) no longer reaches the chair,
+    /// is given up (and the next requested).
     pub fn target_at(
         &mut self,
         now_s: f64,
@@ -476,10 +488,19 @@ impl Explorer {
     ) -> Option<&Target> {
         let t = self.target.as_ref()?;
         let field = field.unwrap_or(&t.field);
+        let to_go_m = field.value_at(pose.position());
+        let reachable = field.is_reachable_from(pose);
+        let t = self.target.as_mut()?;
+        if to_go_m < t.nearest_m - PROGRESS_M {
+            t.nearest_m = to_go_m;
+            t.nearer_since_s = now_s;
+        }
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
-        } else if !field.is_reachable_from(pose) {
+        } else if !reachable {
             Some("unreachable")
+        } else if now_s - t.nearer_since_s > self.config.progress_timeout_s {
+            Some("no nearer")
         } else {
             None
         };
@@ -682,5 +703,77 @@ mod tests {
             (next.position() - target.position()).norm() >= 0.5,
             "the given-up pose lost its value"
         );
+    }
+
+    /// A chair that comes no nearer to its next pose for `search.progress_timeout_s` gives it
+    /// up; one that keeps coming nearer keeps it.
+    #[test]
+    fn a_pose_the_chair_comes_no_nearer_to_is_given_up() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = master(&map, &config);
+        // the pose's own time limit out of the way
+        let search = SearchConfig {
+            pose_timeout_s: 1e6,
+            ..SearchConfig::default()
+        };
+        let mut e = Explorer::new(search, Strategy::Pomdp, &map);
+        let from = Pose::new(1.0, 1.0, 0.0);
+        let req = e
+            .request(
+                &map,
+                &costmap,
+                from,
+                &config.planner,
+                &config.padded_footprint(),
+            )
+            .unwrap();
+        e.install(req.run(), 0.0);
+        let target = e.target().expect("a next pose").clone();
+        e.take_events();
+        // the chair drives from the room's corner farthest along the field
+        let start = [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
+            .map(|(x, y)| Pose::new(x, y, 0.0))
+            .into_iter()
+            .max_by(|a, b| {
+                let value = |p: &Pose| target.field.value_at(p.position());
+                value(a).total_cmp(&value(b))
+            })
+            .unwrap();
+        let to_go = target.field.value_at(start.position());
+        assert!(to_go > 2.0, "a pose worth driving to: {to_go} m away");
+        // nearer by a little more than PROGRESS_M every 0.9 timeouts: kept
+        let toward = |share: f64| {
+            let p = start.position() + (target.pose.position() - start.position()) * share;
+            Pose::new(p.x, p.y, 0.0)
+        };
+        let step = 1.2 * PROGRESS_M / to_go;
+        let mut t = 0.0;
+        let mut share = 0.0;
+        assert!(e.target_at(t, &start, None).is_some());
+        while share + step < 0.8 {
+            t += 0.9 * search.progress_timeout_s;
+            share += step;
+            assert!(e.target_at(t, &toward(share), None).is_some(), "at {t} s");
+        }
+        assert!(e.take_events().is_empty());
+        // then to and fro, and nearer than ever but by less than PROGRESS_M: given up just
+        // after the timeout
+        let stuck_since = t;
+        let back = toward(share - 0.5 * step);
+        let creep = toward(share + 0.3 * step);
+        t += 0.5 * search.progress_timeout_s;
+        assert!(e.target_at(t, &back, None).is_some());
+        t = stuck_since + 0.99 * search.progress_timeout_s;
+        assert!(e.target_at(t, &creep, None).is_some());
+        t = stuck_since + 1.01 * search.progress_timeout_s;
+        assert!(e.target_at(t, &creep, None).is_none(), "given up at {t} s");
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::GivenUp {
+                why: "no nearer",
+                ..
+            }]
+        ));
     }
 }
