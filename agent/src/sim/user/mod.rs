@@ -44,6 +44,8 @@ pub mod tremor;
 #[cfg(test)]
 mod tests;
 
+use std::sync::Arc;
+
 use rand_chacha::ChaCha8Rng;
 use wheelchair_core::config::Limits;
 use wheelchair_core::geometry::Twist;
@@ -95,7 +97,8 @@ pub struct SimulatedUser {
 
 impl SimulatedUser {
     /// The user of a scenario's `[driver] kind = "simulated"`: builds the static costmap of
-    /// the world's grid and the cost-to-go field of each goal it may head for. The error names
+    /// the world's grid once, for each goal it may head for, whose cost-to-go field is computed
+    /// when the user first heads there ([`pursuit`]). The error names
     /// a goal id that is not among the world's goals.
     pub fn new(spec: &SimulatedDriverSpec, world: &DriverWorld<'_>) -> Result<Self, String> {
         let known = || {
@@ -106,6 +109,8 @@ impl SimulatedUser {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
+        // one static costmap for every goal's way (each field is computed when first needed)
+        let costmap = pursuit::static_costmap(world.grid, world.config);
         let leg = |id: &str, what: &str| -> Result<Leg, String> {
             let goal = world.goals.iter().find(|g| g.id == id).ok_or_else(|| {
                 format!(
@@ -115,7 +120,7 @@ impl SimulatedUser {
             })?;
             Ok(Leg {
                 id: goal.id.clone(),
-                pursuit: Pursuit::driving(world.grid, goal.pose, world.config, spec.reverse),
+                pursuit: Pursuit::on(Arc::clone(&costmap), goal.pose, world.config, spec.reverse),
             })
         };
         let goal = leg(&spec.goal, "goal")?;

@@ -1,8 +1,11 @@
 //! Goal-directed driving: what a user who knows the way means to do with the stick (SPEC §14).
 //!
-//! The user knows the map: at construction the static costmap of the grid is built (the
-//! configuration's costmap settings and the unpadded footprint, as the controller's) and the
-//! cost-to-go field of the user's goal on it. Each tick, from the pose the user perceives:
+//! The user knows the map: the static costmap of the grid (the configuration's costmap
+//! settings and the unpadded footprint, as the controller's; [`static_costmap`], built once and
+//! shared by all the goals a user may head for) and the cost-to-go field of the user's goal on
+//! it, computed the first time the goal is asked about (a pure function of the costmap, the goal
+//! and the planner's configuration, so when changes nothing: a run that ends at its first goal
+//! never pays for the fields of its tour). Each tick, from the pose the user perceives:
 //!
 //! 1. **Reached**: within [`STOP_RADIUS_M`] of the goal the user first turns on the spot to
 //!    face the way the goal faces (a desk, a door, a shelf: people park facing what they came
@@ -36,12 +39,14 @@
 //!
 //! [`manual_command`]: wheelchair_core::sensing::joystick::manual_command
 
+use std::cell::OnceCell;
 use std::sync::Arc;
 
 use wheelchair_core::config::{Config, Limits};
 use wheelchair_core::costmap::Costmap;
 use wheelchair_core::costmap::layered::LayeredCostmap;
 use wheelchair_core::geometry::{Pose, Twist, angle_diff};
+use wheelchair_core::planner::PlannerConfig;
 use wheelchair_core::planner::field::CostField;
 
 /// How far ahead along the path the user looks, m.
@@ -70,10 +75,21 @@ pub const ALIGN_MIN_RATE_RADPS: f64 = 0.3;
 /// What the user means to do: the axes `[forward, turn]`.
 pub type Intent = [f64; 2];
 
+/// The static costmap the user plans its way on: `grid` under the configuration's costmap
+/// settings and the unpadded footprint (module docs).
+pub fn static_costmap(grid: &wheelchair_core::map::OccupancyGrid, config: &Config) -> Arc<Costmap> {
+    let costmap = LayeredCostmap::new(grid, &config.costmap, &config.robot.footprint);
+    Arc::new(costmap.master().clone())
+}
+
 /// The goal, its field and the driving rule.
 #[derive(Debug, Clone)]
 pub struct Pursuit {
-    field: CostField,
+    costmap: Arc<Costmap>,
+    goal: Pose,
+    planner: PlannerConfig,
+    /// the goal's field on `costmap`, computed when first needed ([`Pursuit::field`])
+    field: OnceCell<CostField>,
     limits: Limits,
     dead_band: f64,
     is_done: bool,
@@ -100,10 +116,17 @@ impl Pursuit {
         config: &Config,
         is_reverse: bool,
     ) -> Self {
-        let costmap = LayeredCostmap::new(grid, &config.costmap, &config.robot.footprint);
-        let field = CostField::compute(Arc::new(costmap.master().clone()), goal, &config.planner);
+        Self::on(static_costmap(grid, config), goal, config, is_reverse)
+    }
+
+    /// As [`Pursuit::driving`], on a [`static_costmap`] already built (one for all the goals
+    /// of a user).
+    pub fn on(costmap: Arc<Costmap>, goal: Pose, config: &Config, is_reverse: bool) -> Self {
         Self {
-            field,
+            costmap,
+            goal,
+            planner: config.planner,
+            field: OnceCell::new(),
             limits: config.robot.limits,
             dead_band: config.joystick_dead_band,
             is_done: false,
@@ -115,7 +138,13 @@ impl Pursuit {
     }
 
     pub fn goal(&self) -> Pose {
-        self.field.goal()
+        self.goal
+    }
+
+    /// The goal's cost-to-go field, computed on first use.
+    fn field(&self) -> &CostField {
+        self.field
+            .get_or_init(|| CostField::compute(Arc::clone(&self.costmap), self.goal, &self.planner))
     }
 
     /// Whether the user considers the goal reached.
@@ -137,7 +166,7 @@ impl Pursuit {
 
     /// The static costmap the user's way is planned on (what the user knows of the room).
     pub fn costmap(&self) -> &Costmap {
-        self.field.costmap()
+        &self.costmap
     }
 
     /// The intended axes from the pose the user perceives.
@@ -149,7 +178,7 @@ impl Pursuit {
     /// What the user wants the chair to do from the pose it perceives, `(v, ω)`: steps 1–4 of
     /// the module docs (zero when done, and while braking by release).
     pub fn wanted(&mut self, pose: &Pose, speed_mps: f64) -> Twist {
-        let goal = self.field.goal();
+        let goal = self.goal;
         let to_goal_m = pose.distance_to(&goal);
         let is_at_goal = self.is_done || self.aligning_sign.is_some();
         if is_at_goal && to_goal_m > RESUME_RADIUS_M {
@@ -186,7 +215,7 @@ impl Pursuit {
         };
         let pose = &pose;
         let target = self.target(pose);
-        let remaining_m = self.field.value_at(pose.position());
+        let remaining_m = self.field().value_at(pose.position());
         let remaining_m = if remaining_m.is_finite() {
             remaining_m
         } else {
@@ -215,14 +244,14 @@ impl Pursuit {
 
     /// The cost-to-go from `pose` to the goal along the user's way, m (`∞` without a path).
     pub fn remaining_m(&self, pose: &Pose) -> f64 {
-        self.field.value_at(pose.position())
+        self.field().value_at(pose.position())
     }
 
     /// The point [`LOOKAHEAD_M`] ahead along the path from `pose` (the goal without a path).
     fn target(&self, pose: &Pose) -> nalgebra::Point2<f64> {
-        self.field
+        self.field()
             .lookahead_target(pose, LOOKAHEAD_M)
-            .map_or(self.field.goal().position(), |t| t.position())
+            .map_or(self.goal.position(), |t| t.position())
     }
 }
 
