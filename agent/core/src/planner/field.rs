@@ -9,7 +9,7 @@ use nalgebra::Point2;
 
 use super::config::PlannerConfig;
 use super::path::{self, GridPath};
-use super::repair::{RepairStats, WriteLog, repair_with_weights};
+use super::repair::{Neighbourhoods, RepairStats, WriteLog, repair_with_weights};
 use super::search::{SearchGrid, cost_to_go};
 use super::targets::{pose_along, targets_along};
 use crate::costmap::{Costmap, INSCRIBED, LETHAL, MAX_INFLATED, NO_INFORMATION};
@@ -149,9 +149,23 @@ impl CostField {
         costmap: Arc<Costmap>,
         changed: &[usize],
     ) -> (Self, RepairStats) {
+        let around = neighbourhoods(&self.costmap, &costmap, &self.weights, changed);
+        self.repaired_around(spare, costmap, &around)
+    }
+
+    /// [`CostField::repaired_reusing`] with the neighbourhoods of the change already found
+    /// ([`neighbourhoods`] of this field's costmap, `costmap`, this field's weights and the
+    /// changed cells): the fields of one set share them.
+    pub(crate) fn repaired_around(
+        &self,
+        spare: Option<CostField>,
+        costmap: Arc<Costmap>,
+        around: &Neighbourhoods,
+    ) -> (Self, RepairStats) {
+        let changed_count = around.listed;
         if costmap.geometry != self.costmap.geometry {
             let stats = RepairStats {
-                changed: changed.len(),
+                changed: changed_count,
                 recomputed: true,
                 ..RepairStats::default()
             };
@@ -163,13 +177,12 @@ impl CostField {
         let stats = match goal_index(&costmap, &self.goal) {
             Some(g) => {
                 let table = self.weights.numbers();
-                let (old_cells, cells) = (&self.costmap.cells, &costmap.cells);
+                let cells = &costmap.cells;
                 repair_with_weights(
                     grid,
                     g,
                     &mut values_m,
-                    changed,
-                    |i| old_cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
+                    around,
                     |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
                     (self.weights.min_weight(), self.weights.max_weight()),
                     &mut log,
@@ -478,6 +491,29 @@ pub(crate) fn changed_weights(
         weight(old) != weight(new)
     });
     Some(cells)
+}
+
+/// Where a repair from `old` to `new` starts ([`Neighbourhoods`]), for the cells `changed`
+/// (every cell whose weight differs, a superset is fine), with the weights of `weights`.
+/// Empty when the geometry differs (the fields are then computed from scratch).
+pub(crate) fn neighbourhoods(
+    old: &Costmap,
+    new: &Costmap,
+    weights: &CostWeights,
+    changed: &[usize],
+) -> Neighbourhoods {
+    if old.geometry != new.geometry {
+        return Neighbourhoods {
+            listed: changed.len(),
+            ..Neighbourhoods::default()
+        };
+    }
+    let table = weights.numbers();
+    let weight_in =
+        |map: &Costmap, i: usize| map.cells.get(i).map_or(0.0, |&c| table[usize::from(c)]);
+    Neighbourhoods::new(search_grid(new), changed, &|i| weight_in(old, i), &|i| {
+        weight_in(new, i)
+    })
 }
 
 fn goal_index(costmap: &Costmap, goal: &Pose) -> Option<usize> {

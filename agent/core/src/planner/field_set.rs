@@ -15,7 +15,8 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use super::config::PlannerConfig;
-use super::field::{CostField, CostWeights, changed_weights};
+use super::field::{CostField, CostWeights, changed_weights, neighbourhoods};
+use super::repair::Neighbourhoods;
 use crate::costmap::Costmap;
 use crate::geometry::Pose;
 
@@ -117,7 +118,7 @@ impl FieldSet {
                 (Some(f), Some(changed)) => {
                     let buffer =
                         (spare.fields.remove(&goal.id)).and_then(|s| Arc::try_unwrap(s).ok());
-                    let (field, stats) = f.repaired_reusing(buffer, Arc::clone(costmap), changed);
+                    let (field, stats) = f.repaired_around(buffer, Arc::clone(costmap), changed);
                     if stats.recomputed {
                         work.computed += 1;
                     } else {
@@ -188,13 +189,14 @@ impl FieldSet {
     }
 }
 
-/// The cells whose weight changed between earlier snapshots and the new costmap, each
+/// The cells whose weight changed between earlier snapshots and the new costmap, and where a
+/// repair over that change starts ([`Neighbourhoods`]: the same for every goal), each
 /// comparison made once; `None` for a snapshot of another geometry or too large a change.
 struct Changes<'a> {
     costmap: &'a Costmap,
     weights: CostWeights,
     limit: usize,
-    known: Vec<(Arc<Costmap>, Option<Vec<usize>>)>,
+    known: Vec<(Arc<Costmap>, Option<Neighbourhoods>)>,
 }
 
 impl<'a> Changes<'a> {
@@ -207,7 +209,7 @@ impl<'a> Changes<'a> {
         }
     }
 
-    fn since(&mut self, snapshot: &Arc<Costmap>) -> Option<&[usize]> {
+    fn since(&mut self, snapshot: &Arc<Costmap>) -> Option<&Neighbourhoods> {
         let index = match self
             .known
             .iter()
@@ -215,13 +217,14 @@ impl<'a> Changes<'a> {
         {
             Some(i) => i,
             None => {
-                let changed = changed_weights(snapshot, self.costmap, &self.weights)
-                    .filter(|c| c.len() <= self.limit);
-                self.known.push((Arc::clone(snapshot), changed));
+                let around = changed_weights(snapshot, self.costmap, &self.weights)
+                    .filter(|c| c.len() <= self.limit)
+                    .map(|c| neighbourhoods(snapshot, self.costmap, &self.weights, &c));
+                self.known.push((Arc::clone(snapshot), around));
                 self.known.len() - 1
             }
         };
-        self.known.get(index).and_then(|(_, c)| c.as_deref())
+        self.known.get(index).and_then(|(_, c)| c.as_ref())
     }
 }
 

@@ -96,16 +96,61 @@ where
 {
     let old_weight_of = |i: usize| usable(old_weight(i)).unwrap_or(0.0);
     let weight_of = |i: usize| usable(weight(i)).unwrap_or(0.0);
+    let starts = Neighbourhoods::new(grid, changed, &old_weight_of, &weight_of);
     repair_with_weights(
         grid,
         goal,
         values,
-        changed,
-        old_weight_of,
+        &starts,
         weight_of,
         weight_range,
         &mut WriteLog::default(),
     )
+}
+
+/// Where a repair's two waves start, from the cells whose weight changed: the cells whose weight
+/// rose (or that closed) and their 8 neighbours start the raise wave — a changed cell is entered
+/// from its neighbours, and as the side cell of a diagonal it allows or forbids the diagonal
+/// moves between its orthogonal neighbours, so theirs is the right-hand side that may have
+/// risen —; the cells whose weight fell (or that opened) and their neighbours, whose right-hand
+/// side may have fallen, are re-seeded. Each cell once, in the order met.
+///
+/// It depends on the grid, the change and the weights before and after, not on the goal: the
+/// fields of one set repaired over the same change share one ([`super::field_set`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(crate) struct Neighbourhoods {
+    /// how many cells were listed as changed (repeats and unchanged cells included)
+    pub listed: usize,
+    /// the cells that start the raise wave
+    pub rising: Vec<usize>,
+    /// the cells that are re-seeded
+    pub falling: Vec<usize>,
+}
+
+impl Neighbourhoods {
+    /// The neighbourhoods of the cells listed in `changed` (repeats, unchanged cells and cells
+    /// outside the grid are fine), with the weights as [`repair_with_weights`] takes them.
+    pub(crate) fn new<E, F>(
+        grid: SearchGrid,
+        changed: &[usize],
+        old_weight_of: &E,
+        weight_of: &F,
+    ) -> Self
+    where
+        E: Fn(usize) -> f64,
+        F: Fn(usize) -> f64,
+    {
+        let cell_count = grid.cell_count();
+        // a bit per cell: cheaper than sorting nine times the changes
+        let dearer = |c: usize| ordered(weight_of(c)) > ordered(old_weight_of(c));
+        let cheaper = |c: usize| ordered(weight_of(c)) < ordered(old_weight_of(c));
+        let listed = changed.iter().copied().filter(|&c| c < cell_count);
+        Self {
+            listed: changed.len(),
+            rising: around_each(grid, listed.clone().filter(|&c| dearer(c)), changed.len()),
+            falling: around_each(grid, listed.filter(|&c| cheaper(c)), changed.len()),
+        }
+    }
 }
 
 /// The cells a repair wrote, in the order written (repeats kept): every cell whose value may
@@ -143,30 +188,27 @@ impl WriteLog {
     }
 }
 
-/// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` (and
-/// `old_weight_of(i)`, before the change) is the finite
-/// weight `> 0` of a passable cell, `0.0` for an impassable one (for the costmap a table
+/// [`repair_cost_to_go`] with the weights as plain numbers: `weight_of(i)` (and the
+/// weights before the change, which `starts` was made from: [`Neighbourhoods::new`]) is the
+/// finite weight `> 0` of a passable cell, `0.0` for an impassable one (for the costmap a table
 /// lookup, cheaper in the inner loops than the `Option` and its checks). Every value written
 /// is logged in `log`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn repair_with_weights<E, F>(
+pub(crate) fn repair_with_weights<F>(
     grid: SearchGrid,
     goal: usize,
     values: &mut Vec<f64>,
-    changed: &[usize],
-    old_weight_of: E,
+    starts: &Neighbourhoods,
     weight_of: F,
     weight_range: (f64, f64),
     log: &mut WriteLog,
 ) -> RepairStats
 where
-    E: Fn(usize) -> f64,
     F: Fn(usize) -> f64,
 {
     let cell_count = grid.cell_count();
     let weight = |i: usize| Some(weight_of(i)).filter(|&w| w > 0.0);
     let mut stats = RepairStats {
-        changed: changed.len(),
+        changed: starts.listed,
         ..RepairStats::default()
     };
     let grid_is_valid = grid.cell_size_m.is_finite() && grid.cell_size_m > 0.0;
@@ -184,20 +226,14 @@ where
         return stats;
     }
     let cell_size_m = grid.cell_size_m;
-    // The cells whose right-hand side may have risen — the cells whose weight rose (or that
-    // closed) and their neighbours — start the raise wave; those whose right-hand side may have
-    // fallen — the cells whose weight fell (or that opened) and their neighbours — are re-seeded.
-    // Each once, in the order met (a bit per cell: cheaper than sorting nine times the changes).
-    let dearer = |c: usize| ordered(weight_of(c)) > ordered(old_weight_of(c));
-    let cheaper = |c: usize| ordered(weight_of(c)) < ordered(old_weight_of(c));
-    let listed = changed.iter().copied().filter(|&c| c < cell_count);
-    let rising = around_each(grid, listed.clone().filter(|&c| dearer(c)), changed.len());
-    let falling = around_each(grid, listed.filter(|&c| cheaper(c)), changed.len());
+    // The cells whose right-hand side may have risen start the raise wave; those whose
+    // right-hand side may have fallen are re-seeded ([`Neighbourhoods`]).
+    let falling = &starts.falling;
 
     // Raise wave: clear every cell that lost its support, and check the cells it supported.
     let raise_limit = (cell_count as f64 * MAX_RAISED_FRACTION) as usize;
     let mut raised: Vec<usize> = Vec::new();
-    let mut pending: Vec<usize> = rising;
+    let mut pending: Vec<usize> = starts.rising.clone();
     while let Some(c) = pending.pop() {
         let value = values[c];
         if c == goal || value == f64::INFINITY {
