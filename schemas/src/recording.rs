@@ -208,7 +208,8 @@ pub enum EventKind {
         reward: f64,
         value: f64,
     },
-    /// explore mode: a pose given up (`why`: `unreachable` | `not reached in time` | `no nearer`: the chair came no nearer to it for `search.progress_timeout_s`)
+    /// explore mode: a pose given up (`why`: `unreachable` | `not reached in time` |
+    /// `no progress`: the chair did not move half a metre for `search.progress_timeout_s`)
     SearchPoseGivenUp { pose: [f64; 3], why: String },
     /// explore mode: no reachable pose sees any belief; the chair stops without the object
     SearchExhausted {},

@@ -59,10 +59,10 @@ pub struct Target {
     pub reward: f64,
     pub value: f64,
     pub since_s: f64,
-    /// the least distance to go along the field the chair has reached, m, and when it last came
-    /// [`PROGRESS_M`] nearer (`search.progress_timeout_s`)
-    nearest_m: f64,
-    nearer_since_s: f64,
+    /// where the chair was when it last moved [`PROGRESS_M`] away from where it was before,
+    /// and when (`search.progress_timeout_s`)
+    anchor: Option<Point2<f64>>,
+    anchored_s: f64,
 }
 
 /// What changed in the search on this tick, for the events.
@@ -75,7 +75,7 @@ pub enum SearchEvent {
         reward: f64,
         value: f64,
     },
-    /// a pose was given up: unreachable, not reached in time, or no nearer for a while
+    /// a pose was given up: unreachable, not reached in time, or no progress for a while
     GivenUp {
         pose: Pose,
         why: &'static str,
@@ -197,9 +197,10 @@ impl SearchRequest {
 /// At most this many given-up poses in a [`SearchSnapshot`] (the newest).
 pub const SNAPSHOT_GIVEN_UP: usize = 64;
 
-/// How much nearer along its field the chair must come to a next pose to count as progress
-/// (`search.progress_timeout_s`), m: more than the to and fro of a chair boxed in by furniture.
-pub const PROGRESS_M: f64 = 0.25;
+/// How far the chair must move on its way to a next pose to count as progress
+/// (`search.progress_timeout_s`), m: more than the to and fro of a chair boxed in by furniture
+/// (Nav2's progress checker asks 0.5 m in 10 s).
+pub const PROGRESS_M: f64 = 0.5;
 
 /// What the search is doing, for display ([`Explorer::snapshot`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -208,7 +209,7 @@ pub struct SearchSnapshot {
     pub strategy: Strategy,
     /// where the chair is driving to look next
     pub next_pose: Option<Pose>,
-    /// the poses given up (unreachable, not reached in time, no nearer, or frontiers visited),
+    /// the poses given up (unreachable, not reached in time, no progress, or frontiers visited),
     /// oldest first
     pub given_up: Vec<Point2<f64>>,
     pub found: Option<Found>,
@@ -464,8 +465,8 @@ impl Explorer {
                     reward: state.reward,
                     value: state.value,
                     since_s: now_s,
-                    nearest_m: f64::INFINITY,
-                    nearer_since_s: now_s,
+                    anchor: None,
+                    anchored_s: now_s,
                 });
             }
             None => {
@@ -476,8 +477,8 @@ impl Explorer {
     }
 
     /// The target to drive to at `now_s` from `pose`; a target not reached within
-    /// `search.pose_timeout_s`, one the chair has come no nearer to for
-    /// `search.progress_timeout_s` (by [`PROGRESS_M`] along the field), or one whose field
+    /// `search.pose_timeout_s`, one toward which the chair has not moved [`PROGRESS_M`] for
+    /// `search.progress_timeout_s`, or one whose field
     /// (`field`, the planner's newest, else the one it came with) no longer reaches the chair,
     /// is given up (and the next requested).
     pub fn target_at(
@@ -488,19 +489,21 @@ impl Explorer {
     ) -> Option<&Target> {
         let t = self.target.as_ref()?;
         let field = field.unwrap_or(&t.field);
-        let to_go_m = field.value_at(pose.position());
         let reachable = field.is_reachable_from(pose);
         let t = self.target.as_mut()?;
-        if to_go_m < t.nearest_m - PROGRESS_M {
-            t.nearest_m = to_go_m;
-            t.nearer_since_s = now_s;
+        // Progress is movement, as Nav2's progress checker has it: on a map being built the
+        // field's distances grow as walls appear, so a chair on its way may come no nearer.
+        let here = pose.position();
+        if t.anchor.is_none_or(|a| (here - a).norm() > PROGRESS_M) {
+            t.anchor = Some(here);
+            t.anchored_s = now_s;
         }
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
         } else if !reachable {
             Some("unreachable")
-        } else if now_s - t.nearer_since_s > self.config.progress_timeout_s {
-            Some("no nearer")
+        } else if now_s - t.anchored_s > self.config.progress_timeout_s {
+            Some("no progress")
         } else {
             None
         };
@@ -705,10 +708,10 @@ mod tests {
         );
     }
 
-    /// A chair that comes no nearer to its next pose for `search.progress_timeout_s` gives it
-    /// up; one that keeps coming nearer keeps it.
+    /// A chair that does not move `PROGRESS_M` for `search.progress_timeout_s` gives its next
+    /// pose up; one that keeps moving keeps it.
     #[test]
-    fn a_pose_the_chair_comes_no_nearer_to_is_given_up() {
+    fn a_pose_the_chair_makes_no_progress_toward_is_given_up() {
         let map = Arc::new(open_room());
         let config = Config::default();
         let costmap = master(&map, &config);
@@ -731,18 +734,16 @@ mod tests {
         e.install(req.run(), 0.0);
         let target = e.target().expect("a next pose").clone();
         e.take_events();
-        // the chair drives from the room's corner farthest along the field
+        // the chair drives from the room's corner farthest from the pose
+        let distance = |p: &Pose| (p.position() - target.pose.position()).norm();
         let start = [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
             .map(|(x, y)| Pose::new(x, y, 0.0))
             .into_iter()
-            .max_by(|a, b| {
-                let value = |p: &Pose| target.field.value_at(p.position());
-                value(a).total_cmp(&value(b))
-            })
+            .max_by(|a, b| distance(a).total_cmp(&distance(b)))
             .unwrap();
-        let to_go = target.field.value_at(start.position());
-        assert!(to_go > 2.0, "a pose worth driving to: {to_go} m away");
-        // nearer by a little more than PROGRESS_M every 0.9 timeouts: kept
+        let to_go = distance(&start);
+        assert!(to_go > 3.0, "a pose worth driving to: {to_go} m away");
+        // a little more than PROGRESS_M on every 0.9 timeouts: kept
         let toward = |share: f64| {
             let p = start.position() + (target.pose.position() - start.position()) * share;
             Pose::new(p.x, p.y, 0.0)
@@ -757,11 +758,10 @@ mod tests {
             assert!(e.target_at(t, &toward(share), None).is_some(), "at {t} s");
         }
         assert!(e.take_events().is_empty());
-        // then to and fro, and nearer than ever but by less than PROGRESS_M: given up just
-        // after the timeout
+        // then to and fro by less than PROGRESS_M: given up just after the timeout
         let stuck_since = t;
-        let back = toward(share - 0.5 * step);
-        let creep = toward(share + 0.3 * step);
+        let back = toward(share - 0.4 * step);
+        let creep = toward(share + 0.4 * step);
         t += 0.5 * search.progress_timeout_s;
         assert!(e.target_at(t, &back, None).is_some());
         t = stuck_since + 0.99 * search.progress_timeout_s;
@@ -771,7 +771,7 @@ mod tests {
         assert!(matches!(
             e.take_events().as_slice(),
             [SearchEvent::GivenUp {
-                why: "no nearer",
+                why: "no progress",
                 ..
             }]
         ));
