@@ -478,9 +478,8 @@ impl Explorer {
 
     /// The target to drive to at `now_s` from `pose`; a target not reached within
     /// `search.pose_timeout_s`, one toward which the chair has not moved [`PROGRESS_M`] for
-    /// `search.progress_timeout_s`, or one whose field
-    /// (`field`, the planner's newest, else the one it came with) no longer reaches the chair,
-    /// is given up (and the next requested).
+    /// `search.progress_timeout_s`, or one whose field (`field`, the planner's newest, else the
+    /// one it came with) no longer reaches the chair, is given up (and the next requested).
     pub fn target_at(
         &mut self,
         now_s: f64,
@@ -551,6 +550,23 @@ mod tests {
     fn master(map: &OccupancyGrid, config: &Config) -> Arc<Costmap> {
         let layered = LayeredCostmap::new(map, &config.costmap, &config.robot.footprint);
         Arc::new(layered.master().clone())
+    }
+
+    /// The explorer's request from `from`, with the planner and padded footprint of `config`.
+    fn request(
+        e: &mut Explorer,
+        map: &Arc<OccupancyGrid>,
+        costmap: &Arc<Costmap>,
+        from: Pose,
+        config: &Config,
+    ) -> Option<SearchRequest> {
+        e.request(
+            map,
+            costmap,
+            from,
+            &config.planner,
+            &config.padded_footprint(),
+        )
     }
 
     fn open_room() -> OccupancyGrid {
@@ -657,24 +673,9 @@ mod tests {
         let costmap = master(&map, &config);
         let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
         let from = Pose::new(1.0, 1.0, 0.0);
-        let req = e
-            .request(
-                &map,
-                &costmap,
-                from,
-                &config.planner,
-                &config.padded_footprint(),
-            )
-            .unwrap();
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
         assert!(
-            e.request(
-                &map,
-                &costmap,
-                from,
-                &config.planner,
-                &config.padded_footprint()
-            )
-            .is_none(),
+            request(&mut e, &map, &costmap, from, &config).is_none(),
             "one at a time"
         );
         e.install(req.run(), 0.0);
@@ -691,15 +692,7 @@ mod tests {
                 ..
             }]
         ));
-        let req = e
-            .request(
-                &map,
-                &costmap,
-                from,
-                &config.planner,
-                &config.padded_footprint(),
-            )
-            .unwrap();
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
         e.install(req.run(), 1000.0);
         let next = e.target_at(1000.0, &from, None).unwrap().pose;
         assert!(
@@ -722,15 +715,7 @@ mod tests {
         };
         let mut e = Explorer::new(search, Strategy::Pomdp, &map);
         let from = Pose::new(1.0, 1.0, 0.0);
-        let req = e
-            .request(
-                &map,
-                &costmap,
-                from,
-                &config.planner,
-                &config.padded_footprint(),
-            )
-            .unwrap();
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
         e.install(req.run(), 0.0);
         let target = e.target().expect("a next pose").clone();
         e.take_events();

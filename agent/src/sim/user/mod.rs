@@ -97,9 +97,9 @@ pub struct SimulatedUser {
 
 impl SimulatedUser {
     /// The user of a scenario's `[driver] kind = "simulated"`: builds the static costmap of
-    /// the world's grid once, for each goal it may head for, whose cost-to-go field is computed
-    /// when the user first heads there ([`pursuit`]). The error names
-    /// a goal id that is not among the world's goals.
+    /// the world's grid once, shared by every goal it may head for; a goal's cost-to-go field
+    /// is computed when the user first heads there ([`pursuit`]). The error names a goal id
+    /// that is not among the world's goals.
     pub fn new(spec: &SimulatedDriverSpec, world: &DriverWorld<'_>) -> Result<Self, String> {
         let known = || {
             world
