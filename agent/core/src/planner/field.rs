@@ -177,13 +177,12 @@ impl CostField {
         let stats = match goal_index(&costmap, &self.goal) {
             Some(g) => {
                 let table = self.weights.numbers();
-                let cells = &costmap.cells;
                 repair_with_weights(
                     grid,
                     g,
                     &mut values_m,
                     around,
-                    |i| cells.get(i).map_or(0.0, |&c| table[usize::from(c)]),
+                    |i| weight_in(&table, &costmap, i),
                     (self.weights.min_weight(), self.weights.max_weight()),
                     &mut log,
                 )
@@ -509,11 +508,18 @@ pub(crate) fn neighbourhoods(
         };
     }
     let table = weights.numbers();
-    let weight_in =
-        |map: &Costmap, i: usize| map.cells.get(i).map_or(0.0, |&c| table[usize::from(c)]);
-    Neighbourhoods::new(search_grid(new), changed, &|i| weight_in(old, i), &|i| {
-        weight_in(new, i)
-    })
+    Neighbourhoods::new(
+        search_grid(new),
+        changed,
+        &|i| weight_in(&table, old, i),
+        &|i| weight_in(&table, new, i),
+    )
+}
+
+/// The weight of cell `i` of `costmap` under `table` ([`CostWeights::numbers`]): `0.0` for an
+/// impassable cell or one outside the grid.
+fn weight_in(table: &[f64; 256], costmap: &Costmap, i: usize) -> f64 {
+    costmap.cells.get(i).map_or(0.0, |&c| table[usize::from(c)])
 }
 
 fn goal_index(costmap: &Costmap, goal: &Pose) -> Option<usize> {

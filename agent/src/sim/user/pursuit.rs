@@ -102,8 +102,9 @@ pub struct Pursuit {
 }
 
 impl Pursuit {
-    /// Builds the static costmap of `grid` and the cost-to-go field of `goal` on it; a user
-    /// that drives forward.
+    /// Builds the static costmap of `grid` for a user that drives forward to `goal` (the
+    /// goal's field is computed on first use); one user with several goals shares one costmap
+    /// through [`Pursuit::on`].
     pub fn new(grid: &wheelchair_core::map::OccupancyGrid, goal: Pose, config: &Config) -> Self {
         Self::driving(grid, goal, config, false)
     }
