@@ -22,11 +22,19 @@
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
 //! by the first of a few fallbacks it lets move the chair (the previous arc, the same arc
-//! slower, turning only, creeping back), else the chair waits. The layer still checks what
-//! leaves; a hard stop in autonomous driving is a surprise (a person), not the plan.
+//! slower, turning only, creeping on with a gentler turn or straight, creeping back), else the
+//! chair waits. The layer still checks what leaves; a hard stop in autonomous driving is a
+//! surprise (a person), not the plan.
+//!
+//! A chair following its path whose distance to go along the field has not fallen by 0.2 m
+//! in 3 s while pursuit's command was blocked is **stalled** (furniture close on several
+//! sides, where one command per tick dithers to and fro): it looks for a **way out**, the
+//! fewest one-second manoeuvres that take it where pursuit's arc is clear for half a metre
+//! ([`recovery`]), and drives them while the emergency layer lets it.
 
 pub mod config;
 pub mod follow;
+pub mod recovery;
 
 pub use config::AutonomyConfig;
 
@@ -75,6 +83,19 @@ const ESTIMATED_SPEED_SHARE: f64 = 0.8;
 const FALLBACK_HOLD_S: f64 = 0.5;
 /// The speed of the creeping fallbacks, m/s.
 const CREEP_MPS: f64 = 0.1;
+/// Following a path, a chair whose distance to go along the field has not fallen by
+/// [`STALL_PROGRESS_M`] for [`STALL_S`], with pursuit's command blocked meanwhile, is stalled
+/// and looks for a way out ([`recovery`]); …
+const STALL_S: f64 = 3.0;
+const STALL_PROGRESS_M: f64 = 0.2;
+/// … a distance to go that grows by more than this is a field that changed under the chair
+/// (a wall found on a map being built): progress is counted from there, m.
+const STALL_RESET_M: f64 = 1.0;
+/// The way out's speed and turn rate, m/s and rad/s.
+const WAY_OUT_MPS: f64 = 0.2;
+const WAY_OUT_RADPS: f64 = 0.5;
+/// The way out ends where pursuit's arc is clear for this far, m.
+const WAY_OUT_CLEAR_M: f64 = 0.5;
 /// A docking approach starts within this distance of the approach line, m …
 const DOCK_LATERAL_M: f64 = 0.3;
 /// … with the chair heading within this of the goal's heading, rad.
@@ -141,6 +162,64 @@ pub struct Autonomy {
     last_command: Twist,
     /// a fallback being held, and until when
     holding: Option<(Twist, f64)>,
+    stall: Stall,
+    way_out: Option<WayOut>,
+}
+
+/// Whether pursuit is getting the chair anywhere ([`STALL_S`]).
+#[derive(Debug, Clone, Copy)]
+struct Stall {
+    /// the least distance to go along the field so far, and when it was last bettered by
+    /// [`STALL_PROGRESS_M`]
+    best_m: f64,
+    since_s: f64,
+    /// pursuit's command was blocked since then
+    blocked: bool,
+}
+
+impl Stall {
+    fn new(now_s: f64) -> Self {
+        Self {
+            best_m: f64::INFINITY,
+            since_s: now_s,
+            blocked: false,
+        }
+    }
+
+    fn watch(&mut self, now_s: f64, to_go_m: f64) {
+        if !to_go_m.is_finite() {
+            return;
+        }
+        if to_go_m < self.best_m - STALL_PROGRESS_M || to_go_m > self.best_m + STALL_RESET_M {
+            *self = Self {
+                best_m: to_go_m,
+                ..Self::new(now_s)
+            };
+        }
+    }
+
+    fn is_stalled(&self, now_s: f64) -> bool {
+        self.blocked && now_s - self.since_s >= STALL_S
+    }
+}
+
+/// A way out under way: its manoeuvres, each for [`recovery::STEP_S`].
+#[derive(Debug, Clone)]
+struct WayOut {
+    steps: Vec<Twist>,
+    index: usize,
+    until_s: f64,
+}
+
+impl WayOut {
+    /// The manoeuvre of `now_s`; `None` once the last is done.
+    fn command_at(&mut self, now_s: f64) -> Option<Twist> {
+        while now_s >= self.until_s {
+            self.index += 1;
+            self.until_s += recovery::STEP_S;
+        }
+        self.steps.get(self.index).copied()
+    }
 }
 
 impl Autonomy {
@@ -150,6 +229,8 @@ impl Autonomy {
             leg: None,
             last_command: Twist::ZERO,
             holding: None,
+            stall: Stall::new(0.0),
+            way_out: None,
         }
     }
 
@@ -167,6 +248,7 @@ impl Autonomy {
         self.leg = None;
         self.holding = None;
         self.last_command = Twist::ZERO;
+        self.way_out = None;
     }
 
     /// The command of one tick toward `d.goal` (module docs).
@@ -174,8 +256,14 @@ impl Autonomy {
         let c = self.config;
         let mut leg = match self.leg {
             Some(leg) if leg.goal == d.goal => leg,
-            _ => Leg::plan(d, &c),
+            _ => {
+                self.stall = Stall::new(d.now_s);
+                self.way_out = None;
+                Leg::plan(d, &c)
+            }
         };
+        self.stall
+            .watch(d.now_s, d.field.value_at(d.pose.position()));
         let to_goal = d.goal.position() - d.pose.position();
         let distance_m = to_goal.norm();
         let heading_error = angle_diff(d.goal.theta, d.pose.theta);
@@ -364,21 +452,50 @@ impl Autonomy {
             (again.intervention != Intervention::Stop && moves(again.command))
                 .then_some(again.command)
         };
+        // a way out goes on while the layer lets it, to its last manoeuvre
+        if let Some(way_out) = &mut self.way_out {
+            match way_out.command_at(d.now_s).and_then(&passed) {
+                Some(command) => return (command, false),
+                None => {
+                    self.way_out = None;
+                    self.stall = Stall::new(d.now_s);
+                }
+            }
+        }
         if let Some(command) = passed(primary) {
             return (command, false);
         }
         if !may_fall_back {
             return (Twist::ZERO, true);
         }
+        self.stall.blocked = true;
+        if leg.phase == Phase::Follow && self.stall.is_stalled(d.now_s) {
+            self.stall = Stall::new(d.now_s);
+            if let Some(steps) = self.find_way_out(d, leg) {
+                let mut way_out = WayOut {
+                    steps,
+                    index: 0,
+                    until_s: d.now_s + recovery::STEP_S,
+                };
+                if let Some(command) = way_out.command_at(d.now_s).and_then(&passed) {
+                    self.way_out = Some(way_out);
+                    return (command, false);
+                }
+            }
+        }
         let back = match leg.direction {
             Direction::Forward => -CREEP_MPS,
             Direction::Reverse => CREEP_MPS,
         };
+        // Creeping on straight before backing off: beside furniture, the arc toward the path
+        // may be blocked where straight on is not (a chair backing among a table's legs, with
+        // only creeping forward to fall back on, waited there for three minutes).
         let fallbacks = [
             self.last_command,
             primary.scaled(0.5),
             Twist::new(0.0, primary.w_radps),
             Twist::new(-back, primary.w_radps.clamp(-0.3, 0.3)),
+            Twist::new(-back, 0.0),
             Twist::new(back, 0.0),
         ];
         for (k, option) in fallbacks.into_iter().enumerate() {
@@ -393,6 +510,48 @@ impl Autonomy {
             }
         }
         (Twist::ZERO, true)
+    }
+
+    /// The fewest manoeuvres ([`recovery::way_out`]) that take a stalled chair where pursuit's
+    /// arc is clear for [`WAY_OUT_CLEAR_M`] along the field.
+    fn find_way_out<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Option<Vec<Twist>> {
+        let ahead = match leg.direction {
+            Direction::Forward => 1.0,
+            Direction::Reverse => -1.0,
+        };
+        let options = recovery::manoeuvres(ahead, WAY_OUT_MPS, WAY_OUT_RADPS);
+        let free_leg = Leg {
+            rotating: false,
+            ..*leg
+        };
+        let can_go_on = |pose: &Pose| {
+            if !d.field.value_at(pose.position()).is_finite() {
+                return false;
+            }
+            let probe = Drive {
+                pose: *pose,
+                velocity: Twist::ZERO,
+                ..*d
+            };
+            let (command, _) = self.follow_command(&probe, &free_leg);
+            let speed = command.v_mps.abs();
+            speed >= CREEP_MPS
+                && recovery::clear_along(
+                    d.world,
+                    d.emergency.footprint(),
+                    pose,
+                    command,
+                    WAY_OUT_CLEAR_M / speed,
+                )
+                .is_some()
+        };
+        recovery::way_out(
+            d.world,
+            d.emergency.footprint(),
+            &d.pose,
+            &options,
+            can_go_on,
+        )
     }
 }
 
@@ -604,4 +763,182 @@ fn on_docking_line<W: CollisionWorld>(d: &Drive<'_, W>, leg: &Leg, c: &AutonomyC
         && along <= c.docking_distance_m
         && lateral_offset(d, leg) <= DOCK_LATERAL_M
         && angle_diff(travel_heading(d, leg), facing).abs() <= DOCK_HEADING_RAD
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::costmap::LayeredCostmap;
+    use crate::footprint::Footprint;
+    use crate::map::{GridGeometry, OccupancyGrid};
+    use std::sync::Arc;
+
+    /// Open floor of `width_m` × 5 m for the costmap and the field toward `goal`; the
+    /// obstacles are the world's each test drives in.
+    struct Floor {
+        config: Config,
+        layered: LayeredCostmap,
+        field: CostField,
+        emergency: EmergencyLayer,
+    }
+
+    impl Floor {
+        fn new(width_m: f64, goal: Pose) -> Self {
+            let config = Config::default();
+            let map = OccupancyGrid::filled(
+                GridGeometry {
+                    width: (width_m / 0.05) as usize,
+                    height: 100,
+                    resolution_m: 0.05,
+                    origin: Pose::new(0.0, 0.0, 0.0),
+                },
+                0,
+            );
+            let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+            let field =
+                CostField::compute(Arc::new(layered.master().clone()), goal, &config.planner);
+            let emergency = EmergencyLayer::new(
+                config.emergency,
+                config.padded_footprint(),
+                config.failsafe.creep_speed_mps,
+            );
+            Self {
+                config,
+                layered,
+                field,
+                emergency,
+            }
+        }
+
+        /// One tick at rest at `pose`, `now_s`, among `world`'s obstacles.
+        fn drive(
+            &self,
+            autonomy: &mut Autonomy,
+            now_s: f64,
+            pose: Pose,
+            world: &impl CollisionWorld,
+        ) -> Driven {
+            let arcs = ArcMemo::default();
+            autonomy.drive(&Drive {
+                now_s,
+                tick_s: self.config.tick_s(),
+                pose,
+                velocity: Twist::ZERO,
+                goal: self.field.goal(),
+                field: &self.field,
+                costmap: self.layered.master(),
+                inflation: self.layered.inflation(),
+                limits: &self.config.robot.limits,
+                world,
+                emergency: &self.emergency,
+                arcs: &arcs,
+            })
+        }
+    }
+
+    /// A slot the chair fits in only as it stands: any pose turned from `theta` collides, so
+    /// it can go straight on or back but not turn (furniture close on both sides).
+    struct Slot {
+        theta: f64,
+    }
+
+    impl CollisionWorld for Slot {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            angle_diff(pose.theta, self.theta).abs() > 0.01
+        }
+    }
+
+    /// Pursuit's arc toward a goal ahead on the left is blocked where the chair cannot turn:
+    /// it creeps on straight (toward the goal) rather than backing off.
+    #[test]
+    fn a_chair_that_cannot_turn_creeps_on_straight_rather_than_back() {
+        let floor = Floor::new(5.0, Pose::new(3.0, 3.5, std::f64::consts::FRAC_PI_2));
+        let pose = Pose::new(1.0, 2.0, 0.0);
+        let slot = Slot { theta: pose.theta };
+        let driven = floor.drive(&mut Autonomy::new(floor.config.autonomy), 0.0, pose, &slot);
+        assert_eq!(driven.leg.direction, Direction::Forward);
+        assert_eq!(driven.leg.phase, Phase::Follow);
+        // the arc pursuit wants turns, so the slot blocks it; creeping back would pass
+        let tick_s = floor.config.tick_s();
+        let assess = |t: Twist| floor.emergency.assess(&slot, &pose, Twist::ZERO, t, tick_s);
+        let back = assess(Twist::new(-CREEP_MPS, 0.0));
+        assert!(back.is_clear(), "{back:?}");
+        assert!(
+            driven.command.w_radps.abs() < 1e-9 && driven.command.v_mps > 0.0,
+            "{:?}",
+            driven.command
+        );
+        assert!(assess(driven.command).is_clear());
+    }
+
+    /// Everything collides but the forward-left arc of the way out's (radius 0.4 m) and,
+    /// beyond where it ends, open floor: no command of the fallbacks moves the chair.
+    struct OneWayOut {
+        start: Pose,
+        end: Pose,
+    }
+
+    impl OneWayOut {
+        const ARC: Twist = Twist::new(WAY_OUT_MPS, WAY_OUT_RADPS);
+
+        fn new(start: Pose) -> Self {
+            let end = crate::kinematics::transition(start, Self::ARC, recovery::STEP_S);
+            Self { start, end }
+        }
+    }
+
+    impl CollisionWorld for OneWayOut {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            if pose.x > self.end.x - 1e-3 {
+                return false;
+            }
+            // on the arc, heading along it: its centre is 0.4 m to the left of the start
+            let radius = WAY_OUT_MPS / WAY_OUT_RADPS;
+            let centre = self
+                .start
+                .point_in_world(nalgebra::Point2::new(0.0, radius));
+            let turned = angle_diff(pose.theta, self.start.theta);
+            let heading = self.start.theta + turned;
+            let on_arc = centre + radius * Vector2::new(heading.sin(), -heading.cos());
+            !((-1e-9..=WAY_OUT_RADPS * recovery::STEP_S + 1e-9).contains(&turned)
+                && (pose.position() - on_arc).norm() < 2e-3)
+        }
+    }
+
+    /// A chair that no fallback moves waits [`STALL_S`], then takes the way out the search
+    /// finds, and goes on with it while pursuit's own arc is still blocked.
+    #[test]
+    fn a_stalled_chair_takes_the_way_out_after_the_stall_time() {
+        let floor = Floor::new(7.0, Pose::new(6.0, 3.0, 0.0));
+        let pose = Pose::new(2.0, 2.0, 0.0);
+        let world = OneWayOut::new(pose);
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let tick_s = floor.config.tick_s();
+        let commands: Vec<(f64, Twist)> = (0..170)
+            .map(|k| {
+                let now_s = k as f64 * tick_s;
+                (
+                    now_s,
+                    floor.drive(&mut autonomy, now_s, pose, &world).command,
+                )
+            })
+            .collect();
+        let first = commands
+            .iter()
+            .find(|(_, c)| !c.is_zero())
+            .expect("the chair is given a way out");
+        assert!(
+            (STALL_S..STALL_S + 2.0 * tick_s).contains(&first.0),
+            "moved at {} s",
+            first.0
+        );
+        // the arc of the way out, and the same arc on every tick after
+        for (t, c) in commands.iter().filter(|(t, _)| *t >= first.0) {
+            assert!(
+                (c.w_radps / c.v_mps - WAY_OUT_RADPS / WAY_OUT_MPS).abs() < 1e-9,
+                "{c:?} at {t} s"
+            );
+        }
+    }
 }

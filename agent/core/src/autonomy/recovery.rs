@@ -1,0 +1,191 @@
+//! A way out for a chair that pure pursuit cannot move (furniture close on several sides):
+//! a breadth-first search over short manoeuvres — creeping forward or back, straight or
+//! turning, and turning in place, each for [`STEP_S`] — for the fewest that bring the chair
+//! to a pose from which the caller says it can go on (pursuit's arc is clear there). Every
+//! manoeuvre is checked against the obstacles with the padded footprint, pose by pose, as the
+//! emergency layer checks an arc; poses are told apart on a 5 cm, 1/32-turn lattice so that
+//! the search does not come back where it has been. Manoeuvring from one pose to another
+//! rather than choosing one command per tick is what gets the chair round: turning it in a
+//! cluttered office takes a forward-and-back turn that no single command starts.
+//!
+//! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded), cheap
+//! enough for the tick on which a stalled chair asks for it, and run only then.
+
+use std::collections::{HashSet, VecDeque};
+
+use crate::footprint::Footprint;
+use crate::geometry::{Pose, Twist};
+use crate::kinematics::transition;
+use crate::safety::collision::CollisionWorld;
+
+/// How long each manoeuvre lasts, s.
+pub const STEP_S: f64 = 1.0;
+/// At most this many manoeuvres in a row.
+pub const MAX_DEPTH: usize = 4;
+/// At most this many poses are expanded.
+pub const MAX_NODES: usize = 300;
+/// Along a manoeuvre the footprint is checked every this many metres …
+const SAMPLE_M: f64 = 0.03;
+/// … or radians, whichever gives more poses.
+const SAMPLE_RAD: f64 = 0.05;
+/// The lattice that tells poses apart: metres, and headings per turn.
+const LATTICE_M: f64 = 0.05;
+const LATTICE_HEADINGS: f64 = 32.0;
+
+/// The manoeuvres the search chains, for a chair that leads with `ahead` (+1 forward, −1 on a
+/// reverse leg): on straight, on turning either way, back the same three ways, and turning in
+/// place either way, at `speed_mps` and `turn_radps`.
+pub fn manoeuvres(ahead: f64, speed_mps: f64, turn_radps: f64) -> [Twist; 8] {
+    let (v, w) = (ahead * speed_mps, turn_radps);
+    [
+        Twist::new(v, 0.0),
+        Twist::new(v, w),
+        Twist::new(v, -w),
+        Twist::new(-v, 0.0),
+        Twist::new(-v, w),
+        Twist::new(-v, -w),
+        Twist::new(0.0, w),
+        Twist::new(0.0, -w),
+    ]
+}
+
+/// Whether the footprint stays clear of `world` from `pose` along `command` for `duration_s`
+/// (the start excluded), sampled every [`SAMPLE_M`] or [`SAMPLE_RAD`]; the end pose when it
+/// does.
+pub fn clear_along<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    pose: &Pose,
+    command: Twist,
+    duration_s: f64,
+) -> Option<Pose> {
+    let travel = (command.v_mps.abs() * duration_s / SAMPLE_M)
+        .max(command.w_radps.abs() * duration_s / SAMPLE_RAD)
+        .ceil()
+        .max(1.0) as usize;
+    let mut end = *pose;
+    for i in 1..=travel {
+        end = transition(*pose, command, duration_s * i as f64 / travel as f64);
+        if world.is_in_collision(footprint, &end) {
+            return None;
+        }
+    }
+    Some(end)
+}
+
+/// The fewest manoeuvres (of `options`, each for [`STEP_S`]) that take the footprint clear
+/// from `start` to a pose where `done` holds, within the bounds of the module docs; `None`
+/// when there are none (or `start` itself is done: nothing to do).
+pub fn way_out<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    start: &Pose,
+    options: &[Twist],
+    mut done: impl FnMut(&Pose) -> bool,
+) -> Option<Vec<Twist>> {
+    if done(start) {
+        return None;
+    }
+    let key = |p: &Pose| {
+        let turn = (p.theta / std::f64::consts::TAU * LATTICE_HEADINGS).round() as i64;
+        (
+            (p.x / LATTICE_M).round() as i64,
+            (p.y / LATTICE_M).round() as i64,
+            turn.rem_euclid(LATTICE_HEADINGS as i64),
+        )
+    };
+    // each pose reached, with the pose it came from and the manoeuvre that got it there
+    let mut nodes: Vec<(Pose, usize, Twist, usize)> = vec![(*start, usize::MAX, Twist::ZERO, 0)];
+    let mut seen = HashSet::from([key(start)]);
+    let mut queue = VecDeque::from([0usize]);
+    let mut expanded = 0;
+    while let Some(n) = queue.pop_front() {
+        let (pose, _, _, depth) = nodes[n];
+        if depth >= MAX_DEPTH || expanded >= MAX_NODES {
+            break;
+        }
+        expanded += 1;
+        for &option in options {
+            let Some(end) = clear_along(world, footprint, &pose, option, STEP_S) else {
+                continue;
+            };
+            if !seen.insert(key(&end)) {
+                continue;
+            }
+            nodes.push((end, n, option, depth + 1));
+            if done(&end) {
+                let mut steps = Vec::with_capacity(depth + 1);
+                let mut at = nodes.len() - 1;
+                while at != 0 {
+                    steps.push(nodes[at].2);
+                    at = nodes[at].1;
+                }
+                steps.reverse();
+                return Some(steps);
+            }
+            queue.push_back(nodes.len() - 1);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::angle_diff;
+
+    /// A pocket 0.8 m deep, open at x = 0.8, walled behind at x = 0, so narrow that in it the
+    /// chair cannot turn (any heading off 0 by more than 0.05 rad collides).
+    struct Pocket;
+
+    impl CollisionWorld for Pocket {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            pose.x < 0.0 || (pose.x < 0.8 && angle_diff(pose.theta, 0.0).abs() > 0.05)
+        }
+    }
+
+    fn footprint() -> Footprint {
+        crate::config::Config::default().padded_footprint()
+    }
+
+    /// Out of the pocket and turned left by 0.4 rad.
+    fn out_and_turned(p: &Pose) -> bool {
+        p.x >= 0.8 && p.theta >= 0.4
+    }
+
+    #[test]
+    fn a_chair_in_a_pocket_goes_straight_out_and_then_turns() {
+        let options = manoeuvres(1.0, 0.2, 0.5);
+        let start = Pose::new(0.3, 0.0, 0.0);
+        let steps =
+            way_out(&Pocket, &footprint(), &start, &options, out_and_turned).expect("a way out");
+        // three steps of 0.2 m on straight take it out (x = 0.9), the fourth turns it
+        assert_eq!(steps.len(), 4, "{steps:?}");
+        assert!(
+            steps[..3].iter().all(|s| *s == Twist::new(0.2, 0.0)),
+            "{steps:?}"
+        );
+        assert!(steps[3].w_radps > 0.0, "{steps:?}");
+        let mut pose = start;
+        for &s in &steps {
+            pose = clear_along(&Pocket, &footprint(), &pose, s, STEP_S).expect("clear");
+        }
+        assert!(out_and_turned(&pose), "{pose:?}");
+    }
+
+    #[test]
+    fn no_way_out_within_the_depth_and_none_needed_where_the_chair_can_go_on() {
+        let options = manoeuvres(1.0, 0.2, 0.5);
+        // from 0.1 m off the back wall it takes four steps to leave and a fifth to turn
+        let deep = Pose::new(0.1, 0.0, 0.0);
+        assert_eq!(
+            way_out(&Pocket, &footprint(), &deep, &options, out_and_turned),
+            None
+        );
+        let out = Pose::new(1.0, 0.0, 0.5);
+        assert_eq!(
+            way_out(&Pocket, &footprint(), &out, &options, out_and_turned),
+            None
+        );
+    }
+}
