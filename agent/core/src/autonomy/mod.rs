@@ -22,8 +22,8 @@
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
 //! by the first of a few fallbacks it lets move the chair (the previous arc, the same arc
-//! slower, turning only, creeping on with a gentler turn or straight, creeping back), else the
-//! chair waits. The layer still checks what leaves; a hard stop in autonomous driving is a
+//! slower, turning only, creeping on with a gentler turn, creeping back), else the chair
+//! waits. The layer still checks what leaves; a hard stop in autonomous driving is a
 //! surprise (a person), not the plan.
 //!
 //! A chair following its path whose distance to go along the field has not fallen by 0.2 m
@@ -487,15 +487,11 @@ impl Autonomy {
             Direction::Forward => -CREEP_MPS,
             Direction::Reverse => CREEP_MPS,
         };
-        // Creeping on straight before backing off: beside furniture, the arc toward the path
-        // may be blocked where straight on is not (a chair backing among a table's legs, with
-        // only creeping forward to fall back on, waited there for three minutes).
         let fallbacks = [
             self.last_command,
             primary.scaled(0.5),
             Twist::new(0.0, primary.w_radps),
             Twist::new(-back, primary.w_radps.clamp(-0.3, 0.3)),
-            Twist::new(-back, 0.0),
             Twist::new(back, 0.0),
         ];
         for (k, option) in fallbacks.into_iter().enumerate() {
@@ -835,41 +831,6 @@ mod tests {
                 arcs: &arcs,
             })
         }
-    }
-
-    /// A slot the chair fits in only as it stands: any pose turned from `theta` collides, so
-    /// it can go straight on or back but not turn (furniture close on both sides).
-    struct Slot {
-        theta: f64,
-    }
-
-    impl CollisionWorld for Slot {
-        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
-            angle_diff(pose.theta, self.theta).abs() > 0.01
-        }
-    }
-
-    /// Pursuit's arc toward a goal ahead on the left is blocked where the chair cannot turn:
-    /// it creeps on straight (toward the goal) rather than backing off.
-    #[test]
-    fn a_chair_that_cannot_turn_creeps_on_straight_rather_than_back() {
-        let floor = Floor::new(5.0, Pose::new(3.0, 3.5, std::f64::consts::FRAC_PI_2));
-        let pose = Pose::new(1.0, 2.0, 0.0);
-        let slot = Slot { theta: pose.theta };
-        let driven = floor.drive(&mut Autonomy::new(floor.config.autonomy), 0.0, pose, &slot);
-        assert_eq!(driven.leg.direction, Direction::Forward);
-        assert_eq!(driven.leg.phase, Phase::Follow);
-        // the arc pursuit wants turns, so the slot blocks it; creeping back would pass
-        let tick_s = floor.config.tick_s();
-        let assess = |t: Twist| floor.emergency.assess(&slot, &pose, Twist::ZERO, t, tick_s);
-        let back = assess(Twist::new(-CREEP_MPS, 0.0));
-        assert!(back.is_clear(), "{back:?}");
-        assert!(
-            driven.command.w_radps.abs() < 1e-9 && driven.command.v_mps > 0.0,
-            "{:?}",
-            driven.command
-        );
-        assert!(assess(driven.command).is_clear());
     }
 
     /// Everything collides but the forward-left arc of the way out's (radius 0.4 m) and,
