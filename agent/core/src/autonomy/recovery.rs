@@ -2,11 +2,11 @@
 //! a breadth-first search over short manoeuvres — creeping forward or back, straight or
 //! turning, and turning in place, each for [`STEP_S`] — for the fewest that bring the chair
 //! to a pose from which the caller says it can go on (pursuit's arc is clear there). Every
-//! manoeuvre is checked against the obstacles with the padded footprint, pose by pose, as the
-//! emergency layer checks an arc; poses are told apart on a 5 cm, 1/32-turn lattice so that
-//! the search does not come back where it has been. Manoeuvring from one pose to another
-//! rather than choosing one command per tick is what gets the chair round: turning it in a
-//! cluttered office takes a forward-and-back turn that no single command starts.
+//! manoeuvre is checked against the obstacles with the padded footprint, pose by pose (every
+//! 3 cm or 0.05 rad, about as the emergency layer checks an arc); poses are told apart on a
+//! 5 cm, 1/32-turn lattice so that the search does not come back where it has been. A
+//! sequence of manoeuvres reaches poses that one command chosen per tick dithers short of:
+//! backing straight out from among a table's legs before turning, say.
 //!
 //! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded), cheap
 //! enough for the tick on which a stalled chair asks for it, and run only then.
@@ -59,13 +59,13 @@ pub fn clear_along<W: CollisionWorld>(
     command: Twist,
     duration_s: f64,
 ) -> Option<Pose> {
-    let travel = (command.v_mps.abs() * duration_s / SAMPLE_M)
+    let samples = (command.v_mps.abs() * duration_s / SAMPLE_M)
         .max(command.w_radps.abs() * duration_s / SAMPLE_RAD)
         .ceil()
         .max(1.0) as usize;
     let mut end = *pose;
-    for i in 1..=travel {
-        end = transition(*pose, command, duration_s * i as f64 / travel as f64);
+    for i in 1..=samples {
+        end = transition(*pose, command, duration_s * i as f64 / samples as f64);
         if world.is_in_collision(footprint, &end) {
             return None;
         }
@@ -94,7 +94,7 @@ pub fn way_out<W: CollisionWorld>(
             turn.rem_euclid(LATTICE_HEADINGS as i64),
         )
     };
-    // each pose reached, with the pose it came from and the manoeuvre that got it there
+    // each pose reached: the pose it came from, the manoeuvre that got it there, its depth
     let mut nodes: Vec<(Pose, usize, Twist, usize)> = vec![(*start, usize::MAX, Twist::ZERO, 0)];
     let mut seen = HashSet::from([key(start)]);
     let mut queue = VecDeque::from([0usize]);
