@@ -15,7 +15,7 @@ use std::collections::{HashSet, VecDeque};
 
 use crate::footprint::Footprint;
 use crate::geometry::{Pose, Twist};
-use crate::kinematics::transition;
+use crate::kinematics::ArcSampling;
 use crate::safety::collision::CollisionWorld;
 
 /// How long each manoeuvre lasts, s.
@@ -59,16 +59,12 @@ pub fn clear_along<W: CollisionWorld>(
     command: Twist,
     duration_s: f64,
 ) -> Option<Pose> {
-    let samples = (command.v_mps.abs() * duration_s / SAMPLE_M)
-        .max(command.w_radps.abs() * duration_s / SAMPLE_RAD)
-        .ceil()
-        .max(1.0) as usize;
     let mut end = *pose;
-    for i in 1..=samples {
-        end = transition(*pose, command, duration_s * i as f64 / samples as f64);
-        if world.is_in_collision(footprint, &end) {
+    for p in ArcSampling::new(command, duration_s, SAMPLE_M, SAMPLE_RAD).poses(*pose, command) {
+        if world.is_in_collision(footprint, &p) {
             return None;
         }
+        end = p;
     }
     Some(end)
 }
