@@ -17,7 +17,10 @@
 //!    margin: the chair stops where the padding touches;
 //! 3. **align** with the goal's heading in place ([`follow::align`]);
 //! 4. **arrived**: at rest, within the tolerances (or docked at contact within
-//!    `docking_contact_m`); pushed away, it starts again.
+//!    `docking_contact_m`); pushed away, it starts again. The tolerances are the drive's
+//!    [`Arrival`]: a goal's are `arrival_position_m` and `arrival_heading_rad`; a search's
+//!    viewpoint has looser ones and its heading is turned to only where the chair can turn
+//!    (`search::explore::Explorer::arrival`).
 //!
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
@@ -143,6 +146,33 @@ pub struct Drive<'a, W: CollisionWorld> {
     pub emergency: &'a EmergencyLayer,
     /// the arcs the emergency layer simulated against `world` on this tick ([`ArcMemo`])
     pub arcs: &'a ArcMemo,
+    /// when the goal counts as reached
+    pub arrival: Arrival,
+}
+
+/// When a leg's goal counts as reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrival {
+    /// within this distance of the goal's position, m …
+    pub position_m: f64,
+    /// … and of its heading, rad
+    pub heading_rad: f64,
+    /// the heading is turned to only where the chair can turn: an alignment that no command
+    /// the emergency layer passes can make ends the leg as arrived (a search's viewpoint, where
+    /// being there is what matters and a wall beside the chair may forbid the turn)
+    pub heading_best_effort: bool,
+}
+
+impl Arrival {
+    /// A goal of the user's or the clinician's: `autonomy.arrival_position_m` and
+    /// `autonomy.arrival_heading_rad`, the heading reached.
+    pub fn of(config: &AutonomyConfig) -> Self {
+        Self {
+            position_m: config.arrival_position_m,
+            heading_rad: config.arrival_heading_rad,
+            heading_best_effort: false,
+        }
+    }
 }
 
 /// What autonomous driving decided on one tick.
@@ -293,8 +323,10 @@ impl Autonomy {
                 cmd
             }
         };
-        // docking ends where the padding touches: no fallback that would back it off
-        let may_fall_back = !(leg.docking && matches!(leg.phase, Phase::Dock | Phase::Align));
+        // docking ends where the padding touches: no fallback that would back it off; nor
+        // one that would take the chair off a viewpoint it cannot turn on
+        let may_fall_back = !(leg.docking && matches!(leg.phase, Phase::Dock | Phase::Align))
+            && !(d.arrival.heading_best_effort && leg.phase == Phase::Align);
         if leg.phase == Phase::Stage && stage_is_done(d, &leg) {
             leg.phase = Phase::Dock;
         }
@@ -307,15 +339,16 @@ impl Autonomy {
         if leg.docking && blocked && matches!(leg.phase, Phase::Dock | Phase::Follow) {
             let along = along_approach(d, &leg).0;
             if along <= c.docking_contact_m && distance_m <= 2.0 * c.docking_contact_m {
-                leg.phase = if heading_error.abs() <= c.arrival_heading_rad {
+                leg.phase = if heading_error.abs() <= d.arrival.heading_rad {
                     Phase::Arrived
                 } else {
                     Phase::Align
                 };
             }
         }
-        if leg.phase == Phase::Align && blocked && leg.docking {
-            // the heading cannot be corrected in place (furniture around a docked chair)
+        if leg.phase == Phase::Align && blocked && (leg.docking || d.arrival.heading_best_effort) {
+            // the heading cannot be corrected in place (furniture around a docked chair, a
+            // wall beside a viewpoint)
             leg.phase = Phase::Arrived;
         }
         let command = if leg.phase == Phase::Arrived {
@@ -671,11 +704,12 @@ fn next_phase<W: CollisionWorld>(
     distance_m: f64,
     heading_error: f64,
 ) -> Phase {
-    let settled = 0.6 * c.arrival_position_m;
+    let arrival = &d.arrival;
+    let settled = 0.6 * arrival.position_m;
     match leg.phase {
         Phase::Arrived => {
-            if distance_m > 2.0 * c.arrival_position_m.max(c.docking_contact_m)
-                || heading_error.abs() > 2.0 * c.arrival_heading_rad
+            if distance_m > 2.0 * arrival.position_m.max(c.docking_contact_m)
+                || (heading_error.abs() > 2.0 * arrival.heading_rad && !arrival.heading_best_effort)
             {
                 Phase::Approach
             } else {
@@ -683,9 +717,9 @@ fn next_phase<W: CollisionWorld>(
             }
         }
         Phase::Align => {
-            if distance_m > 2.0 * c.arrival_position_m && !leg.docking {
+            if distance_m > 2.0 * arrival.position_m && !leg.docking {
                 Phase::Approach
-            } else if heading_error.abs() <= 0.5 * c.arrival_heading_rad
+            } else if heading_error.abs() <= 0.5 * arrival.heading_rad
                 && d.velocity.w_radps.abs() < 0.05
             {
                 Phase::Arrived
@@ -815,6 +849,24 @@ mod tests {
             pose: Pose,
             world: &impl CollisionWorld,
         ) -> Driven {
+            self.drive_to(
+                autonomy,
+                now_s,
+                pose,
+                world,
+                Arrival::of(&self.config.autonomy),
+            )
+        }
+
+        /// [`Floor::drive`] with the goal reached as `arrival` says.
+        fn drive_to(
+            &self,
+            autonomy: &mut Autonomy,
+            now_s: f64,
+            pose: Pose,
+            world: &impl CollisionWorld,
+            arrival: Arrival,
+        ) -> Driven {
             let arcs = ArcMemo::default();
             autonomy.drive(&Drive {
                 now_s,
@@ -829,8 +881,94 @@ mod tests {
                 world,
                 emergency: &self.emergency,
                 arcs: &arcs,
+                arrival,
             })
         }
+    }
+
+    /// Nothing collides.
+    struct Open;
+
+    impl CollisionWorld for Open {
+        fn is_in_collision(&self, _: &Footprint, _: &Pose) -> bool {
+            false
+        }
+    }
+
+    /// The chair at `at` cannot turn, only go straight on or back (a corridor as narrow as
+    /// the chair).
+    struct Wedged {
+        at: Pose,
+    }
+
+    impl CollisionWorld for Wedged {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            self.at.point_in_chair(pose.position()).y.abs() > 1e-3
+                || angle_diff(pose.theta, self.at.theta).abs() > 1e-3
+        }
+    }
+
+    /// A search's viewpoint: half a metre's lattice, eight headings, the heading turned to
+    /// where the chair can turn (`Explorer::arrival`).
+    const VIEWPOINT: Arrival = Arrival {
+        position_m: 0.25,
+        heading_rad: std::f64::consts::PI / 8.0,
+        heading_best_effort: true,
+    };
+
+    /// At a goal's position facing 1 rad away from its heading, where the chair cannot turn:
+    /// a viewpoint is reached at once (the chair not moved off it), a goal of the user's never.
+    #[test]
+    fn a_viewpoint_the_chair_cannot_turn_on_is_reached_a_goal_is_not() {
+        let goal = Pose::new(3.0, 2.5, 0.0);
+        let floor = Floor::new(7.0, goal);
+        let pose = Pose::new(3.03, 2.5, 1.0);
+        let world = Wedged { at: pose };
+        let tick_s = floor.config.tick_s();
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let viewpoint = floor.drive_to(&mut autonomy, 0.0, pose, &world, VIEWPOINT);
+        assert!(viewpoint.arrived, "{:?}", viewpoint.leg);
+        assert!(viewpoint.command.is_zero());
+
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        for k in 0..250 {
+            let driven = floor.drive(&mut autonomy, k as f64 * tick_s, pose, &world);
+            assert!(!driven.arrived, "a goal's heading is reached, at tick {k}");
+        }
+    }
+
+    /// Where the chair can turn, a viewpoint is turned to: not reached while the heading is
+    /// off by more than its tolerance, nor from farther than its distance.
+    #[test]
+    fn a_viewpoint_the_chair_can_turn_on_is_turned_to() {
+        let goal = Pose::new(3.0, 2.5, 0.0);
+        let floor = Floor::new(7.0, goal);
+        let tick_s = floor.config.tick_s();
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let off = Pose::new(3.03, 2.5, 1.0);
+        for now_s in [0.0, tick_s] {
+            let turned = floor.drive_to(&mut autonomy, now_s, off, &Open, VIEWPOINT);
+            assert!(!turned.arrived, "at {now_s} s");
+            assert!(turned.command.w_radps < 0.0, "{:?}", turned.command);
+        }
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let far = Pose::new(3.4, 2.5, 0.0);
+        let driven = floor.drive_to(&mut autonomy, 0.0, far, &Open, VIEWPOINT);
+        assert!(!driven.arrived);
+        assert!(!driven.command.is_zero());
+        // within its tolerances it is reached (on the tick after the one that finds it
+        // settled) where a goal of the user's is not
+        let near = Pose::new(3.1, 2.5, 0.15);
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let _ = floor.drive_to(&mut autonomy, 0.0, near, &Open, VIEWPOINT);
+        assert!(
+            floor
+                .drive_to(&mut autonomy, tick_s, near, &Open, VIEWPOINT)
+                .arrived
+        );
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let _ = floor.drive(&mut autonomy, 0.0, near, &Open);
+        assert!(!floor.drive(&mut autonomy, tick_s, near, &Open).arrived);
     }
 
     /// Everything collides but the forward-left arc of the way out's (radius 0.4 m) and,

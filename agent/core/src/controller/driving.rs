@@ -3,7 +3,7 @@
 
 use super::{Controller, ControllerEvent, obstacles};
 use crate::assistance::{Assisted, GoalTerm, Situation};
-use crate::autonomy::{Drive, Driven, Leg};
+use crate::autonomy::{Arrival, Drive, Driven, Leg};
 use crate::geometry::{Pose, Twist};
 use crate::planner::{CostField, FieldSet, GoalId};
 use crate::prediction::GoalState;
@@ -92,7 +92,8 @@ impl Controller {
         let Some(field) = fields.get(GoalId(key)).filter(|f| f.goal() == goal) else {
             return (Twist::ZERO, None);
         };
-        let driven = self.drive_along(now_s, pose, velocity, goal, field, arcs);
+        let arrival = Arrival::of(&self.config.autonomy);
+        let driven = self.drive_along(now_s, pose, velocity, field, arrival, arcs);
         if driven.arrived && !self.reach[i].is_reached() {
             self.reach[i].set_reached();
             let id = self.goals.goals()[i].id.clone();
@@ -102,15 +103,15 @@ impl Controller {
         (driven.command, Some(driven.leg))
     }
 
-    /// One tick of autonomous driving toward `goal` down `field`, against this tick's obstacles:
-    /// a goal's leg ([`Controller::drive_to`]) or explore mode's next pose.
+    /// One tick of autonomous driving down `field` toward its goal, against this tick's
+    /// obstacles: a goal's leg ([`Controller::drive_to`]) or explore mode's next pose.
     pub(super) fn drive_along(
         &mut self,
         now_s: f64,
         pose: &Pose,
         velocity: Twist,
-        goal: Pose,
         field: &CostField,
+        arrival: Arrival,
         arcs: &ArcMemo,
     ) -> Driven {
         let obstacles = obstacles(&self.costmap, &self.laser_points, &self.config);
@@ -119,7 +120,7 @@ impl Controller {
             tick_s: self.config.tick_s(),
             pose: *pose,
             velocity,
-            goal,
+            goal: field.goal(),
             field,
             costmap: self.costmap.master(),
             inflation: self.costmap.inflation(),
@@ -127,6 +128,7 @@ impl Controller {
             world: &obstacles,
             emergency: &self.emergency,
             arcs,
+            arrival,
         };
         self.autonomy.drive(&drive)
     }

@@ -159,7 +159,8 @@ impl Controller {
             return (braking, None);
         };
         let field = fresh.unwrap_or(&target.field);
-        let driven = self.drive_along(now_s, pose, velocity, target.pose, field, arcs);
+        let arrival = self.explorer.arrival();
+        let driven = self.drive_along(now_s, pose, velocity, field, arrival, arcs);
         if driven.arrived {
             self.explorer.arrived();
             self.autonomy.reset();

@@ -21,6 +21,7 @@ use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
 use super::frontier::{FrontierConfig, nearest_frontier};
 use super::pomdp::{self, Problem};
+use crate::autonomy::Arrival;
 use crate::costmap::Costmap;
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
@@ -513,6 +514,20 @@ impl Explorer {
             return None;
         }
         self.target.as_ref()
+    }
+
+    /// When the chair is at its next pose: on the pose's square of the POMDP's lattice (within
+    /// half `search.spacing_m`) and within half a step of its headings (`search.orientations`)
+    /// — no other state of the lattice is nearer —, the heading turned to only where the chair
+    /// can turn. A next pose is a place to look from, and the detector looks all the way there:
+    /// autonomy's docking precision (`autonomy.arrival_*`) would only cost time, and an
+    /// alignment blocked by a wall beside the chair would hold it until the pose is given up.
+    pub fn arrival(&self) -> Arrival {
+        Arrival {
+            position_m: 0.5 * self.config.spacing_m,
+            heading_rad: std::f64::consts::PI / self.config.orientations as f64,
+            heading_best_effort: true,
+        }
     }
 
     /// The chair arrived at its target: the next pose is requested. The frontier strategy
