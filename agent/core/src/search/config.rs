@@ -37,8 +37,8 @@ pub struct RawSearchConfig {
     pub horizon_m: f64,
     /// a next pose not reached within this time is given up (it loses its value), s
     pub pose_timeout_s: f64,
-    /// a next pose toward which the chair has not moved half a metre for this long is given
-    /// up, s (a chair boxed in by furniture tries elsewhere)
+    /// a next pose the chair has come no nearer to by half a metre along its field for this
+    /// long is given up, s (a chair boxed in by furniture tries elsewhere)
     pub progress_timeout_s: f64,
 }
 

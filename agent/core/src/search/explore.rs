@@ -60,10 +60,10 @@ pub struct Target {
     pub reward: f64,
     pub value: f64,
     pub since_s: f64,
-    /// where the chair was when it last moved [`PROGRESS_M`] away from where it was before,
-    /// and when (`search.progress_timeout_s`)
-    anchor: Option<Point2<f64>>,
-    anchored_s: f64,
+    /// the least distance to go along the pose's field so far, and when it last fell by
+    /// [`PROGRESS_M`] (`search.progress_timeout_s`)
+    best_to_go_m: f64,
+    progressed_s: f64,
 }
 
 /// What changed in the search on this tick, for the events.
@@ -198,10 +198,13 @@ impl SearchRequest {
 /// At most this many given-up poses in a [`SearchSnapshot`] (the newest).
 pub const SNAPSHOT_GIVEN_UP: usize = 64;
 
-/// How far the chair must move on its way to a next pose to count as progress
-/// (`search.progress_timeout_s`), m: more than the to and fro of a chair boxed in by furniture
-/// (Nav2's progress checker asks 0.5 m in 10 s).
+/// How much nearer along its field the chair must come to a next pose to count as progress
+/// (`search.progress_timeout_s`), m (Nav2's progress checker asks 0.5 m of movement in 10 s).
 pub const PROGRESS_M: f64 = 0.5;
+
+/// A distance to go that grows by more than this is a way that changed (walls found on a map
+/// being built, a person in a door): progress is counted from there, m.
+pub const REPLANNED_M: f64 = 1.0;
 
 /// What the search is doing, for display ([`Explorer::snapshot`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -466,8 +469,8 @@ impl Explorer {
                     reward: state.reward,
                     value: state.value,
                     since_s: now_s,
-                    anchor: None,
-                    anchored_s: now_s,
+                    best_to_go_m: f64::INFINITY,
+                    progressed_s: now_s,
                 });
             }
             None => {
@@ -478,9 +481,10 @@ impl Explorer {
     }
 
     /// The target to drive to at `now_s` from `pose`; a target not reached within
-    /// `search.pose_timeout_s`, one toward which the chair has not moved [`PROGRESS_M`] for
-    /// `search.progress_timeout_s`, or one whose field (`field`, the planner's newest, else the
-    /// one it came with) no longer reaches the chair, is given up (and the next requested).
+    /// `search.pose_timeout_s`, one the chair has come no nearer to by [`PROGRESS_M`] along
+    /// its field for `search.progress_timeout_s`, or one whose field (`field`, the planner's
+    /// newest, else the one it came with) no longer reaches the chair, is given up (and the
+    /// next requested).
     pub fn target_at(
         &mut self,
         now_s: f64,
@@ -490,19 +494,23 @@ impl Explorer {
         let t = self.target.as_ref()?;
         let field = field.unwrap_or(&t.field);
         let reachable = field.is_reachable_from(pose);
+        // Progress is coming nearer along the field, not movement (Nav2's progress checker):
+        // a chair that dithers to and fro before a gap it cannot pass moves all the time. On
+        // a map being built the way lengthens as walls appear: a distance to go that grows
+        // by more than REPLANNED_M counts afresh from there.
+        let to_go_m = field.value_at(pose.position());
         let t = self.target.as_mut()?;
-        // Progress is movement, as Nav2's progress checker has it: on a map being built the
-        // field's distances grow as walls appear, so a chair on its way may come no nearer.
-        let here = pose.position();
-        if t.anchor.is_none_or(|a| (here - a).norm() > PROGRESS_M) {
-            t.anchor = Some(here);
-            t.anchored_s = now_s;
+        if to_go_m.is_finite()
+            && (to_go_m < t.best_to_go_m - PROGRESS_M || to_go_m > t.best_to_go_m + REPLANNED_M)
+        {
+            t.best_to_go_m = to_go_m;
+            t.progressed_s = now_s;
         }
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
         } else if !reachable {
             Some("unreachable")
-        } else if now_s - t.anchored_s > self.config.progress_timeout_s {
+        } else if now_s - t.progressed_s > self.config.progress_timeout_s {
             Some("no progress")
         } else {
             None
@@ -716,8 +724,9 @@ mod tests {
         );
     }
 
-    /// A chair that does not move `PROGRESS_M` for `search.progress_timeout_s` gives its next
-    /// pose up; one that keeps moving keeps it.
+    /// A chair that comes no nearer by `PROGRESS_M` along the field for
+    /// `search.progress_timeout_s` gives its next pose up, however much it moves to and fro;
+    /// one that keeps coming nearer keeps it.
     #[test]
     fn a_pose_the_chair_makes_no_progress_toward_is_given_up() {
         let map = Arc::new(open_room());
@@ -758,10 +767,12 @@ mod tests {
             assert!(e.target_at(t, &toward(share), None).is_some(), "at {t} s");
         }
         assert!(e.take_events().is_empty());
-        // then to and fro by less than PROGRESS_M: given up just after the timeout
+        // then to and fro, by more than PROGRESS_M each way but never nearer than before:
+        // given up just after the timeout
         let stuck_since = t;
-        let back = toward(share - 0.4 * step);
+        let back = toward(share - 1.4 * step);
         let creep = toward(share + 0.4 * step);
+        assert!((back.position() - creep.position()).norm() > 2.0 * PROGRESS_M);
         t += 0.5 * search.progress_timeout_s;
         assert!(e.target_at(t, &back, None).is_some());
         t = stuck_since + 0.99 * search.progress_timeout_s;
@@ -775,5 +786,60 @@ mod tests {
                 ..
             }]
         ));
+    }
+
+    /// A way to the pose that lengthens by more than `REPLANNED_M` (walls found on a map
+    /// being built) counts progress afresh from there.
+    #[test]
+    fn a_way_that_lengthens_counts_progress_afresh() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = master(&map, &config);
+        let search = SearchConfig {
+            pose_timeout_s: 1e6,
+            ..SearchConfig::default()
+        };
+        let timeout = search.progress_timeout_s;
+        let mut e = Explorer::new(search, Strategy::Pomdp, &map);
+        let req = request(&mut e, &map, &costmap, Pose::new(3.0, 2.0, 0.0), &config).unwrap();
+        e.install(req.run(), 0.0);
+        let target = e.target().expect("a next pose").clone();
+        // the chair stays in the room's corner farthest from the pose
+        let distance = |p: &Pose| (p.position() - target.pose.position()).norm();
+        let from = [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
+            .map(|(x, y)| Pose::new(x, y, 0.0))
+            .into_iter()
+            .max_by(|a, b| distance(a).total_cmp(&distance(b)))
+            .unwrap();
+        // the same pose's field where the room's floor is unknown and passable: every way
+        // there costs the planner's `unknown_factor` times more
+        let mut unknown_floor = (*map).clone();
+        for v in unknown_floor.data.iter_mut().filter(|v| **v == 0) {
+            *v = -1;
+        }
+        let mut passable = config.clone();
+        passable.costmap.unknown_is_lethal = false;
+        let unknown = master(&unknown_floor, &passable);
+        let longer = CostField::compute(unknown, target.pose, &config.planner);
+        let (was, is) = (
+            target.field.value_at(from.position()),
+            longer.value_at(from.position()),
+        );
+        assert!(
+            is > was + REPLANNED_M && is.is_finite(),
+            "{was} m then {is} m to go"
+        );
+        assert!(e.target_at(0.0, &from, None).is_some());
+        assert!(e.target_at(0.9 * timeout, &from, None).is_some());
+        assert!(e.target_at(0.95 * timeout, &from, Some(&longer)).is_some());
+        assert!(
+            e.target_at(1.5 * timeout, &from, Some(&longer)).is_some(),
+            "counted afresh"
+        );
+        assert!(e.target_at(1.9 * timeout, &from, Some(&longer)).is_some());
+        assert!(
+            e.target_at(1.97 * timeout, &from, Some(&longer)).is_none(),
+            "then given up"
+        );
     }
 }
