@@ -325,8 +325,11 @@ impl Autonomy {
         };
         // docking ends where the padding touches: no fallback that would back it off; nor
         // one that would take the chair off a viewpoint it cannot turn on
-        let may_fall_back = !(leg.docking && matches!(leg.phase, Phase::Dock | Phase::Align))
-            && !(d.arrival.heading_best_effort && leg.phase == Phase::Align);
+        let may_fall_back = match leg.phase {
+            Phase::Dock => !leg.docking,
+            Phase::Align => !(leg.docking || d.arrival.heading_best_effort),
+            _ => true,
+        };
         if leg.phase == Phase::Stage && stage_is_done(d, &leg) {
             leg.phase = Phase::Dock;
         }
