@@ -293,8 +293,8 @@ pub struct SearchMsg {
     /// `[x, y, theta]` where the chair drives to look next, map frame; `null` while it is being
     /// chosen and once the search is over
     pub next_pose: Option<[f64; 3]>,
-    /// `[x, y]` poses given up (unreachable, not reached in time, no progress, or frontiers
-    /// already visited), oldest first, the newest 64 at most
+    /// `[x, y]` poses given up (unreachable, not reached in time, no progress, reached but not
+    /// turned to, or frontiers already visited), oldest first, the newest 64 at most
     pub given_up: Vec<[f64; 2]>,
     pub found: bool,
     /// `[x, y]` the object's estimated position once found (the belief-weighted centre of the

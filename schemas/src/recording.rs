@@ -209,7 +209,9 @@ pub enum EventKind {
         value: f64,
     },
     /// explore mode: a pose given up (`why`: `unreachable` | `not reached in time` |
-    /// `no progress`: the chair did not move half a metre for `search.progress_timeout_s`)
+    /// `no progress`: the chair came no nearer by half a metre along the way for
+    /// `search.progress_timeout_s` | `cannot turn there`: it arrived but could not turn to the
+    /// pose's heading)
     SearchPoseGivenUp { pose: [f64; 3], why: String },
     /// explore mode: no reachable pose sees any belief; the chair stops without the object
     SearchExhausted {},

@@ -162,7 +162,7 @@ impl Controller {
         let arrival = self.explorer.arrival();
         let driven = self.drive_along(now_s, pose, velocity, field, arrival, arcs);
         if driven.arrived {
-            self.explorer.arrived();
+            self.explorer.arrived(pose);
             self.autonomy.reset();
         }
         (driven.command, Some(driven.leg))

@@ -538,13 +538,19 @@ impl Explorer {
         }
     }
 
-    /// The chair arrived at its target: the next pose is requested. The frontier strategy
-    /// does not choose a reached pose again (on a map that does not grow, a frontier of the
-    /// map stays one after the chair has looked from it).
-    pub fn arrived(&mut self) {
-        if let Some(t) = self.target.take()
-            && self.strategy == Strategy::Frontier
+    /// The chair arrived at its target, at `pose`: the next pose is requested. A pose whose
+    /// heading the chair could not turn to ([`Explorer::arrival`]) is given up: the detector
+    /// has not looked from it, so the POMDP would choose it again and the chair arrive again at
+    /// once. The frontier strategy does not choose a reached pose again either (on a map that
+    /// does not grow, a frontier of the map stays one after the chair has looked from it).
+    pub fn arrived(&mut self, pose: &Pose) {
+        let Some(t) = self.target.take() else {
+            return;
+        };
+        if crate::geometry::angle_diff(pose.theta, t.pose.theta).abs() > self.arrival().heading_rad
         {
+            self.give_up(t.pose, "cannot turn there");
+        } else if self.strategy == Strategy::Frontier {
             self.given_up.push(t.pose.position());
         }
     }
@@ -721,6 +727,51 @@ mod tests {
         assert!(
             (next.position() - target.position()).norm() >= 0.5,
             "the given-up pose lost its value"
+        );
+    }
+
+    /// A viewpoint the chair arrived at without its heading (it could not turn there) is
+    /// given up and not chosen again; one arrived at facing its way keeps its place in the
+    /// POMDP (its view lowers the belief there instead).
+    #[test]
+    fn a_viewpoint_reached_facing_elsewhere_is_given_up() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = master(&map, &config);
+        let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
+        let from = Pose::new(1.0, 1.0, 0.0);
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
+        e.install(req.run(), 0.0);
+        let target = e.target().expect("a next pose").pose;
+        e.take_events();
+        let tolerance = e.arrival().heading_rad;
+        // facing its way, within the tolerance: reached, nothing given up
+        e.arrived(&Pose::new(
+            target.x,
+            target.y,
+            target.theta + 0.9 * tolerance,
+        ));
+        assert!(e.take_events().is_empty());
+        assert!(e.target().is_none());
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
+        e.install(req.run(), 1.0);
+        let again = e.target().expect("a next pose").pose;
+        e.take_events();
+        // facing elsewhere: given up, and the next choice is elsewhere
+        e.arrived(&Pose::new(again.x, again.y, again.theta + 1.1 * tolerance));
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::GivenUp {
+                why: "cannot turn there",
+                ..
+            }]
+        ));
+        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
+        e.install(req.run(), 2.0);
+        let next = e.target().expect("a next pose").pose;
+        assert!(
+            (next.position() - again.position()).norm() >= 0.5,
+            "{again:?} chosen again as {next:?}"
         );
     }
 
