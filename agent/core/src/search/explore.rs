@@ -213,8 +213,8 @@ pub struct SearchSnapshot {
     pub strategy: Strategy,
     /// where the chair is driving to look next
     pub next_pose: Option<Pose>,
-    /// the poses given up (unreachable, not reached in time, no progress, or frontiers visited),
-    /// oldest first
+    /// the poses given up (unreachable, not reached in time, no progress, not turned to) or
+    /// reached, oldest first
     pub given_up: Vec<Point2<f64>>,
     pub found: Option<Found>,
     /// nothing left to see: over without the object
@@ -538,11 +538,13 @@ impl Explorer {
         }
     }
 
-    /// The chair arrived at its target, at `pose`: the next pose is requested. A pose whose
-    /// heading the chair could not turn to ([`Explorer::arrival`]) is given up: the detector
-    /// has not looked from it, so the POMDP would choose it again and the chair arrive again at
-    /// once. The frontier strategy does not choose a reached pose again either (on a map that
-    /// does not grow, a frontier of the map stays one after the chair has looked from it).
+    /// The chair arrived at its target, at `pose`: the next pose is requested, and the reached
+    /// one is not chosen again. The detector looks from where the chair stopped, up to the
+    /// viewpoint's tolerances away ([`Explorer::arrival`]), so the belief in the pose's own
+    /// view may not fall enough to move the POMDP's choice on: it chose the same pose again
+    /// and again, arriving at once. A frontier of a map that does not grow stays one after the
+    /// chair has looked from it. A pose whose heading the chair could not turn to is given up
+    /// with an event: the detector has not looked its way.
     pub fn arrived(&mut self, pose: &Pose) {
         let Some(t) = self.target.take() else {
             return;
@@ -550,7 +552,7 @@ impl Explorer {
         if crate::geometry::angle_diff(pose.theta, t.pose.theta).abs() > self.arrival().heading_rad
         {
             self.give_up(t.pose, "cannot turn there");
-        } else if self.strategy == Strategy::Frontier {
+        } else {
             self.given_up.push(t.pose.position());
         }
     }
@@ -730,9 +732,8 @@ mod tests {
         );
     }
 
-    /// A viewpoint the chair arrived at without its heading (it could not turn there) is
-    /// given up and not chosen again; one arrived at facing its way keeps its place in the
-    /// POMDP (its view lowers the belief there instead).
+    /// A viewpoint the chair arrived at is not chosen again; one it arrived at without its
+    /// heading (it could not turn there) is given up with an event.
     #[test]
     fn a_viewpoint_reached_facing_elsewhere_is_given_up() {
         let map = Arc::new(open_room());
@@ -756,6 +757,10 @@ mod tests {
         let req = request(&mut e, &map, &costmap, from, &config).unwrap();
         e.install(req.run(), 1.0);
         let again = e.target().expect("a next pose").pose;
+        assert!(
+            (again.position() - target.position()).norm() >= 0.5,
+            "{target:?} chosen again as {again:?}"
+        );
         e.take_events();
         // facing elsewhere: given up, and the next choice is elsewhere
         e.arrived(&Pose::new(again.x, again.y, again.theta + 1.1 * tolerance));
