@@ -68,7 +68,7 @@ fn drive(map: &OccupancyGrid, poses: &[Pose], strategy: Strategy) -> Timings {
             assert!(found.is_none());
         }
         if k % 10 == 0 {
-            explorer.arrived();
+            explorer.arrived(pose);
             let request = explorer
                 .request(&map, &costmap, *pose, &config.planner, &footprint)
                 .expect("a request once arrived");
