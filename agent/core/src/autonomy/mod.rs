@@ -196,13 +196,50 @@ pub struct Autonomy {
     way_out: Option<WayOut>,
 }
 
+/// Progress along a field: the least distance to go so far, and when it last fell by a step.
+/// A distance to go that grows by more than a reset is a way that changed under the chair
+/// (walls found on a map being built), and progress is counted afresh from there. Autonomy's
+/// stall and the search's progress timeout both watch one.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    best_m: f64,
+    since_s: f64,
+}
+
+impl Progress {
+    pub fn new(now_s: f64) -> Self {
+        Self {
+            best_m: f64::INFINITY,
+            since_s: now_s,
+        }
+    }
+
+    /// Takes the distance to go at `now_s`: `true` when it fell by `step_m` below the least so
+    /// far or grew by more than `reset_m` above it (counted afresh from now). An infinite
+    /// distance is ignored.
+    pub fn watch(&mut self, now_s: f64, to_go_m: f64, step_m: f64, reset_m: f64) -> bool {
+        let afresh = to_go_m.is_finite()
+            && (to_go_m < self.best_m - step_m || to_go_m > self.best_m + reset_m);
+        if afresh {
+            *self = Self {
+                best_m: to_go_m,
+                since_s: now_s,
+            };
+        }
+        afresh
+    }
+
+    /// When the distance to go last fell by a step (or was counted afresh), s.
+    pub fn since_s(&self) -> f64 {
+        self.since_s
+    }
+}
+
 /// Whether pursuit is getting the chair anywhere ([`STALL_S`]).
 #[derive(Debug, Clone, Copy)]
 struct Stall {
-    /// the least distance to go along the field so far, and when it was last bettered by
-    /// [`STALL_PROGRESS_M`]
-    best_m: f64,
-    since_s: f64,
+    /// by [`STALL_PROGRESS_M`], reset by [`STALL_RESET_M`]
+    progress: Progress,
     /// pursuit's command was blocked since then
     blocked: bool,
 }
@@ -210,26 +247,22 @@ struct Stall {
 impl Stall {
     fn new(now_s: f64) -> Self {
         Self {
-            best_m: f64::INFINITY,
-            since_s: now_s,
+            progress: Progress::new(now_s),
             blocked: false,
         }
     }
 
     fn watch(&mut self, now_s: f64, to_go_m: f64) {
-        if !to_go_m.is_finite() {
-            return;
-        }
-        if to_go_m < self.best_m - STALL_PROGRESS_M || to_go_m > self.best_m + STALL_RESET_M {
-            *self = Self {
-                best_m: to_go_m,
-                ..Self::new(now_s)
-            };
+        if self
+            .progress
+            .watch(now_s, to_go_m, STALL_PROGRESS_M, STALL_RESET_M)
+        {
+            self.blocked = false;
         }
     }
 
     fn is_stalled(&self, now_s: f64) -> bool {
-        self.blocked && now_s - self.since_s >= STALL_S
+        self.blocked && now_s - self.progress.since_s() >= STALL_S
     }
 }
 

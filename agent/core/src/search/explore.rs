@@ -21,7 +21,7 @@ use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
 use super::frontier::{FrontierConfig, nearest_frontier};
 use super::pomdp::{self, Problem};
-use crate::autonomy::Arrival;
+use crate::autonomy::{Arrival, Progress};
 use crate::costmap::Costmap;
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
@@ -60,10 +60,9 @@ pub struct Target {
     pub reward: f64,
     pub value: f64,
     pub since_s: f64,
-    /// the least distance to go along the pose's field so far, and when it last fell by
-    /// [`PROGRESS_M`] (`search.progress_timeout_s`)
-    best_to_go_m: f64,
-    progressed_s: f64,
+    /// along the pose's field, by [`PROGRESS_M`], reset by [`REPLANNED_M`]
+    /// (`search.progress_timeout_s`)
+    progress: Progress,
 }
 
 /// What changed in the search on this tick, for the events.
@@ -469,8 +468,7 @@ impl Explorer {
                     reward: state.reward,
                     value: state.value,
                     since_s: now_s,
-                    best_to_go_m: f64::INFINITY,
-                    progressed_s: now_s,
+                    progress: Progress::new(now_s),
                 });
             }
             None => {
@@ -500,17 +498,12 @@ impl Explorer {
         // by more than REPLANNED_M counts afresh from there.
         let to_go_m = field.value_at(pose.position());
         let t = self.target.as_mut()?;
-        if to_go_m.is_finite()
-            && (to_go_m < t.best_to_go_m - PROGRESS_M || to_go_m > t.best_to_go_m + REPLANNED_M)
-        {
-            t.best_to_go_m = to_go_m;
-            t.progressed_s = now_s;
-        }
+        t.progress.watch(now_s, to_go_m, PROGRESS_M, REPLANNED_M);
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
         } else if !reachable {
             Some("unreachable")
-        } else if now_s - t.progressed_s > self.config.progress_timeout_s {
+        } else if now_s - t.progress.since_s() > self.config.progress_timeout_s {
             Some("no progress")
         } else {
             None
