@@ -4,8 +4,11 @@
 //! For each map, one start pose and `objects` object places are drawn from a ChaCha8 stream
 //! seeded with `seed` and the map's name: the start on a cell clear of the inflation (cost 0),
 //! the objects on free cells whose centre the chair can reach from the start, at least the
-//! detector's range away from it. Each (map, object) runs once per strategy with the same seed,
-//! so the runs pair up. A run is found-and-stopped when it ends with the outcome `found` (the
+//! detector's range away from it. "Reach" here ignores the clearance the planner keeps the
+//! padded chair's axle at ([`wheelchair_core::planner::config::Clearance`]): an object needs
+//! only to be seen, and so the places and the time limits (from the reachable area) stay those
+//! of reports made before the planner kept it, so reports of two builds pair up. Each (map,
+//! object) runs once per strategy with the same seed, so the runs pair up. A run is found-and-stopped when it ends with the outcome `found` (the
 //! `object_found` event, then the chair at rest) within the time limit (`time_limit_s`, or
 //! each map's [`time_limit_for`] its floor area; the map unknown at the start unless
 //! `map_known`). The report prints the
@@ -29,7 +32,7 @@ use wheelchair_core::costmap::LayeredCostmap;
 use wheelchair_core::geometry::Pose;
 use wheelchair_core::map::map_server::load_map;
 use wheelchair_core::metrics::paired;
-use wheelchair_core::planner::CostField;
+use wheelchair_core::planner::{CostField, PlannerConfig};
 use wheelchair_core::search::Strategy;
 use wheelchair_schemas::{EventKind, EventRecord, SummaryRecord, TickRecord};
 
@@ -138,6 +141,11 @@ fn places(
     let grid = load_map(yaml).with_context(|| format!("{}", yaml.display()))?;
     let costmap = LayeredCostmap::new(&grid, &config.costmap, &config.robot.footprint);
     let master = costmap.master();
+    // without the planner's clearance (see the module docs)
+    let unpadded = PlannerConfig {
+        clearance: None,
+        ..config.planner
+    };
     let g = grid.geometry;
     let name_hash = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
@@ -158,7 +166,7 @@ fn places(
         let c = g.cell_center(ix, iy);
         let theta = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
         let start = Pose::new(c.x, c.y, theta);
-        let field = CostField::compute(std::sync::Arc::clone(&std_arc), start, &config.planner);
+        let field = CostField::compute(std::sync::Arc::clone(&std_arc), start, &unpadded);
         let range = config.search.detector.range_m;
         let area_m2 = (0..g.cell_count())
             .filter(|&j| grid.data[j] == 0 && field.values_m()[j].is_finite())

@@ -169,7 +169,7 @@ fn bench_map(c: &mut Criterion, name: &str, yaml: &str) {
 fn bench_field(c: &mut Criterion, name: &str, map: Costmap, source: &str) {
     let map = Arc::new(map);
     let config = PlannerConfig::default();
-    let weights = CostWeights::new(&config);
+    let weights = CostWeights::new(&config, map.geometry.resolution_m);
     let goal = goal_in_largest_region(&map);
     let g = map.geometry;
     let goal_index = g

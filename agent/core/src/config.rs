@@ -367,7 +367,8 @@ impl Config {
             limits,
         };
         // reject a padding that the footprint type itself would refuse
-        robot.footprint.padded(robot.footprint_padding_m)?;
+        let padded = robot.footprint.padded(robot.footprint_padding_m)?;
+        let inscribed_radius_m = robot.footprint.inscribed_radius_m();
 
         let control_rate_hz = within(
             "control.rate_hz",
@@ -516,7 +517,16 @@ impl Config {
             costmap,
             emergency,
             failsafe,
-            planner: crate::planner::config::PlannerConfig::from_raw(&raw.planner)?,
+            planner: crate::planner::config::PlannerConfig {
+                // the costmap inflates for the unpadded footprint (`LayeredCostmap::new`'s
+                // callers), the emergency layer checks the padded one
+                clearance: Some(crate::planner::config::Clearance {
+                    required_m: padded.inscribed_radius_m(),
+                    inscribed_radius_m,
+                    cost_scaling_factor: costmap.cost_scaling_factor,
+                }),
+                ..crate::planner::config::PlannerConfig::from_raw(&raw.planner)?
+            },
             prediction: crate::prediction::PredictionConfig::from_raw(&raw.prediction)?,
             assistance: crate::assistance::AssistanceConfig::from_raw(&raw.assistance)?,
             modes: crate::supervisor::ModesConfig::from_raw(&raw.modes)?,

@@ -57,6 +57,50 @@ pub struct PlannerConfig {
     pub lookahead_m: f64,
     pub smooth_paths: bool,
     pub replan_period_s: f64,
+    /// the clearance the chair's axle needs, read from the costmap's costs; `None` (only the
+    /// inscribed band is impassable) unless set from the robot and costmap configuration
+    /// ([`crate::config::Config`] sets it)
+    pub clearance: Option<Clearance>,
+}
+
+/// How near an obstacle the planner lets the chair's axle go, where the costmap inflates for
+/// the unpadded footprint but the emergency layer checks the padded one: the planner holds
+/// impassable every cell within the padded footprint's inscribed radius of an obstacle, so it
+/// does not route the chair through a gap the emergency layer will not let it pass. The
+/// costmap keeps Nav2's meaning (253 inside the unpadded inscribed radius); the distance is
+/// read back from the inflated cost, `252·exp(−k (d − r_ins))`, which falls with it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// the padded footprint's inscribed radius, m
+    pub required_m: f64,
+    /// the costmap's inscribed radius `r_ins` (the unpadded footprint's), m
+    pub inscribed_radius_m: f64,
+    /// the costmap's decay `k`, 1/m
+    pub cost_scaling_factor: f64,
+}
+
+impl Clearance {
+    /// The highest cost the planner passes on a grid of `resolution_m`: that of a cell half a
+    /// cell farther than `required_m` from the nearest lethal cell's centre. The costmap
+    /// measures between cell centres, while the emergency layer holds a lethal cell solid to
+    /// its edges, half a cell nearer; so in a straight gap the planner passes what the padded
+    /// footprint passes. 252 (only the inscribed band impassable) when that distance is inside
+    /// the inscribed radius or `k` is 0 (every inflated cell then costs 252).
+    pub fn max_passable_cost(&self, resolution_m: f64) -> u8 {
+        let half_cell_m = if resolution_m.is_finite() && resolution_m > 0.0 {
+            resolution_m / 2.0
+        } else {
+            0.0
+        };
+        let beyond_m = self.required_m + half_cell_m - self.inscribed_radius_m;
+        let decays = self.cost_scaling_factor > 0.0;
+        if beyond_m.is_nan() || beyond_m <= 0.0 || !decays {
+            return crate::costmap::MAX_INFLATED;
+        }
+        let factor = (-self.cost_scaling_factor * beyond_m).exp();
+        // the inflation layer rounds its costs down the same way
+        (f64::from(crate::costmap::MAX_INFLATED) * factor) as u8
+    }
 }
 
 impl Default for PlannerConfig {
@@ -104,6 +148,7 @@ impl PlannerConfig {
                 60.0,
                 "in [0, 60] s",
             )?,
+            clearance: None,
         })
     }
 }

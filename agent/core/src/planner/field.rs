@@ -18,7 +18,11 @@ use crate::prediction::goal_value::GoalField;
 
 /// Cost per metre of entering a cell, by its Nav2 cost: `1 + w_cost · cost/252` for 0–252,
 /// impassable (`None`) for inscribed 253 and lethal 254, `unknown_factor` for 255 (or
-/// impassable when unknown cells are).
+/// impassable when unknown cells are). With a [`Clearance`](super::config::Clearance) the
+/// inflated costs above its
+/// [`max_passable_cost`](super::config::Clearance::max_passable_cost) are impassable too:
+/// with 253 they make the *band* round the obstacles where a chair may stand but the search
+/// does not pass ([`BAND_REACH_CELLS`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostWeights {
     table: [Option<f64>; 256],
@@ -29,12 +33,18 @@ pub struct CostWeights {
 }
 
 impl CostWeights {
-    pub fn new(config: &PlannerConfig) -> Self {
+    /// The weights of `config` on a grid of `resolution_m` (the clearance's band depends on it).
+    pub fn new(config: &PlannerConfig, resolution_m: f64) -> Self {
+        let max_passable = config
+            .clearance
+            .map_or(MAX_INFLATED, |c| c.max_passable_cost(resolution_m));
         let mut table = [None; 256];
         for (cost, slot) in table.iter_mut().enumerate() {
             *slot = match cost as u8 {
-                c @ 0..=MAX_INFLATED => Some(1.0 + config.w_cost * f64::from(c) / 252.0),
-                INSCRIBED | LETHAL => None,
+                c @ 0..=MAX_INFLATED if c <= max_passable => {
+                    Some(1.0 + config.w_cost * f64::from(c) / 252.0)
+                }
+                0..=MAX_INFLATED | INSCRIBED | LETHAL => None,
                 NO_INFORMATION => config.unknown_factor,
             };
         }
@@ -53,6 +63,12 @@ impl CostWeights {
     /// The weight of a Nav2 cost, `None` if a cell of that cost is impassable.
     pub fn of_cost(&self, cost: u8) -> Option<f64> {
         self.table[usize::from(cost)]
+    }
+
+    /// Whether a cell of this cost lies in the band round the obstacles: impassable, but
+    /// neither an obstacle nor unknown.
+    pub fn is_band(&self, cost: u8) -> bool {
+        cost != LETHAL && cost != NO_INFORMATION && self.of_cost(cost).is_none()
     }
 
     /// The largest weight of a passable cost.
@@ -113,9 +129,9 @@ impl CostField {
     /// Computes the field of `goal` over `costmap`. Pure and synchronous: the runtime runs it
     /// off the control tick.
     pub fn compute(costmap: Arc<Costmap>, goal: Pose, config: &PlannerConfig) -> Self {
-        let weights = CostWeights::new(config);
+        let weights = CostWeights::new(config, costmap.geometry.resolution_m);
         let grid = search_grid(&costmap);
-        let values_m = match goal_index(&costmap, &goal) {
+        let values_m = match goal_index(&costmap, &weights, &goal) {
             Some(g) => cost_to_go(grid, g, cell_weight(&costmap, &weights)),
             None => vec![f64::INFINITY; grid.cell_count()],
         };
@@ -174,7 +190,7 @@ impl CostField {
         let grid = search_grid(&costmap);
         let (mut values_m, recycled) = self.values_to_repair(spare);
         let mut log = WriteLog::default();
-        let stats = match goal_index(&costmap, &self.goal) {
+        let stats = match goal_index(&costmap, &self.weights, &self.goal) {
             Some(g) => {
                 let table = self.weights.numbers();
                 repair_with_weights(
@@ -263,28 +279,50 @@ impl CostField {
             .unwrap_or(f64::INFINITY)
     }
 
-    /// The value of the cell containing a map-frame point, infinite outside the grid.
+    /// The value of the cell containing a map-frame point, infinite outside the grid. A cell of
+    /// the band round the obstacles takes the value of its way out ([`Self::entry`]).
     pub fn cell_value_at(&self, point_in_world: Point2<f64>) -> f64 {
         match self.costmap.geometry.cell_of(point_in_world) {
-            Some((ix, iy)) => self.cell_value(ix, iy),
+            Some((ix, iy)) => self.entry(self.costmap.geometry.index(ix, iy)).1,
             None => f64::INFINITY,
         }
     }
 
+    /// Where a chair whose axle is in `cell` reads the field, and the value there: the cell
+    /// itself, unless its value is infinite because it lies in the band round the obstacles,
+    /// where the chair may stand (see [`BAND_REACH_CELLS`]) but the search does not pass. There
+    /// the way out is the passable cell near it of least value plus the straight distance to
+    /// it at the largest weight, and the value is that sum. Infinite when there is no such
+    /// cell: the band is deeper than a chair with clear padding can be.
+    fn entry(&self, cell: usize) -> (usize, f64) {
+        let own = self.values_m.get(cell).copied().unwrap_or(f64::INFINITY);
+        if own.is_finite() {
+            return (cell, own);
+        }
+        let weight = self.weights.max_weight();
+        let value = |n: usize| self.values_m.get(n).copied().unwrap_or(f64::INFINITY);
+        band_exit(&self.costmap, &self.weights, cell, |n, d| {
+            value(n) + d * weight
+        })
+        .unwrap_or((cell, own))
+    }
+
     /// The cost to go from a map-frame point (`d_trans`, SPEC §6): bilinear between the four
-    /// cell centres around the point, so it changes smoothly as the chair moves. It is infinite
-    /// when the cell containing the point is; corners that are infinite, or differ from that
-    /// cell by more than one diagonal step could (they lie across an obstacle), are left out
-    /// and the remaining weights renormalised.
+    /// cell centres around the point, so it changes smoothly as the chair moves. In the
+    /// band round the obstacles it is [`Self::cell_value_at`]. It is infinite when that is;
+    /// corners that are infinite, or differ from that cell by more than one diagonal step could
+    /// (they lie across an obstacle), are left out and the remaining weights renormalised.
     pub fn value_at(&self, point_in_world: Point2<f64>) -> f64 {
         let g = &self.costmap.geometry;
         let (gx, gy) = g.grid_coords(point_in_world);
-        let own = match g.cell_of_grid_coords(gx, gy) {
-            Some((ix, iy)) => self.cell_value(ix, iy),
-            None => f64::INFINITY,
-        };
-        if !own.is_finite() {
+        let Some((ix, iy)) = g.cell_of_grid_coords(gx, gy) else {
             return f64::INFINITY;
+        };
+        let cell = g.index(ix, iy);
+        let (read_from, own) = self.entry(cell);
+        if read_from != cell || !own.is_finite() {
+            // in the band (or unreachable): the corners around lie in it too
+            return own;
         }
         let max_step = std::f64::consts::SQRT_2 * g.resolution_m * self.weights.max_weight();
         let (u, v) = (gx - 0.5, gy - 0.5);
@@ -379,7 +417,14 @@ impl CostField {
         let geometry = &self.costmap.geometry;
         let grid = search_grid(&self.costmap);
         let weight = cell_weight(&self.costmap, &self.weights);
-        let from = geometry.grid_coords(pose.position());
+        // sight is taken from the chair's cell, or from its way out of the band
+        let from = match geometry.cell_of(pose.position()) {
+            Some((ix, iy)) => match self.entry(geometry.index(ix, iy)) {
+                (exit, _) if exit != geometry.index(ix, iy) => path::cell_center(grid, exit),
+                _ => geometry.grid_coords(pose.position()),
+            },
+            None => geometry.grid_coords(pose.position()),
+        };
         let mut targets = Vec::with_capacity(count);
         for k in 0..count {
             let s_m = first_m + spacing_m * k as f64;
@@ -408,11 +453,14 @@ impl CostField {
         let geometry = &costmap.geometry;
         let grid = search_grid(costmap);
         let (ix, iy) = geometry.cell_of(pose.position())?;
+        let own = geometry.index(ix, iy);
+        // from the band, the path leaves by its way out
+        let (start, _) = self.entry(own);
         let weight = cell_weight(costmap, &self.weights);
         let cells = path::descend_toward(
             grid,
             &self.values_m,
-            geometry.index(ix, iy),
+            start,
             &weight,
             max_length_m,
             Some(geometry.grid_coords(self.goal.position())),
@@ -422,8 +470,13 @@ impl CostField {
             .is_some_and(|&c| self.values_m.get(c) == Some(&0.0));
         let mut points: Vec<(f64, f64)> =
             cells.iter().map(|&c| path::cell_center(grid, c)).collect();
-        if let Some(first) = points.first_mut() {
-            *first = geometry.grid_coords(pose.position());
+        let from = geometry.grid_coords(pose.position());
+        if start == own {
+            if let Some(first) = points.first_mut() {
+                *first = from;
+            }
+        } else {
+            points.insert(0, from);
         }
         if reaches_goal {
             let goal = geometry.grid_coords(self.goal.position());
@@ -522,11 +575,65 @@ fn weight_in(table: &[f64; 256], costmap: &Costmap, i: usize) -> f64 {
     costmap.cells.get(i).map_or(0.0, |&c| table[usize::from(c)])
 }
 
-fn goal_index(costmap: &Costmap, goal: &Pose) -> Option<usize> {
+/// The cell a field's search starts from: the goal's own cell, or, when that lies in the
+/// band round the obstacles ([`band_exit`]), the passable cell nearest it. A goal may lie
+/// there: a docking goal with its padding touching the furniture, or the chair's own pose for
+/// a search from the chair. `None` outside the grid.
+fn goal_index(costmap: &Costmap, weights: &CostWeights, goal: &Pose) -> Option<usize> {
     let geometry = &costmap.geometry;
-    geometry
-        .cell_of(goal.position())
-        .map(|(ix, iy)| geometry.index(ix, iy))
+    let (ix, iy) = geometry.cell_of(goal.position())?;
+    let cell = geometry.index(ix, iy);
+    Some(band_exit(costmap, weights, cell, |_, d| d).map_or(cell, |(exit, _)| exit))
+}
+
+/// How far, in cells, a field reaches into the band round the obstacles ([`CostWeights`]). The
+/// band is where the padded footprint's axle would be too near an obstacle, but distances run
+/// between cell centres, so a chair standing with its padding clear of every obstacle can still
+/// have its axle's cell inside it: by up to the rounding at both ends, half a cell's diagonal
+/// each, and half a cell more (see
+/// [`Clearance::max_passable_cost`](super::config::Clearance::max_passable_cost)). Two cells
+/// out, the distance has grown by more than that; and no passable cell lies two cells across an
+/// obstacle from a band cell, since the band is wider than that.
+const BAND_REACH_CELLS: usize = 2;
+
+/// For a cell of the band ([`CostWeights::is_band`]), the passable cell within
+/// [`BAND_REACH_CELLS`] of least `score` (given the cell and its distance in metres; an
+/// infinite score rules it out), with that score; ties go to the lower index. `None` for any
+/// other cell, or when no cell near scores finite.
+fn band_exit(
+    costmap: &Costmap,
+    weights: &CostWeights,
+    cell: usize,
+    score: impl Fn(usize, f64) -> f64,
+) -> Option<(usize, f64)> {
+    let geometry = &costmap.geometry;
+    if !costmap.cells.get(cell).is_some_and(|&c| weights.is_band(c)) {
+        return None;
+    }
+    let (ix, iy) = geometry.cell(cell);
+    let reach = BAND_REACH_CELLS;
+    let mut best: Option<(usize, f64)> = None;
+    for y in iy.saturating_sub(reach)..(iy + reach + 1).min(geometry.height) {
+        for x in ix.saturating_sub(reach)..(ix + reach + 1).min(geometry.width) {
+            let n = geometry.index(x, y);
+            if costmap
+                .cells
+                .get(n)
+                .and_then(|&c| weights.of_cost(c))
+                .is_none()
+            {
+                continue;
+            }
+            let distance_m = f64::from(x.abs_diff(ix).pow(2) as u32 + y.abs_diff(iy).pow(2) as u32)
+                .sqrt()
+                * geometry.resolution_m;
+            let s = score(n, distance_m);
+            if s.is_finite() && best.is_none_or(|(_, b)| s < b) {
+                best = Some((n, s));
+            }
+        }
+    }
+    best
 }
 
 fn cell_weight<'a>(
@@ -804,6 +911,168 @@ mod tests {
             &PlannerConfig::default(),
         );
         assert_eq!(boxed.lookahead_target(&far, 0.9), None);
+    }
+
+    /// The planner's weights with the default configuration's clearance: on 0.05 m cells the
+    /// inflated costs above 201 (`8` in [`costmap`], 224) are the band, `7` (196) is passable.
+    fn clearing() -> PlannerConfig {
+        crate::config::Config::default().planner
+    }
+
+    #[test]
+    fn the_planner_passes_the_gaps_the_padded_chair_passes() {
+        use crate::costmap::{LayeredCostmap, footprint_cost};
+        use crate::map::{OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
+        let config = crate::config::Config::default();
+        // a 4 m × 3 m room of 0.05 m cells split at x = 2.0 m by a wall one cell thick, with a
+        // gap of `cells` cells in it round y = 1.5 m
+        let field_across = |cells: usize, planner: &PlannerConfig| {
+            let (w, h) = (80, 60);
+            let gap = 30 - cells / 2..30 - cells / 2 + cells;
+            let data = (0..w * h)
+                .map(|i| {
+                    let (x, y) = (i % w, i / w);
+                    let border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
+                    if border || (x == 40 && !gap.contains(&y)) {
+                        OCCUPANCY_OCCUPIED
+                    } else {
+                        OCCUPANCY_FREE
+                    }
+                })
+                .collect();
+            let geometry = GridGeometry {
+                width: w,
+                height: h,
+                resolution_m: 0.05,
+                origin: Pose::default(),
+            };
+            let map = OccupancyGrid { geometry, data };
+            let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+            let costmap = Arc::new(layered.master().clone());
+            let field = CostField::compute(costmap.clone(), Pose::new(1.0, 1.5, 0.0), planner);
+            // the padded chair on the gap's centre line, in the wall, facing through it
+            let gap_centre = (gap.start + gap.end) as f64 * 0.05 / 2.0;
+            let in_gap = Pose::new(2.025, gap_centre, 0.0);
+            let fits = footprint_cost(&costmap, &config.padded_footprint(), &in_gap) != LETHAL;
+            (field.value_at(Point2::new(3.0, 1.5)).is_finite(), fits)
+        };
+        // 0.55 m: the padded chair (0.60 m wide) does not fit, and the planner does not pass
+        assert_eq!(field_across(11, &clearing()), (false, false));
+        // 0.60 m: the padding would touch both sides; the planner does not pass
+        assert!(!field_across(12, &clearing()).0);
+        // 0.65 m: it fits, and the planner passes
+        assert_eq!(field_across(13, &clearing()), (true, true));
+        // without the clearance the planner passed 0.45 m, where the padded chair cannot go
+        assert_eq!(field_across(9, &PlannerConfig::default()), (true, false));
+        assert!(!field_across(8, &PlannerConfig::default()).0);
+    }
+
+    /// 0.05 m cells: a wall on the west, the inscribed band, then two columns of the padded
+    /// footprint's band, then free floor.
+    fn banded_room() -> Arc<Costmap> {
+        costmap(
+            &[
+                "############",
+                "#i88.......#",
+                "#i88.......#",
+                "#i88.......#",
+                "############",
+            ],
+            0.05,
+        )
+    }
+
+    #[test]
+    fn a_chair_standing_in_the_band_reads_the_field_from_its_way_out() {
+        let map = banded_room();
+        let config = clearing();
+        let field = CostField::compute(map.clone(), centre(&map, 10, 2), &config);
+        let max_weight = CostWeights::new(&config, 0.05).max_weight();
+        assert!(
+            field.cell_value(2, 2).is_infinite(),
+            "the search does not enter the band"
+        );
+        // two cells in: the way out is (4, 2), 6 cells from the goal, 2 cells away
+        let chair = centre(&map, 2, 2);
+        let expected = 0.3 + 0.1 * max_weight;
+        assert!((field.value_at(chair.position()) - expected).abs() < 1e-12);
+        assert!((field.cell_value_at(chair.position()) - expected).abs() < 1e-12);
+        assert!(field.is_reachable_from(&chair));
+        let path = field.path_from(&chair).expect("a path out of the band");
+        assert!(path.reaches_goal);
+        assert!(
+            (path.points[0] - chair.position()).norm() < 1e-12,
+            "it starts at the chair"
+        );
+        assert!(!field.targets_ahead(&chair, 0.1, 0.1, 3).is_empty());
+        assert!(field.lookahead_target(&chair, 0.2).is_some());
+        // one cell in: out by one cell
+        let nearer = centre(&map, 3, 2);
+        assert!((field.value_at(nearer.position()) - (0.3 + 0.05 * max_weight)).abs() < 1e-12);
+        // three cells in, or in the inscribed band: deeper than a chair with clear padding
+        // stands, unreachable
+        let deep = centre(&map, 1, 2);
+        assert!(field.value_at(deep.position()).is_infinite());
+        assert!(!field.is_reachable_from(&deep));
+        assert!(field.path_from(&deep).is_none());
+    }
+
+    #[test]
+    fn a_goal_in_the_band_is_reached_from_its_nearest_passable_cell() {
+        let map = banded_room();
+        let config = clearing();
+        let goal = centre(&map, 2, 2);
+        let field = CostField::compute(map.clone(), goal, &config);
+        // the search starts two cells east of the goal
+        assert_eq!(field.cell_value(4, 2), 0.0);
+        let chair = centre(&map, 10, 2);
+        assert!((field.value_at(chair.position()) - 0.3).abs() < 1e-12);
+        let path = field.path_from(&chair).expect("a path to the goal");
+        assert!(path.reaches_goal);
+        assert!((path.points.last().copied().expect("points") - goal.position()).norm() < 1e-12);
+        // the goal's own cell reads as reached from its way out
+        assert!(field.value_at(goal.position()).is_finite());
+
+        // repairs equal the recomputation, when the change is far from the goal and when it
+        // moves the search's start: (4, 2) joins the band, so the start is (4, 1)
+        let mut far = (*map).clone();
+        far.cells[far.geometry.index(8, 2)] = LETHAL;
+        let mut near = (*map).clone();
+        near.cells[near.geometry.index(4, 2)] = 224;
+        for changed in [far, near] {
+            let changed = Arc::new(changed);
+            let cells = field.changed_cells(&changed).expect("same geometry");
+            let (repaired, _) = field.repaired(changed.clone(), &cells);
+            let computed = CostField::compute(changed, goal, &config);
+            assert_eq!(repaired.values_m(), computed.values_m());
+        }
+        let mut near = (*map).clone();
+        near.cells[near.geometry.index(4, 2)] = 224;
+        let moved = CostField::compute(Arc::new(near), goal, &config);
+        assert_eq!(moved.cell_value(4, 1), 0.0);
+        assert!(moved.cell_value(4, 2).is_infinite());
+    }
+
+    #[test]
+    fn the_clearance_band_follows_the_padding_and_the_cell() {
+        let clearance = clearing()
+            .clearance
+            .expect("the default configuration sets it");
+        // padded inscribed radius 0.29 m (0.24 + 0.05) and half a 0.05 m cell: 0.315 m,
+        // 0.075 m past the inscribed radius: ⌊252·e^(−3·0.075)⌋
+        assert_eq!(clearance.max_passable_cost(0.05), 201);
+        // coarser cells, a wider band: 0.34 m, ⌊252·e^(−3·0.1)⌋
+        assert_eq!(clearance.max_passable_cost(0.1), 186);
+        // no padding and no cell: only the inscribed band
+        let none = super::super::config::Clearance {
+            required_m: clearance.inscribed_radius_m,
+            ..clearance
+        };
+        assert_eq!(none.max_passable_cost(0.0), MAX_INFLATED);
+        let weights = CostWeights::new(&clearing(), 0.05);
+        assert!(weights.of_cost(201).is_some() && weights.of_cost(202).is_none());
+        assert!(weights.is_band(202) && weights.is_band(INSCRIBED));
+        assert!(!weights.is_band(LETHAL) && !weights.is_band(NO_INFORMATION));
     }
 
     #[test]

@@ -203,7 +203,7 @@ impl<'a> Changes<'a> {
     fn new(costmap: &'a Costmap, config: &PlannerConfig) -> Self {
         Self {
             costmap,
-            weights: CostWeights::new(config),
+            weights: CostWeights::new(config, costmap.geometry.resolution_m),
             limit: (costmap.cells.len() as f64 * MAX_REPAIR_CHANGED_FRACTION) as usize,
             known: Vec::new(),
         }

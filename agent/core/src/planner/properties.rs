@@ -47,7 +47,7 @@ proptest! {
             unknown_factor: unknown_passable.then_some(2.5),
             ..PlannerConfig::default()
         };
-        let weights = CostWeights::new(&config);
+        let weights = CostWeights::new(&config, 0.05);
         let grid = SearchGrid { width, height, cell_size_m: 0.05 };
         let weight = |i: usize| cells.get(i).and_then(|&c| weights.of_cost(c));
         let values = cost_to_go(grid, goal, weight);
@@ -139,7 +139,7 @@ proptest! {
             0..w * h, 0..w * h,
         ))
     ) {
-        let weights = CostWeights::new(&PlannerConfig::default());
+        let weights = CostWeights::new(&PlannerConfig::default(), 0.05);
         let grid = SearchGrid { width, height, cell_size_m: 0.05 };
         let weight = |i: usize| cells.get(i).and_then(|&c| weights.of_cost(c));
         let values = cost_to_go(grid, goal, weight);

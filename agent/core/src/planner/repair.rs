@@ -572,7 +572,7 @@ mod tests {
                 grid,
                 before_set: cells.clone(),
                 cells,
-                weights: CostWeights::new(config),
+                weights: CostWeights::new(config, grid.cell_size_m),
             }
         }
 

@@ -340,7 +340,8 @@ impl<'a> Search<'a> {
             },
             same_geometry: field.costmap().geometry == g,
             from,
-            min_weight: CostWeights::new(field.config()).min_weight(),
+            min_weight: CostWeights::new(field.config(), field.costmap().geometry.resolution_m)
+                .min_weight(),
             distance_m: vec![f64::INFINITY; g.cell_count()],
             stamp: vec![0; g.cell_count()],
             round: 0,

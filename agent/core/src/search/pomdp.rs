@@ -124,7 +124,7 @@ pub fn solve(problem: &Problem<'_>) -> Solution {
     let c = problem.config;
     let costmap = problem.costmap;
     let g = &costmap.geometry;
-    let weights = CostWeights::new(problem.planner);
+    let weights = CostWeights::new(problem.planner, g.resolution_m);
     let weight = |i: usize| costmap.cells.get(i).and_then(|&cost| weights.of_cost(cost));
     let grid = SearchGrid {
         width: g.width,
@@ -682,10 +682,12 @@ mod tests {
         let (solution, costmap, _) = solve_on(&m, &belief, Pose::new(1.5, 1.5, 0.0), &[]);
         let square = |x: f64, y: f64| ((x / 0.5).floor() as i64, (y / 0.5).floor() as i64);
         let inside = |(bx, _): (i64, i64)| (7..17).contains(&bx); // x in [3.5, 8.5)
-        // the squares of the corridor holding a cell the chair's centre may occupy
+        // the squares of the corridor holding a cell the chair's centre may occupy: one the
+        // planner passes, clear of the padded footprint's band
         let g = costmap.geometry;
+        let weights = CostWeights::new(&Config::default().planner, g.resolution_m);
         let mut expected: Vec<(i64, i64)> = (0..g.cell_count())
-            .filter(|&i| costmap.cells[i] < crate::costmap::INSCRIBED)
+            .filter(|&i| weights.of_cost(costmap.cells[i]).is_some())
             .map(|i| {
                 let (ix, iy) = g.cell(i);
                 let c = g.cell_center(ix, iy);
