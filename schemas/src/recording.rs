@@ -211,7 +211,7 @@ pub enum EventKind {
     /// explore mode: a pose given up (`why`: `unreachable` | `not reached in time` |
     /// `no progress`: the chair came no nearer by half a metre along the way for
     /// `search.progress_timeout_s` | `cannot turn there`: it arrived but could not turn to the
-    /// pose's heading)
+    /// pose's heading | `cannot get nearer`: its final approach was blocked short of the pose)
     SearchPoseGivenUp { pose: [f64; 3], why: String },
     /// explore mode: no reachable pose sees any belief; the chair stops without the object
     SearchExhausted {},

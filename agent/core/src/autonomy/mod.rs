@@ -7,7 +7,8 @@
 //! ends: a goal behind the chair facing the same way is backed onto, WST tasks 2 and 4), and
 //! whether the goal needs **docking** — its padded footprint lies closer to an obstacle than
 //! the inflation radius (a table, a bed, a desk), where the costmap alone would keep the chair
-//! short of it. Then every tick, in phases:
+//! short of it; a search's viewpoint never docks ([`Arrival::viewpoint`]). Then every tick, in
+//! phases:
 //!
 //! 1. **follow** the path with regulated pure pursuit ([`follow::pursue`]);
 //! 2. **approach**: within `final_approach_m`, straight at the goal's position
@@ -19,7 +20,7 @@
 //! 4. **arrived**: at rest, within the tolerances (or docked at contact within
 //!    `docking_contact_m`); pushed away, it starts again. The tolerances are the drive's
 //!    [`Arrival`]: a goal's are `arrival_position_m` and `arrival_heading_rad`; a search's
-//!    viewpoint has looser ones and its heading is turned to only where the chair can turn
+//!    viewpoint has looser ones, and its heading is turned to only where the chair can turn
 //!    (`search::explore::Explorer::arrival`).
 //!
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
@@ -157,10 +158,14 @@ pub struct Arrival {
     pub position_m: f64,
     /// … and of its heading, rad
     pub heading_rad: f64,
-    /// the heading is turned to only where the chair can turn: an alignment that no command
-    /// the emergency layer passes can make ends the leg as arrived (a search's viewpoint, where
-    /// being there is what matters and a wall beside the chair may forbid the turn)
-    pub heading_best_effort: bool,
+    /// a place to look from (a search's next pose), where being there is what matters: the
+    /// heading is turned to only where the chair can turn, and the position approached only as
+    /// near as it can go (an alignment, or a final approach within `final_approach_m`, that no
+    /// command the emergency layer passes can make ends the leg as arrived: a wall beside the
+    /// chair may forbid the turn, furniture the last half metre), and the leg never docks
+    /// (docking lines the chair up on the goal's heading to bring its padding against
+    /// furniture, slowly; a view needs neither)
+    pub viewpoint: bool,
 }
 
 impl Arrival {
@@ -170,7 +175,7 @@ impl Arrival {
         Self {
             position_m: config.arrival_position_m,
             heading_rad: config.arrival_heading_rad,
-            heading_best_effort: false,
+            viewpoint: false,
         }
     }
 }
@@ -360,7 +365,7 @@ impl Autonomy {
         // one that would take the chair off a viewpoint it cannot turn on
         let may_fall_back = match leg.phase {
             Phase::Dock => !leg.docking,
-            Phase::Align => !(leg.docking || d.arrival.heading_best_effort),
+            Phase::Align => !(leg.docking || d.arrival.viewpoint),
             _ => true,
         };
         if leg.phase == Phase::Stage && stage_is_done(d, &leg) {
@@ -382,9 +387,14 @@ impl Autonomy {
                 };
             }
         }
-        if leg.phase == Phase::Align && blocked && (leg.docking || d.arrival.heading_best_effort) {
+        if leg.phase == Phase::Align && blocked && (leg.docking || d.arrival.viewpoint) {
             // the heading cannot be corrected in place (furniture around a docked chair, a
             // wall beside a viewpoint)
+            leg.phase = Phase::Arrived;
+        }
+        if leg.phase == Phase::Approach && blocked && d.arrival.viewpoint {
+            // within the final approach of a place to look from, and no nearer can it go:
+            // the view from here is the one it came for, near enough
             leg.phase = Phase::Arrived;
         }
         let command = if leg.phase == Phase::Arrived {
@@ -630,7 +640,7 @@ impl Leg {
         } else {
             Direction::Forward
         };
-        let docking = edge_cost != FREE;
+        let docking = edge_cost != FREE && !d.arrival.viewpoint;
         let mut leg = Self {
             goal: d.goal,
             direction,
@@ -745,7 +755,7 @@ fn next_phase<W: CollisionWorld>(
     match leg.phase {
         Phase::Arrived => {
             if distance_m > 2.0 * arrival.position_m.max(c.docking_contact_m)
-                || (heading_error.abs() > 2.0 * arrival.heading_rad && !arrival.heading_best_effort)
+                || (heading_error.abs() > 2.0 * arrival.heading_rad && !arrival.viewpoint)
             {
                 Phase::Approach
             } else {
@@ -851,8 +861,12 @@ mod tests {
 
     impl Floor {
         fn new(width_m: f64, goal: Pose) -> Self {
-            let config = Config::default();
-            let map = OccupancyGrid::filled(
+            Self::on(&Self::map(width_m), goal)
+        }
+
+        /// `width_m` × 5 m of free floor in cells of 0.05 m.
+        fn map(width_m: f64) -> OccupancyGrid {
+            OccupancyGrid::filled(
                 GridGeometry {
                     width: (width_m / 0.05) as usize,
                     height: 100,
@@ -860,8 +874,12 @@ mod tests {
                     origin: Pose::new(0.0, 0.0, 0.0),
                 },
                 0,
-            );
-            let layered = LayeredCostmap::new(&map, &config.costmap, &config.robot.footprint);
+            )
+        }
+
+        fn on(map: &OccupancyGrid, goal: Pose) -> Self {
+            let config = Config::default();
+            let layered = LayeredCostmap::new(map, &config.costmap, &config.robot.footprint);
             let field =
                 CostField::compute(Arc::new(layered.master().clone()), goal, &config.planner);
             let emergency = EmergencyLayer::new(
@@ -949,7 +967,7 @@ mod tests {
     const VIEWPOINT: Arrival = Arrival {
         position_m: 0.25,
         heading_rad: std::f64::consts::PI / 8.0,
-        heading_best_effort: true,
+        viewpoint: true,
     };
 
     /// At a goal's position facing 1 rad away from its heading, where the chair cannot turn:
@@ -970,6 +988,47 @@ mod tests {
         for k in 0..250 {
             let driven = floor.drive(&mut autonomy, k as f64 * tick_s, pose, &world);
             assert!(!driven.arrived, "a goal's heading is reached, at tick {k}");
+        }
+    }
+
+    /// Nothing moves the chair but where it stands.
+    struct Boxed {
+        at: Pose,
+    }
+
+    impl CollisionWorld for Boxed {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            (pose.position() - self.at.position()).norm() > 1e-3
+                || angle_diff(pose.theta, self.at.theta).abs() > 1e-3
+        }
+    }
+
+    /// 0.4 m short of the goal, within the final approach, facing it, and boxed in: a viewpoint
+    /// ends where the chair stands, a goal of the user's waits. Farther off, a viewpoint does
+    /// not end either: that is the search's progress timeout's to judge.
+    #[test]
+    fn a_viewpoint_whose_last_half_metre_is_blocked_ends_short_of_it() {
+        let goal = Pose::new(3.0, 2.5, 0.0);
+        let floor = Floor::new(7.0, goal);
+        let tick_s = floor.config.tick_s();
+        let short = Pose::new(2.6, 2.5, 0.0);
+        let world = Boxed { at: short };
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let viewpoint = floor.drive_to(&mut autonomy, 0.0, short, &world, VIEWPOINT);
+        assert!(viewpoint.arrived, "{:?}", viewpoint.leg);
+        assert!(viewpoint.command.is_zero());
+
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        for k in 0..250 {
+            let driven = floor.drive(&mut autonomy, k as f64 * tick_s, short, &world);
+            assert!(!driven.arrived, "a goal is reached, at tick {k}");
+        }
+        let far = Pose::new(2.0, 2.5, 0.0);
+        let world = Boxed { at: far };
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        for k in 0..250 {
+            let driven = floor.drive_to(&mut autonomy, k as f64 * tick_s, far, &world, VIEWPOINT);
+            assert!(!driven.arrived, "1 m short, at tick {k}");
         }
     }
 
@@ -1005,6 +1064,38 @@ mod tests {
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let _ = floor.drive(&mut autonomy, 0.0, near, &Open);
         assert!(!floor.drive(&mut autonomy, tick_s, near, &Open).arrived);
+    }
+
+    /// A goal facing along a wall, its padded footprint 0.15 m from it (inside the inflation
+    /// radius): a goal of the user's is docked at, a viewpoint is not.
+    #[test]
+    fn a_viewpoint_beside_furniture_is_not_docked_at() {
+        let mut map = Floor::map(7.0);
+        // the bottom row is a wall, y in [0, 0.05]
+        for ix in 0..map.geometry.width {
+            let i = map.geometry.index(ix, 0);
+            map.data[i] = crate::map::OCCUPANCY_OCCUPIED;
+        }
+        let goal = Pose::new(3.0, 0.5, 0.0);
+        let floor = Floor::on(&map, goal);
+        let start = Pose::new(1.0, 2.0, 0.0);
+        let leg = |arrival| {
+            let mut autonomy = Autonomy::new(floor.config.autonomy);
+            floor
+                .drive_to(&mut autonomy, 0.0, start, &Open, arrival)
+                .leg
+        };
+        let goal_leg = leg(Arrival::of(&floor.config.autonomy));
+        assert!(
+            goal_leg.docking && goal_leg.staging.is_some(),
+            "{goal_leg:?}"
+        );
+        let view_leg = leg(VIEWPOINT);
+        assert!(
+            !view_leg.docking && view_leg.staging.is_none(),
+            "{view_leg:?}"
+        );
+        assert_eq!(view_leg.phase, Phase::Follow);
     }
 
     /// Everything collides but the forward-left arc of the way out's (radius 0.4 m) and,

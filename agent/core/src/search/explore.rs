@@ -520,14 +520,16 @@ impl Explorer {
     /// When the chair is at its next pose: on the pose's square of the POMDP's lattice (within
     /// half `search.spacing_m`) and within half a step of its headings (`search.orientations`)
     /// — no other state of the lattice is nearer —, the heading turned to only where the chair
-    /// can turn. A next pose is a place to look from, and the detector looks all the way there:
-    /// autonomy's docking precision (`autonomy.arrival_*`) would only cost time, and an
-    /// alignment blocked by a wall beside the chair would hold it until the pose is given up.
+    /// can turn, and never docked at ([`Arrival::viewpoint`]). A next pose is a place to look
+    /// from, and the detector looks all the way there: autonomy's docking precision
+    /// (`autonomy.arrival_*`, and the slow approach along the pose's heading beside furniture)
+    /// would only cost time, and an alignment blocked by a wall beside the chair would hold it
+    /// until the pose is given up.
     pub fn arrival(&self) -> Arrival {
         Arrival {
             position_m: 0.5 * self.config.spacing_m,
             heading_rad: std::f64::consts::PI / self.config.orientations as f64,
-            heading_best_effort: true,
+            viewpoint: true,
         }
     }
 
@@ -536,13 +538,17 @@ impl Explorer {
     /// viewpoint's tolerances away ([`Explorer::arrival`]), so the belief in the pose's own
     /// view may not fall enough to move the POMDP's choice on: it chose the same pose again
     /// and again, arriving at once. A frontier of a map that does not grow stays one after the
-    /// chair has looked from it. A pose whose heading the chair could not turn to is given up
-    /// with an event: the detector has not looked its way.
+    /// chair has looked from it. A pose the chair stopped short of (its final approach blocked)
+    /// or whose heading it could not turn to is given up with an event: the detector has not
+    /// looked from there, or not its way.
     pub fn arrived(&mut self, pose: &Pose) {
         let Some(t) = self.target.take() else {
             return;
         };
-        if crate::geometry::angle_diff(pose.theta, t.pose.theta).abs() > self.arrival().heading_rad
+        let arrival = self.arrival();
+        if (pose.position() - t.pose.position()).norm() > arrival.position_m {
+            self.give_up(t.pose, "cannot get nearer");
+        } else if crate::geometry::angle_diff(pose.theta, t.pose.theta).abs() > arrival.heading_rad
         {
             self.give_up(t.pose, "cannot turn there");
         } else {
@@ -726,7 +732,7 @@ mod tests {
     }
 
     /// A viewpoint the chair arrived at is not chosen again; one it arrived at without its
-    /// heading (it could not turn there) is given up with an event.
+    /// heading (it could not turn there), or short of it, is given up with an event.
     #[test]
     fn a_viewpoint_reached_facing_elsewhere_is_given_up() {
         let map = Arc::new(open_room());
@@ -771,6 +777,18 @@ mod tests {
             (next.position() - again.position()).norm() >= 0.5,
             "{again:?} chosen again as {next:?}"
         );
+        e.take_events();
+        // stopped short, facing its way (a final approach blocked): given up as well
+        let short = e.arrival().position_m * 1.2;
+        e.arrived(&Pose::new(next.x - short, next.y, next.theta));
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::GivenUp {
+                why: "cannot get nearer",
+                ..
+            }]
+        ));
+        assert!(e.target().is_none());
     }
 
     /// A chair that comes no nearer by `PROGRESS_M` along the field for
