@@ -100,9 +100,12 @@ enum Command {
         /// where the maps are
         #[arg(long, default_value = "../shared/maps")]
         maps_dir: PathBuf,
-        /// objects per map
+        /// objects per map and start
         #[arg(long, default_value_t = 20)]
         objects: usize,
+        /// start poses per map, each with its own objects (start k is seed + k's)
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+        starts: u64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// a run that has not found the object and stopped by then fails, s [default: per
@@ -374,6 +377,7 @@ fn run(cli: Cli) -> Result<()> {
             maps,
             maps_dir,
             objects,
+            starts,
             seed,
             time_limit_s,
             quick,
@@ -395,6 +399,7 @@ fn run(cli: Cli) -> Result<()> {
             let spec = search_report::ReportSpec {
                 maps: names.iter().map(|n| maps_dir.join(n)).collect(),
                 objects: if quick && objects == 20 { 3 } else { objects },
+                starts: starts as usize,
                 seed,
                 time_limit_s,
                 threads: threads

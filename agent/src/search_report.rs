@@ -1,20 +1,24 @@
 //! `wheelchair search-report`: the object search of explore mode on real maps, the POMDP
 //! against the nearest-frontier baseline (issue 14 items 3–4).
 //!
-//! For each map, one start pose and `objects` object places are drawn from a ChaCha8 stream
-//! seeded with `seed` and the map's name: the start on a cell clear of the inflation (cost 0),
+//! For each map and each of `starts` starts, one start pose and `objects` object places are
+//! drawn from a ChaCha8 stream seeded with the map's name and `seed` (the first start), `seed +
+//! 1` (the second), …, so a report of two starts holds the reports of seeds `seed` and `seed +
+//! 1`. One start per map overstates whichever strategy happens to suit it: every object of a
+//! start shares its runs' first part, until the object is seen. The start is on a cell clear of
+//! the inflation (cost 0),
 //! the objects on free cells whose centre the chair can reach from the start, at least the
 //! detector's range away from it. "Reach" here ignores the clearance the planner keeps the
 //! padded chair's axle at ([`wheelchair_core::planner::config::Clearance`]): an object needs
 //! only to be seen, and so the places and the time limits (from the reachable area) stay those
 //! of reports made before the planner kept it, so reports of two builds pair up. Each (map,
-//! object) runs once per strategy with the same seed, so the runs pair up. A run is found-and-stopped when it ends with the outcome `found` (the
-//! `object_found` event, then the chair at rest) within the time limit (`time_limit_s`, or
-//! each map's [`time_limit_for`] its floor area; the map unknown at the start unless
-//! `map_known`). The report prints the
-//! found rate, the mean time to find and the mean distance driven per strategy with 95 %
-//! intervals, and the paired comparison over the objects both strategies found (Student-t on
-//! the differences, `wheelchair_core::metrics::paired`), with the ratio of mean times.
+//! object) runs once per strategy with the same seed, so the runs pair up. A run is
+//! found-and-stopped when it ends with the outcome `found` (the `object_found` event, then the
+//! chair at rest) within the time limit (`time_limit_s`, or each map's [`time_limit_for`] its
+//! floor area; the map unknown at the start unless `map_known`). The report prints the found
+//! rate, the mean time to find and the mean distance driven per strategy with 95 % intervals,
+//! and the paired comparison over the objects both strategies found (Student-t on the
+//! differences, `wheelchair_core::metrics::paired`), with the ratio of mean times.
 //!
 //! Runs are pure functions of their scenario, so the report is deterministic whatever the
 //! number of threads.
@@ -51,6 +55,8 @@ pub struct ReportSpec {
     /// map folders, each holding one `*.yaml`
     pub maps: Vec<PathBuf>,
     pub objects: usize,
+    /// start poses per map, each with its own objects, at least 1
+    pub starts: usize,
     pub seed: u64,
     /// a run that has not found the object and stopped by then fails, s; `None`: each map's
     /// [`time_limit_for`]
@@ -81,6 +87,8 @@ pub fn time_limit_for(area_m2: f64, range_m: f64, speed_mps: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunResult {
     pub map: String,
+    /// which of the map's starts (0 for the first)
+    pub start: usize,
     pub object: usize,
     pub strategy: Strategy,
     pub object_at: [f64; 2],
@@ -101,6 +109,8 @@ pub struct RunResult {
 struct Job {
     map: String,
     yaml: PathBuf,
+    /// which of the map's starts, and its pose
+    start_index: usize,
     object: usize,
     start: Pose,
     object_at: [f64; 2],
@@ -231,11 +241,10 @@ impl Recorder for Keep {
 /// `yaml` as the scenario names it: relative to the scenario's own folder, or absolute.
 fn scenario_text(job: &Job, map_known: bool, yaml: &str) -> String {
     format!(
-        "name = \"search-{map}-{k}-{s}\"\nmode = \"explore\"\nduration_s = {limit}\nseed = {seed}\n\
+        "name = \"{name}\"\nmode = \"explore\"\nduration_s = {limit}\nseed = {seed}\n\
          [map]\nyaml = {yaml:?}\nknown = {known}\n[chair]\nstart = [{x}, {y}, {th}]\n[driver]\nkind = \"none\"\n\
          [search]\nobject = [{ox}, {oy}]\nstrategy = \"{s}\"\n",
-        map = job.map,
-        k = job.object,
+        name = scenario_name(job),
         s = strategy_name(job.strategy),
         seed = job.seed,
         yaml = yaml,
@@ -249,10 +258,25 @@ fn scenario_text(job: &Job, map_known: bool, yaml: &str) -> String {
     )
 }
 
+/// `search-<map>-<object>-<strategy>`, with `-start<n>` after the map for starts after the
+/// first (the first's names are those of a one-start report).
+fn scenario_name(job: &Job) -> String {
+    let start = match job.start_index {
+        0 => String::new(),
+        n => format!("-start{n}"),
+    };
+    format!(
+        "search-{}{start}-{}-{}",
+        job.map,
+        job.object,
+        strategy_name(job.strategy)
+    )
+}
+
 fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
     let file = job
         .yaml
-        .with_file_name(format!("search-{}.toml", job.object));
+        .with_file_name(format!("{}.toml", scenario_name(job)));
     // the scenario "file" sits beside the map's YAML, and its paths are relative to it
     let yaml = job
         .yaml
@@ -277,6 +301,7 @@ fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
         .count();
     Ok(RunResult {
         map: job.map.clone(),
+        start: job.start_index,
         object: job.object,
         strategy: job.strategy,
         object_at: job.object_at,
@@ -288,8 +313,8 @@ fn run_job(job: &Job, config: &Config, spec: &ReportSpec) -> Result<RunResult> {
     })
 }
 
-/// Runs every job of `spec` on `spec.threads` threads; results in job order.
-pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
+/// The jobs of `spec`: per map, per start, per object, per strategy.
+fn jobs(spec: &ReportSpec, config: &Config) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     for folder in &spec.maps {
         let name = folder
@@ -297,29 +322,39 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let yaml = map_yaml(folder)?;
-        let (start, objects, area_m2) = places(&yaml, &name, config, spec.objects, spec.seed)?;
-        let time_limit_s = spec.time_limit_s.unwrap_or_else(|| {
-            time_limit_for(
-                area_m2,
-                config.search.detector.range_m,
-                config.autonomy.max_speed_mps,
-            )
-        });
-        for (k, object_at) in objects.into_iter().enumerate() {
-            for &strategy in &spec.strategies {
-                jobs.push(Job {
-                    map: name.clone(),
-                    yaml: yaml.clone(),
-                    object: k,
-                    start,
-                    object_at,
-                    strategy,
-                    seed: spec.seed + k as u64,
-                    time_limit_s,
-                });
+        for start_index in 0..spec.starts.max(1) {
+            let seed = spec.seed + start_index as u64;
+            let (start, objects, area_m2) = places(&yaml, &name, config, spec.objects, seed)?;
+            let time_limit_s = spec.time_limit_s.unwrap_or_else(|| {
+                time_limit_for(
+                    area_m2,
+                    config.search.detector.range_m,
+                    config.autonomy.max_speed_mps,
+                )
+            });
+            for (k, object_at) in objects.into_iter().enumerate() {
+                for &strategy in &spec.strategies {
+                    jobs.push(Job {
+                        map: name.clone(),
+                        yaml: yaml.clone(),
+                        start_index,
+                        object: k,
+                        start,
+                        object_at,
+                        strategy,
+                        seed: seed + k as u64,
+                        time_limit_s,
+                    });
+                }
             }
         }
     }
+    Ok(jobs)
+}
+
+/// Runs every job of `spec` on `spec.threads` threads; results in job order.
+pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
+    let jobs = jobs(spec, config)?;
     if let Some(dir) = &spec.scenarios_dir {
         write_scenarios(dir, &jobs, spec.map_known)?;
     }
@@ -348,9 +383,10 @@ pub fn run(spec: &ReportSpec, config: &Config) -> Result<Vec<RunResult>> {
                             Err(e) => format!("failed: {e:#}"),
                         };
                         eprintln!(
-                            "search-report: {k}/{} {} object {} {}: {how}",
+                            "search-report: {k}/{} {} start {} object {} {}: {how}",
                             jobs.len(),
                             job.map,
+                            job.start_index,
                             job.object,
                             strategy_name(job.strategy)
                         );
@@ -383,12 +419,7 @@ fn write_scenarios(dir: &Path, jobs: &[Job], map_known: bool) -> Result<()> {
     for job in jobs {
         let yaml =
             std::fs::canonicalize(&job.yaml).with_context(|| format!("{}", job.yaml.display()))?;
-        let path = dir.join(format!(
-            "search-{}-{}-{}.toml",
-            job.map,
-            job.object,
-            strategy_name(job.strategy)
-        ));
+        let path = dir.join(format!("{}.toml", scenario_name(job)));
         let text = scenario_text(job, map_known, &yaml.to_string_lossy());
         std::fs::write(&path, text)
             .with_context(|| format!("{}: cannot write the scenario", path.display()))?;
@@ -412,8 +443,8 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Object search: POMDP against nearest frontier\n\n{} map(s), {}, {} object(s) each, \
-         seed {}, time limit {}; found = the `object_found` event, then the chair at rest (outcome \
+        "# Object search: POMDP against nearest frontier\n\n{} map(s), {}, {} start(s) per map with \
+         {} object(s) each, seed {}, time limit {}; found = the `object_found` event, then the chair at rest (outcome \
          `found`), within the limit. Means with 95 % Student-t intervals.\n",
         spec.maps.len(),
         if spec.map_known {
@@ -421,8 +452,12 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
         } else {
             "the map unknown at the start and built as the chair drives"
         },
+        spec.starts.max(1),
         spec.objects,
-        spec.seed,
+        match spec.starts {
+            0 | 1 => spec.seed.to_string(),
+            n => format!("{}–{}", spec.seed, spec.seed + n as u64 - 1),
+        },
         match spec.time_limit_s {
             Some(t) => format!("{t} s"),
             None => "per map: 4 × floor area / (2 × detector range × autonomous speed), at least \
@@ -447,9 +482,18 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
             let times: Vec<f64> = found.iter().filter_map(|r| r.time_s).collect();
             let dist: Vec<f64> = found.iter().map(|r| r.distance_m).collect();
             let poses: usize = runs.iter().map(|r| r.poses).sum();
-            let limit = match runs.first() {
-                Some(r) if map != "all" => format!("{:.0}", r.time_limit_s),
-                _ => "–".into(),
+            // each start has its own reachable floor, and so its own limit
+            let lo = runs
+                .iter()
+                .map(|r| r.time_limit_s)
+                .fold(f64::INFINITY, f64::min);
+            let hi = runs.iter().map(|r| r.time_limit_s).fold(0.0, f64::max);
+            let limit = if map == "all" || runs.is_empty() {
+                "–".into()
+            } else if hi - lo < 0.5 {
+                format!("{lo:.0}")
+            } else {
+                format!("{lo:.0}–{hi:.0}")
             };
             let _ = writeln!(
                 out,
@@ -467,7 +511,7 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
     if spec.strategies.contains(&Strategy::Pomdp) && spec.strategies.contains(&Strategy::Frontier) {
         let _ = writeln!(
             out,
-            "\n## Paired (same map, seed and object; pairs both found)\n\n| map | pairs | time: frontier → pomdp, s (Δ, 95 %) | ratio of mean times | geometric-mean ratio (95 %) | distance Δ, m (95 %) |\n|---|---|---|---|---|---|"
+            "\n## Paired (same map, start, seed and object; pairs both found)\n\n| map | pairs | time: frontier → pomdp, s (Δ, 95 %) | ratio of mean times | geometric-mean ratio (95 %) | distance Δ, m (95 %) |\n|---|---|---|---|---|---|"
         );
         for map in &maps {
             let mut ft = Vec::new();
@@ -481,6 +525,7 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
                     r.strategy == Strategy::Frontier
                         && r.found
                         && r.map == p.map
+                        && r.start == p.start
                         && r.object == p.object
                 }) && let (Some(a), Some(b)) = (f.time_s, p.time_s)
                 {
@@ -526,13 +571,14 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
     }
     let _ = writeln!(
         out,
-        "\n## Runs\n\n| map | object | at | strategy | found | time, s | distance, m | poses |\n|---|---|---|---|---|---|---|---|"
+        "\n## Runs\n\n| map | start | object | at | strategy | found | time, s | distance, m | poses |\n|---|---|---|---|---|---|---|---|---|"
     );
     for r in results {
         let _ = writeln!(
             out,
-            "| {} | {} | ({:.2}, {:.2}) | {} | {} | {} | {:.1} | {} |",
+            "| {} | {} | {} | ({:.2}, {:.2}) | {} | {} | {} | {:.1} | {} |",
             r.map,
+            r.start,
             r.object,
             r.object_at[0],
             r.object_at[1],
@@ -544,4 +590,93 @@ pub fn report(spec: &ReportSpec, results: &[RunResult]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn maps() -> PathBuf {
+        // `../shared` beside the repository; unit tests run in `agent/`
+        let maps = std::env::var_os("WHEELCHAIR_SHARED_MAPS")
+            .map_or_else(|| PathBuf::from("../../shared/maps"), Into::into);
+        assert!(maps.is_dir(), "real maps not found at {}", maps.display());
+        maps
+    }
+
+    fn spec(starts: usize, seed: u64) -> ReportSpec {
+        ReportSpec {
+            maps: vec![maps().join("aws_small_house")],
+            objects: 2,
+            starts,
+            seed,
+            time_limit_s: None,
+            threads: 1,
+            strategies: vec![Strategy::Pomdp, Strategy::Frontier],
+            map_known: false,
+            scenarios_dir: None,
+        }
+    }
+
+    /// What a job runs: its start, object, seed and limit.
+    fn what(job: &Job) -> (Pose, [f64; 2], u64, u64, Strategy, usize) {
+        (
+            job.start,
+            job.object_at,
+            job.seed,
+            job.time_limit_s.to_bits(),
+            job.strategy,
+            job.object,
+        )
+    }
+
+    #[test]
+    fn a_report_of_two_starts_holds_the_reports_of_two_seeds() {
+        let config = Config::default();
+        let both = jobs(&spec(2, 1), &config).unwrap_or_else(|e| panic!("{e:#}"));
+        let first = jobs(&spec(1, 1), &config).unwrap_or_else(|e| panic!("{e:#}"));
+        let second = jobs(&spec(1, 2), &config).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(both.len(), 8);
+        let of = |k: usize| -> Vec<_> {
+            both.iter()
+                .filter(|j| j.start_index == k)
+                .map(what)
+                .collect()
+        };
+        assert_eq!(of(0), first.iter().map(what).collect::<Vec<_>>());
+        assert_eq!(of(1), second.iter().map(what).collect::<Vec<_>>());
+        // two starts, not one drawn twice; and the first start's scenarios keep their names
+        assert_ne!(first[0].start, second[0].start);
+        assert_eq!(scenario_name(&both[0]), "search-aws_small_house-0-pomdp");
+        assert_eq!(
+            scenario_name(&both[4]),
+            "search-aws_small_house-start1-0-pomdp"
+        );
+    }
+
+    #[test]
+    fn runs_pair_up_within_a_start() {
+        let run = |start: usize, strategy: Strategy, time_s: Option<f64>| RunResult {
+            map: "m".into(),
+            start,
+            object: 0,
+            strategy,
+            object_at: [0.0, 0.0],
+            found: time_s.is_some(),
+            time_s,
+            distance_m: 1.0,
+            poses: 1,
+            time_limit_s: 300.0,
+        };
+        let results = [
+            run(0, Strategy::Pomdp, Some(10.0)),
+            run(0, Strategy::Frontier, Some(20.0)),
+            run(1, Strategy::Pomdp, Some(30.0)),
+            run(1, Strategy::Frontier, None),
+        ];
+        let text = report(&spec(2, 1), &results);
+        // object 0 of the second start has no frontier find to pair with
+        assert!(text.contains("| all | 1 | 20.0 → 10.0 |"), "{text}");
+        assert!(text.contains("| m | 300 | pomdp | 2/2 (100 %)"), "{text}");
+    }
 }

@@ -75,6 +75,7 @@ fn search_report_slice_both_strategies_find_and_stop() {
     let spec = ReportSpec {
         maps: vec![maps.join("aws_small_house")],
         objects: 1,
+        starts: 1,
         seed: 1,
         time_limit_s: Some(600.0),
         threads: 2,
