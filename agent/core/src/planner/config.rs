@@ -85,7 +85,9 @@ impl Clearance {
     /// measures between cell centres, while the emergency layer holds a lethal cell solid to
     /// its edges, half a cell nearer; so in a straight gap the planner passes what the padded
     /// footprint passes. 252 (only the inscribed band impassable) when that distance is inside
-    /// the inscribed radius or `k` is 0 (every inflated cell then costs 252).
+    /// the inscribed radius or `k` is 0 (every inflated cell then costs 252). Costs are 0
+    /// beyond the inflation radius, so a clearance beyond it (a padding near the radius) is
+    /// held only out to the radius.
     pub fn max_passable_cost(&self, resolution_m: f64) -> u8 {
         let half_cell_m = if resolution_m.is_finite() && resolution_m > 0.0 {
             resolution_m / 2.0
