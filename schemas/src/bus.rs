@@ -294,7 +294,7 @@ pub struct SearchMsg {
     /// chosen and once the search is over
     pub next_pose: Option<[f64; 3]>,
     /// `[x, y]` poses given up (unreachable, not reached in time, no progress, reached but not
-    /// turned to) or already reached, oldest first, the newest 64 at most
+    /// turned to, stopped short of) or already reached, oldest first, the newest 64 at most
     pub given_up: Vec<[f64; 2]>,
     pub found: bool,
     /// `[x, y]` the object's estimated position once found (the belief-weighted centre of the

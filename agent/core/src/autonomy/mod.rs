@@ -387,14 +387,15 @@ impl Autonomy {
                 };
             }
         }
-        if leg.phase == Phase::Align && blocked && (leg.docking || d.arrival.viewpoint) {
-            // the heading cannot be corrected in place (furniture around a docked chair, a
-            // wall beside a viewpoint)
-            leg.phase = Phase::Arrived;
-        }
-        if leg.phase == Phase::Approach && blocked && d.arrival.viewpoint {
-            // within the final approach of a place to look from, and no nearer can it go:
-            // the view from here is the one it came for, near enough
+        // blocked where nothing better can be had: the heading cannot be corrected in place
+        // (furniture around a docked chair, a wall beside a viewpoint), or a place to look
+        // from is within its final approach and no nearer can the chair go
+        let ends_blocked = match leg.phase {
+            Phase::Align => leg.docking || d.arrival.viewpoint,
+            Phase::Approach => d.arrival.viewpoint,
+            _ => false,
+        };
+        if blocked && ends_blocked {
             leg.phase = Phase::Arrived;
         }
         let command = if leg.phase == Phase::Arrived {
@@ -912,6 +913,23 @@ mod tests {
             )
         }
 
+        /// The first of `ticks` ticks on which a fresh autonomy says it has arrived, the chair
+        /// at rest at `pose` on every one whatever was commanded; `None` if on none.
+        fn arrives_within(
+            &self,
+            ticks: usize,
+            pose: Pose,
+            world: &impl CollisionWorld,
+            arrival: Arrival,
+        ) -> Option<usize> {
+            let mut autonomy = Autonomy::new(self.config.autonomy);
+            let tick_s = self.config.tick_s();
+            (0..ticks).find(|&k| {
+                self.drive_to(&mut autonomy, k as f64 * tick_s, pose, world, arrival)
+                    .arrived
+            })
+        }
+
         /// [`Floor::drive`] with the goal reached as `arrival` says.
         fn drive_to(
             &self,
@@ -978,17 +996,12 @@ mod tests {
         let floor = Floor::new(7.0, goal);
         let pose = Pose::new(3.03, 2.5, 1.0);
         let world = Wedged { at: pose };
-        let tick_s = floor.config.tick_s();
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let viewpoint = floor.drive_to(&mut autonomy, 0.0, pose, &world, VIEWPOINT);
         assert!(viewpoint.arrived, "{:?}", viewpoint.leg);
         assert!(viewpoint.command.is_zero());
-
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        for k in 0..250 {
-            let driven = floor.drive(&mut autonomy, k as f64 * tick_s, pose, &world);
-            assert!(!driven.arrived, "a goal's heading is reached, at tick {k}");
-        }
+        let goal = Arrival::of(&floor.config.autonomy);
+        assert_eq!(floor.arrives_within(250, pose, &world, goal), None);
     }
 
     /// Nothing moves the chair but where it stands.
@@ -1010,26 +1023,18 @@ mod tests {
     fn a_viewpoint_whose_last_half_metre_is_blocked_ends_short_of_it() {
         let goal = Pose::new(3.0, 2.5, 0.0);
         let floor = Floor::new(7.0, goal);
-        let tick_s = floor.config.tick_s();
         let short = Pose::new(2.6, 2.5, 0.0);
         let world = Boxed { at: short };
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let viewpoint = floor.drive_to(&mut autonomy, 0.0, short, &world, VIEWPOINT);
         assert!(viewpoint.arrived, "{:?}", viewpoint.leg);
         assert!(viewpoint.command.is_zero());
-
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        for k in 0..250 {
-            let driven = floor.drive(&mut autonomy, k as f64 * tick_s, short, &world);
-            assert!(!driven.arrived, "a goal is reached, at tick {k}");
-        }
+        let goal = Arrival::of(&floor.config.autonomy);
+        assert_eq!(floor.arrives_within(250, short, &world, goal), None);
+        // 1 m short
         let far = Pose::new(2.0, 2.5, 0.0);
         let world = Boxed { at: far };
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        for k in 0..250 {
-            let driven = floor.drive_to(&mut autonomy, k as f64 * tick_s, far, &world, VIEWPOINT);
-            assert!(!driven.arrived, "1 m short, at tick {k}");
-        }
+        assert_eq!(floor.arrives_within(250, far, &world, VIEWPOINT), None);
     }
 
     /// Where the chair can turn, a viewpoint is turned to: not reached while the heading is

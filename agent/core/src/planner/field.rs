@@ -417,13 +417,10 @@ impl CostField {
         let geometry = &self.costmap.geometry;
         let grid = search_grid(&self.costmap);
         let weight = cell_weight(&self.costmap, &self.weights);
-        // sight is taken from the chair's cell, or from its way out of the band
-        let from = match geometry.cell_of(pose.position()) {
-            Some((ix, iy)) => match self.entry(geometry.index(ix, iy)) {
-                (exit, _) if exit != geometry.index(ix, iy) => path::cell_center(grid, exit),
-                _ => geometry.grid_coords(pose.position()),
-            },
-            None => geometry.grid_coords(pose.position()),
+        // sight is taken from the chair, or from its way out of the band
+        let from = match self.start_cells(pose) {
+            Some((own, start)) if start != own => path::cell_center(grid, start),
+            _ => geometry.grid_coords(pose.position()),
         };
         let mut targets = Vec::with_capacity(count);
         for k in 0..count {
@@ -448,14 +445,20 @@ impl CostField {
         targets
     }
 
+    /// The cell of `pose`, and the cell its path starts from: the same one, or its way out of
+    /// the band ([`Self::entry`]). `None` outside the grid.
+    fn start_cells(&self, pose: &Pose) -> Option<(usize, usize)> {
+        let geometry = &self.costmap.geometry;
+        let (ix, iy) = geometry.cell_of(pose.position())?;
+        let own = geometry.index(ix, iy);
+        Some((own, self.entry(own).0))
+    }
+
     fn path_up_to(&self, pose: &Pose, max_length_m: f64, smoothed: bool) -> Option<GridPath> {
         let costmap = &*self.costmap;
         let geometry = &costmap.geometry;
         let grid = search_grid(costmap);
-        let (ix, iy) = geometry.cell_of(pose.position())?;
-        let own = geometry.index(ix, iy);
-        // from the band, the path leaves by its way out
-        let (start, _) = self.entry(own);
+        let (own, start) = self.start_cells(pose)?;
         let weight = cell_weight(costmap, &self.weights);
         let cells = path::descend_toward(
             grid,

@@ -212,8 +212,8 @@ pub struct SearchSnapshot {
     pub strategy: Strategy,
     /// where the chair is driving to look next
     pub next_pose: Option<Pose>,
-    /// the poses given up (unreachable, not reached in time, no progress, not turned to) or
-    /// reached, oldest first
+    /// the poses given up (unreachable, not reached in time, no progress, not turned to, not
+    /// got nearer to) or reached, oldest first
     pub given_up: Vec<Point2<f64>>,
     pub found: Option<Found>,
     /// nothing left to see: over without the object
@@ -599,6 +599,38 @@ mod tests {
         )
     }
 
+    /// The events taken, when they are one pose given up: why.
+    fn given_up_why(e: &mut Explorer) -> Option<&'static str> {
+        match e.take_events().as_slice() {
+            [SearchEvent::GivenUp { why, .. }] => Some(why),
+            _ => None,
+        }
+    }
+
+    /// The corner of [`open_room`] (half a metre in) farthest from `pose`.
+    fn farthest_corner(pose: &Pose) -> Pose {
+        let distance = |p: &Pose| (p.position() - pose.position()).norm();
+        [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
+            .map(|(x, y)| Pose::new(x, y, 0.0))
+            .into_iter()
+            .max_by(|a, b| distance(a).total_cmp(&distance(b)))
+            .expect("four corners")
+    }
+
+    /// The explorer's request from `from`, run and installed at `now_s`: its next pose.
+    fn choose(
+        e: &mut Explorer,
+        map: &Arc<OccupancyGrid>,
+        costmap: &Arc<Costmap>,
+        from: Pose,
+        config: &Config,
+        now_s: f64,
+    ) -> Pose {
+        let req = request(e, map, costmap, from, config).expect("a request");
+        e.install(req.run(), now_s);
+        e.target().expect("a next pose").pose
+    }
+
     fn open_room() -> OccupancyGrid {
         let mut m = OccupancyGrid::filled(
             GridGeometry {
@@ -715,13 +747,7 @@ mod tests {
             [SearchEvent::NextPose { .. }]
         ));
         assert!(e.target_at(1000.0, &from, None).is_none(), "timed out");
-        assert!(matches!(
-            e.take_events().as_slice(),
-            [SearchEvent::GivenUp {
-                why: "not reached in time",
-                ..
-            }]
-        ));
+        assert_eq!(given_up_why(&mut e), Some("not reached in time"));
         let req = request(&mut e, &map, &costmap, from, &config).unwrap();
         e.install(req.run(), 1000.0);
         let next = e.target_at(1000.0, &from, None).unwrap().pose;
@@ -740,9 +766,7 @@ mod tests {
         let costmap = master(&map, &config);
         let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
         let from = Pose::new(1.0, 1.0, 0.0);
-        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
-        e.install(req.run(), 0.0);
-        let target = e.target().expect("a next pose").pose;
+        let target = choose(&mut e, &map, &costmap, from, &config, 0.0);
         e.take_events();
         let tolerance = e.arrival().heading_rad;
         // facing its way, within the tolerance: reached, nothing given up
@@ -753,9 +777,7 @@ mod tests {
         ));
         assert!(e.take_events().is_empty());
         assert!(e.target().is_none());
-        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
-        e.install(req.run(), 1.0);
-        let again = e.target().expect("a next pose").pose;
+        let again = choose(&mut e, &map, &costmap, from, &config, 1.0);
         assert!(
             (again.position() - target.position()).norm() >= 0.5,
             "{target:?} chosen again as {again:?}"
@@ -763,16 +785,8 @@ mod tests {
         e.take_events();
         // facing elsewhere: given up, and the next choice is elsewhere
         e.arrived(&Pose::new(again.x, again.y, again.theta + 1.1 * tolerance));
-        assert!(matches!(
-            e.take_events().as_slice(),
-            [SearchEvent::GivenUp {
-                why: "cannot turn there",
-                ..
-            }]
-        ));
-        let req = request(&mut e, &map, &costmap, from, &config).unwrap();
-        e.install(req.run(), 2.0);
-        let next = e.target().expect("a next pose").pose;
+        assert_eq!(given_up_why(&mut e), Some("cannot turn there"));
+        let next = choose(&mut e, &map, &costmap, from, &config, 2.0);
         assert!(
             (next.position() - again.position()).norm() >= 0.5,
             "{again:?} chosen again as {next:?}"
@@ -781,13 +795,7 @@ mod tests {
         // stopped short, facing its way (a final approach blocked): given up as well
         let short = e.arrival().position_m * 1.2;
         e.arrived(&Pose::new(next.x - short, next.y, next.theta));
-        assert!(matches!(
-            e.take_events().as_slice(),
-            [SearchEvent::GivenUp {
-                why: "cannot get nearer",
-                ..
-            }]
-        ));
+        assert_eq!(given_up_why(&mut e), Some("cannot get nearer"));
         assert!(e.target().is_none());
     }
 
@@ -812,11 +820,7 @@ mod tests {
         e.take_events();
         // the chair drives from the room's corner farthest from the pose
         let distance = |p: &Pose| (p.position() - target.pose.position()).norm();
-        let start = [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
-            .map(|(x, y)| Pose::new(x, y, 0.0))
-            .into_iter()
-            .max_by(|a, b| distance(a).total_cmp(&distance(b)))
-            .unwrap();
+        let start = farthest_corner(&target.pose);
         let to_go = distance(&start);
         assert!(to_go > 3.0, "a pose worth driving to: {to_go} m away");
         // a little more than PROGRESS_M on every 0.9 timeouts: kept
@@ -846,13 +850,7 @@ mod tests {
         assert!(e.target_at(t, &creep, None).is_some());
         t = stuck_since + 1.01 * search.progress_timeout_s;
         assert!(e.target_at(t, &creep, None).is_none(), "given up at {t} s");
-        assert!(matches!(
-            e.take_events().as_slice(),
-            [SearchEvent::GivenUp {
-                why: "no progress",
-                ..
-            }]
-        ));
+        assert_eq!(given_up_why(&mut e), Some("no progress"));
     }
 
     /// A way to the pose that lengthens by more than `REPLANNED_M` (walls found on a map
@@ -872,12 +870,7 @@ mod tests {
         e.install(req.run(), 0.0);
         let target = e.target().expect("a next pose").clone();
         // the chair stays in the room's corner farthest from the pose
-        let distance = |p: &Pose| (p.position() - target.pose.position()).norm();
-        let from = [(0.5, 0.5), (5.5, 0.5), (0.5, 3.5), (5.5, 3.5)]
-            .map(|(x, y)| Pose::new(x, y, 0.0))
-            .into_iter()
-            .max_by(|a, b| distance(a).total_cmp(&distance(b)))
-            .unwrap();
+        let from = farthest_corner(&target.pose);
         // the same pose's field where the room's floor is unknown and passable: every way
         // there costs the planner's `unknown_factor` times more
         let mut unknown_floor = (*map).clone();
