@@ -22,7 +22,8 @@ pub struct RawAutonomyConfig {
     pub rotate_speed_radps: f64,
     /// on arcs tighter than this radius the speed falls in proportion, m
     pub min_turning_radius_m: f64,
-    /// with the footprint's edge closer than this to an obstacle the speed falls in
+    /// with the padded footprint's edge closer than this to an obstacle (a lethal cell,
+    /// [`crate::costmap::footprint_cost::footprint_clearance_m`]) the speed falls in
     /// proportion, m
     pub slow_near_obstacle_m: f64,
     /// curvature and obstacles never slow the chair below this, m/s

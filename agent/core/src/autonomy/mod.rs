@@ -45,7 +45,7 @@ pub use config::AutonomyConfig;
 use nalgebra::{Point2, Vector2};
 
 use crate::config::Limits;
-use crate::costmap::footprint_cost::footprint_edge_cost_with_outside;
+use crate::costmap::footprint_cost::{footprint_clearance_m, footprint_edge_cost_with_outside};
 use crate::costmap::inflation::InflationKernel;
 use crate::costmap::{Costmap, FREE, LETHAL};
 use crate::geometry::{Pose, Twist, angle_diff};
@@ -436,12 +436,15 @@ impl Autonomy {
         } else {
             d.goal.distance_to(&d.pose)
         };
-        let edge_cost =
-            footprint_edge_cost_with_outside(d.costmap, d.emergency.footprint(), &d.pose, LETHAL);
         let regulation = Regulation {
             top_speed_mps: self.top_speed(d, leg.direction),
             remaining_m,
-            clearance_m: d.inflation.distance_of_cost(edge_cost),
+            clearance_m: footprint_clearance_m(
+                d.costmap,
+                d.emergency.footprint(),
+                &d.pose,
+                d.inflation,
+            ),
             gentle_decel_mps2: d.emergency.config().gentle_decel_mps2,
         };
         let (cmd, rotating) = follow::pursue(
@@ -1069,6 +1072,52 @@ mod tests {
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let _ = floor.drive(&mut autonomy, 0.0, near, &Open);
         assert!(!floor.drive(&mut autonomy, tick_s, near, &Open).arrived);
+    }
+
+    /// Down a corridor whose walls are `gap_m` from the padded footprint on either side, the
+    /// speed regulation slows in proportion to that distance (`slow_near_obstacle_m`) — the
+    /// inflated costs read the same within the inscribed radius, so the clearance is measured
+    /// there — and never below `min_regulated_speed_mps`.
+    #[test]
+    fn pursuit_slows_in_proportion_to_the_walls_of_a_corridor() {
+        let speed_in_corridor = |gap_m: f64| {
+            let mut map = Floor::map(7.0);
+            // the chair's padded sides at y = 2.5 ± 0.3; the walls' cells start gap_m beyond
+            let (low, high) = (2.2 - gap_m, 2.8 + gap_m);
+            for iy in 0..map.geometry.height {
+                let y = (iy as f64 + 0.5) * 0.05;
+                if y < low || y > high {
+                    for ix in 0..map.geometry.width {
+                        let i = map.geometry.index(ix, iy);
+                        map.data[i] = crate::map::OCCUPANCY_OCCUPIED;
+                    }
+                }
+            }
+            let floor = Floor::on(&map, Pose::new(5.0, 2.5, 0.0));
+            let mut autonomy = Autonomy::new(floor.config.autonomy);
+            let driven = floor.drive(&mut autonomy, 0.0, Pose::new(1.0, 2.5, 0.0), &Open);
+            let Twist { v_mps, w_radps } = driven.command;
+            // down the corridor, on an arc too wide for the curvature to slow it
+            assert_eq!(driven.leg.phase, Phase::Follow);
+            assert!(
+                w_radps.abs() * floor.config.autonomy.min_turning_radius_m < v_mps,
+                "{driven:?}"
+            );
+            v_mps
+        };
+        let c = Config::default().autonomy;
+        let half_diagonal = 0.05 * std::f64::consts::FRAC_1_SQRT_2;
+        for gap_m in [0.10, 0.15, 0.20] {
+            let v = speed_in_corridor(gap_m);
+            let at = |clearance_m: f64| {
+                (c.max_speed_mps * clearance_m / c.slow_near_obstacle_m)
+                    .max(c.min_regulated_speed_mps)
+            };
+            assert!(
+                v <= at(gap_m) + 1e-9 && v >= at(gap_m - half_diagonal) - 1e-9,
+                "walls {gap_m} m off: {v} m/s"
+            );
+        }
     }
 
     /// A goal facing along a wall, its padded footprint 0.15 m from it (inside the inflation

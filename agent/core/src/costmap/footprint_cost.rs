@@ -17,9 +17,13 @@
 //! [`super::LayeredCostmap::footprint_cost`] passes [`LETHAL`] when `unknown_is_lethal`.
 //!
 //! No allocation; stops at the first lethal cell.
+//!
+//! [`footprint_clearance_m`] turns the edges' worst cost into a distance to the nearest obstacle,
+//! and measures it among the cells themselves where the inflated costs cannot tell it.
 
+use super::inflation::InflationKernel;
 use super::raytrace::traverse_segment;
-use super::{Costmap, LETHAL, NO_INFORMATION};
+use super::{Costmap, INSCRIBED, LETHAL, NO_INFORMATION};
 use crate::footprint::Footprint;
 use crate::geometry::{Pose, ceil_to_i64, floor_to_i64};
 
@@ -68,6 +72,84 @@ pub fn footprint_edge_cost_with_outside(
     outside_cost: u8,
 ) -> u8 {
     polygon_cost(costmap, footprint, pose, outside_cost, Cells::Edges)
+}
+
+/// The distance from `footprint`'s edges at `pose` to the nearest lethal cell, m, for a costmap
+/// inflated by `kernel`: 0 when a lethal or unknown cell lies under the edges (unknown cells are
+/// not inflated, and count only there, as in the edges' cost). The outside of the grid counts as
+/// lethal under the edges and among the cells looked at (it is not inflated either).
+///
+/// Beyond the kernel's inscribed radius the edges' worst cost tells it
+/// ([`InflationKernel::distance_of_cost`], the inflation radius when every edge cell is free).
+/// Within it every inflated cell costs [`INSCRIBED`], whatever its distance, so there the cells
+/// around the footprint are looked at: the distance to each lethal cell's centre less half a
+/// cell's diagonal (a lower bound of the distance to the cell), the least of them. That search
+/// reads the cells of the footprint's bounding box grown by the inscribed radius and a cell:
+/// about a thousand for the padded chair on a 5 cm grid, only next to an obstacle.
+pub fn footprint_clearance_m(
+    costmap: &Costmap,
+    footprint: &Footprint,
+    pose: &Pose,
+    kernel: &InflationKernel,
+) -> f64 {
+    let edge_cost = footprint_edge_cost_with_outside(costmap, footprint, pose, LETHAL);
+    if edge_cost < INSCRIBED {
+        return kernel.distance_of_cost(edge_cost);
+    }
+    let geometry = &costmap.geometry;
+    let resolution_m = geometry.resolution_m;
+    let valid_cells = resolution_m.is_finite() && resolution_m > 0.0;
+    if edge_cost >= LETHAL || !pose.is_finite() || !valid_cells {
+        return 0.0;
+    }
+    // the chair in the grid's frame (metres, axes along the grid)
+    let heading = pose.theta - geometry.origin.theta;
+    let at = geometry.origin.point_in_chair(pose.position());
+    let (sin, cos) = heading.sin_cos();
+    let in_chair = |gx: f64, gy: f64| {
+        let (dx, dy) = (gx - at.x, gy - at.y);
+        nalgebra::Point2::new(cos * dx + sin * dy, -sin * dx + cos * dy)
+    };
+    let reach_m = kernel.inscribed_radius_m() + resolution_m;
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for v in footprint.vertices() {
+        let (gx, gy) = (at.x + cos * v.x - sin * v.y, at.y + sin * v.x + cos * v.y);
+        (x0, y0, x1, y1) = (x0.min(gx), y0.min(gy), x1.max(gx), y1.max(gy));
+    }
+    let cells = |lo: f64, hi: f64| {
+        floor_to_i64((lo - reach_m) / resolution_m)..=floor_to_i64((hi + reach_m) / resolution_m)
+    };
+    let (width, height) = (geometry.width as i64, geometry.height as i64);
+    let half_diagonal_m = resolution_m * std::f64::consts::FRAC_1_SQRT_2;
+    let mut least_m = kernel.inscribed_radius_m();
+    for iy in cells(y0, y1) {
+        for ix in cells(x0, x1) {
+            let inside = (0..width).contains(&ix) && (0..height).contains(&iy);
+            let cost = inside
+                .then(|| costmap.cells.get((iy * width + ix) as usize).copied())
+                .flatten()
+                .unwrap_or(LETHAL);
+            if cost != LETHAL {
+                continue;
+            }
+            let centre = in_chair(
+                (ix as f64 + 0.5) * resolution_m,
+                (iy as f64 + 0.5) * resolution_m,
+            );
+            if footprint.distance_lower_bound_in_chair(centre, least_m + half_diagonal_m)
+                >= least_m + half_diagonal_m
+            {
+                continue;
+            }
+            least_m = least_m.min((footprint.distance_in_chair(centre) - half_diagonal_m).max(0.0));
+        }
+    }
+    least_m
 }
 
 /// Which cells of a polygon to look at.
@@ -251,6 +333,56 @@ mod tests {
         let index = c.geometry.index(ix, iy);
         c.cells[index] = cost;
         c
+    }
+
+    /// The padded chair at the origin heading along +x, a single obstacle cell at each distance
+    /// beside its left edge and off its front-left corner: within the inscribed radius, where
+    /// the inflated costs all read [`INSCRIBED`], the clearance is measured to the cell (never
+    /// more than the distance to it, never less by more than half its diagonal); beyond it, it
+    /// is read off the edges' cost.
+    #[test]
+    fn the_clearance_is_measured_where_the_inflated_costs_all_read_inscribed() {
+        use crate::costmap::inflation::{InflationKernel, inflate};
+        let kernel = InflationKernel::new(0.05, 0.24, 0.55, 3.0);
+        let padded = chair().padded(0.05).expect("valid padding");
+        let half_diagonal = 0.05 * std::f64::consts::FRAC_1_SQRT_2;
+        let clearance_with_cell_at = |x: f64, y: f64| {
+            let map = inflate(&with_cell_at(x, y, LETHAL), &kernel);
+            footprint_clearance_m(&map, &padded, &Pose::new(0.0, 0.0, 0.0), &kernel)
+        };
+        // the padded left edge is the line y = 0.30 for x in [-0.29, 0.53]; cell centres on the
+        // grid's half-cell lattice (origin -2.5 m), so at y = 0.325 + k·0.05, x = 0.025
+        for k in 0..4 {
+            let to_centre = 0.025 + 0.05 * k as f64;
+            let clearance = clearance_with_cell_at(0.025, 0.30 + to_centre);
+            assert!(
+                clearance <= to_centre + 1e-9 && clearance >= to_centre - half_diagonal - 1e-9,
+                "a cell {to_centre:.3} m beside the edge reads {clearance:.3} m"
+            );
+        }
+        // off the corner (0.53, 0.30): the distance is to the corner, not to an edge's line
+        let (dx, dy): (f64, f64) = (0.575 - 0.53, 0.425 - 0.30);
+        let clearance = clearance_with_cell_at(0.575, 0.425);
+        let to_centre = dx.hypot(dy);
+        assert!(
+            clearance <= to_centre + 1e-9 && clearance >= to_centre - half_diagonal - 1e-9,
+            "a cell {to_centre:.3} m off the corner reads {clearance:.3} m"
+        );
+        // farther than the inscribed radius: the edges' cost tells it (the kernel's inverse)
+        let far = clearance_with_cell_at(0.025, 0.30 + 0.325);
+        assert!(far >= kernel.inscribed_radius_m(), "{far}");
+        let map = inflate(&with_cell_at(0.025, 0.625, LETHAL), &kernel);
+        let edge =
+            footprint_edge_cost_with_outside(&map, &padded, &Pose::new(0.0, 0.0, 0.0), LETHAL);
+        assert!(edge < INSCRIBED);
+        assert_eq!(far, kernel.distance_of_cost(edge));
+        // a lethal cell under the footprint, an unknown one under its edge: none
+        assert_eq!(clearance_with_cell_at(0.025, 0.275), 0.0);
+        let unknown = inflate(&with_cell_at(0.525, 0.025, NO_INFORMATION), &kernel);
+        assert_eq!(
+            footprint_clearance_m(&unknown, &padded, &Pose::new(0.0, 0.0, 0.0), &kernel),
+            0.0
+        );
     }
 
     #[test]

@@ -92,6 +92,12 @@ impl InflationKernel {
             .unwrap_or(0.0)
     }
 
+    /// The robot's inscribed radius the kernel inflates for, m: every cell nearer a lethal cell
+    /// costs [`INSCRIBED`] or more, whatever its distance.
+    pub fn inscribed_radius_m(&self) -> f64 {
+        self.inscribed_radius_m
+    }
+
     /// The inflation radius in cells.
     pub fn radius_cells(&self) -> usize {
         self.radius_cells
@@ -113,8 +119,9 @@ impl InflationKernel {
 
     /// The distance to the nearest lethal cell that a cell of `cost` is at, m: the inverse of
     /// the inflation function (an upper bound, since costs are rounded down), 0 for a lethal
-    /// or unknown cell, one cell for an inscribed one, and the inflation radius for a free one
-    /// (it is at least that far).
+    /// or unknown cell, one cell for an inscribed one (which may be anywhere within the
+    /// inscribed radius: [`super::footprint_cost::footprint_clearance_m`] measures it there), and
+    /// the inflation radius for a free one (it is at least that far).
     pub fn distance_of_cost(&self, cost: u8) -> f64 {
         match cost {
             FREE => self.radius_cells as f64 * self.resolution_m,
