@@ -40,12 +40,7 @@ pub fn pursue(
     limits: &Limits,
 ) -> (Twist, bool) {
     let bearing = target.y.atan2(target.x);
-    let threshold = if rotating {
-        0.2 * config.rotate_to_heading_rad
-    } else {
-        config.rotate_to_heading_rad
-    };
-    if bearing.abs() > threshold {
+    if turns_in_place(bearing, rotating, config) {
         let top = config.rotate_speed_radps.min(limits.max_turn_rate_radps);
         return (
             Twist::new(0.0, bearing.signum() * top.min(1.5 * bearing.abs())),
@@ -83,6 +78,17 @@ pub fn pursue(
         w = w.signum() * limits.max_turn_rate_radps;
     }
     (Twist::new(v, w), false)
+}
+
+/// Whether [`pursue`] turns in place toward a look-ahead point at `bearing` off the nose, rad:
+/// beyond `rotate_to_heading_rad`, and, once turning (`rotating`), until within a fifth of it.
+pub fn turns_in_place(bearing: f64, rotating: bool, config: &AutonomyConfig) -> bool {
+    let threshold = if rotating {
+        0.2 * config.rotate_to_heading_rad
+    } else {
+        config.rotate_to_heading_rad
+    };
+    bearing.abs() > threshold
 }
 
 /// Straight at `goal` (in the driving frame, within the final approach): forward when it lies

@@ -33,8 +33,12 @@
 //! A chair following its path whose distance to go along the field has not fallen by 0.2 m
 //! in 3 s while pursuit's command was blocked is **stalled** (furniture close on several
 //! sides, where one command per tick dithers to and fro): it looks for a **way out**, the
-//! fewest one-second manoeuvres that take it where pursuit's arc is clear for half a metre
-//! ([`recovery`]), and drives them while the emergency layer lets it.
+//! fewest one-second manoeuvres that take it where pursuit can go on — its arc clear for half a
+//! metre, after the turn in place toward its look-ahead point where it first turns, that turn
+//! clear too ([`recovery::way_out`]) —; failing that, where pursuit would turn in place but the
+//! chair's corners touch (along a wall, in a dead end), straight on or back, within 1.5 m, to
+//! where the turn is clear ([`recovery::room_to_turn`]). It drives them while the emergency
+//! layer lets it.
 
 pub mod config;
 pub mod follow;
@@ -100,6 +104,9 @@ const WAY_OUT_MPS: f64 = 0.2;
 const WAY_OUT_RADPS: f64 = 0.5;
 /// The way out ends where pursuit's arc is clear for this far, m.
 const WAY_OUT_CLEAR_M: f64 = 0.5;
+/// With no such way out, a chair that pursuit would turn in place looks this far straight on
+/// and back for room to turn, m.
+const ROOM_TO_TURN_M: f64 = 1.5;
 /// A docking approach starts within this distance of the approach line, m …
 const DOCK_LATERAL_M: f64 = 0.3;
 /// … with the chair heading within this of the goal's heading, rad.
@@ -420,8 +427,8 @@ impl Autonomy {
         self.config.max_speed_mps.min(limit)
     }
 
-    /// Regulated pure pursuit down the goal's field.
-    fn follow_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> (Twist, bool) {
+    /// Pursuit's look-ahead point down the goal's field, in the driving frame.
+    fn lookahead_point<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Point2<f64> {
         let c = &self.config;
         let frame = driving_pose(&d.pose, leg.direction);
         let speed = d.velocity.v_mps.abs();
@@ -430,6 +437,12 @@ impl Autonomy {
             .field
             .lookahead_target(&frame, lookahead_m)
             .map_or(d.goal.position(), |t| t.position());
+        frame.point_in_chair(target)
+    }
+
+    /// Regulated pure pursuit down the goal's field.
+    fn follow_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> (Twist, bool) {
+        let c = &self.config;
         let remaining_m = d.field.value_at(d.pose.position());
         let remaining_m = if remaining_m.is_finite() {
             remaining_m.min(d.goal.distance_to(&d.pose) * 1.5 + 0.5)
@@ -448,7 +461,7 @@ impl Autonomy {
             gentle_decel_mps2: d.emergency.config().gentle_decel_mps2,
         };
         let (cmd, rotating) = follow::pursue(
-            frame.point_in_chair(target),
+            self.lookahead_point(d, leg),
             leg.rotating,
             &regulation,
             c,
@@ -603,34 +616,78 @@ impl Autonomy {
             rotating: false,
             ..*leg
         };
+        let footprint = d.emergency.footprint();
         let can_go_on = |pose: &Pose| {
             if !d.field.value_at(pose.position()).is_finite() {
                 return false;
             }
-            let probe = Drive {
-                pose: *pose,
+            let probe = |pose: Pose| Drive {
+                pose,
                 velocity: Twist::ZERO,
                 ..*d
             };
-            let (command, _) = self.follow_command(&probe, &free_leg);
+            // where pursuit first turns in place toward its look-ahead point, that turn must be
+            // clear, and then its arc
+            let (command, from) = match self.pursuit_turn(&probe(*pose), &free_leg) {
+                Some((turning, turn_s)) => {
+                    let Some(turned) =
+                        recovery::clear_along(d.world, footprint, pose, turning, turn_s)
+                    else {
+                        return false;
+                    };
+                    let turning_leg = Leg {
+                        rotating: true,
+                        ..free_leg
+                    };
+                    (self.follow_command(&probe(turned), &turning_leg).0, turned)
+                }
+                None => (self.follow_command(&probe(*pose), &free_leg).0, *pose),
+            };
             let speed = command.v_mps.abs();
             speed >= CREEP_MPS
                 && recovery::clear_along(
                     d.world,
-                    d.emergency.footprint(),
-                    pose,
+                    footprint,
+                    &from,
                     command,
                     WAY_OUT_CLEAR_M / speed,
                 )
                 .is_some()
         };
-        recovery::way_out(
-            d.world,
-            d.emergency.footprint(),
-            &d.pose,
-            &options,
-            can_go_on,
-        )
+        recovery::way_out(d.world, footprint, &d.pose, &options, can_go_on).or_else(|| {
+            // pursuit turning in place where the chair's corners touch: straight on or back to
+            // where the turn is clear, in whole manoeuvres no faster than the way out's speed
+            let (turning, turn_s) = self.pursuit_turn(d, &free_leg)?;
+            let along_m = recovery::room_to_turn(
+                d.world,
+                footprint,
+                &d.pose,
+                turning,
+                turn_s,
+                ROOM_TO_TURN_M,
+            )?;
+            let steps = (along_m.abs() / (WAY_OUT_MPS * recovery::STEP_S))
+                .ceil()
+                .max(1.0);
+            let straight = Twist::new(along_m / (steps * recovery::STEP_S), 0.0);
+            Some(vec![straight; steps as usize])
+        })
+    }
+
+    /// When pursuit turns in place at `d.pose` (its look-ahead point far off the nose), the
+    /// turn at the way out's rate and for how long, s: until the point is well within the
+    /// hysteresis that ends it. `None` when pursuit drives on.
+    fn pursuit_turn<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Option<(Twist, f64)> {
+        let point = self.lookahead_point(d, leg);
+        let bearing = point.y.atan2(point.x);
+        if !follow::turns_in_place(bearing, leg.rotating, &self.config) {
+            return None;
+        }
+        let turn_rad = bearing.abs() - 0.1 * self.config.rotate_to_heading_rad;
+        Some((
+            Twist::new(0.0, bearing.signum() * WAY_OUT_RADPS),
+            turn_rad / WAY_OUT_RADPS,
+        ))
     }
 }
 
@@ -1150,6 +1207,90 @@ mod tests {
             "{view_leg:?}"
         );
         assert_eq!(view_leg.phase, Phase::Follow);
+    }
+
+    /// The commands of `seconds` of ticks driving from `pose` (held there) in `world`.
+    fn commands_at(
+        floor: &Floor,
+        pose: Pose,
+        world: &impl CollisionWorld,
+        seconds: f64,
+    ) -> Vec<(f64, Twist)> {
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let tick_s = floor.config.tick_s();
+        (0..(seconds / tick_s).round() as usize)
+            .map(|k| {
+                let now_s = k as f64 * tick_s;
+                (
+                    now_s,
+                    floor.drive(&mut autonomy, now_s, pose, world).command,
+                )
+            })
+            .collect()
+    }
+
+    /// A chair whose goal lies 11.5 m behind (driven forward: beyond `max_reverse_m`) at the
+    /// closed end (right behind it) of an alley where it cannot turn for 1 m ahead (more than the way out's four
+    /// manoeuvres reach): once stalled, it drives straight on to where it can turn.
+    #[test]
+    fn a_stalled_chair_that_cannot_turn_round_drives_on_to_where_it_can() {
+        struct Alley;
+        impl CollisionWorld for Alley {
+            fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+                !(12.0 - 1e-6..=13.9).contains(&pose.x)
+                    || (pose.x < 13.0 && angle_diff(pose.theta, 0.0).abs() > 1e-3)
+            }
+        }
+        let floor = Floor::new(14.0, Pose::new(0.5, 2.5, std::f64::consts::PI));
+        let commands = commands_at(&floor, Pose::new(12.0, 2.5, 0.0), &Alley, 11.0);
+        let moving: Vec<_> = commands.iter().filter(|(_, c)| !c.is_zero()).collect();
+        let first = moving.first().expect("the chair drives on");
+        assert!(
+            (STALL_S..STALL_S + 0.1).contains(&first.0),
+            "moved at {} s: {:?}",
+            first.0,
+            first.1
+        );
+        // 1.02 m (the first sample past 13.0) in six manoeuvres of a second, straight on, on
+        // every tick of them (the chair held where it stalled, for the test)
+        let straight = Twist::new(1.02 / 6.0, 0.0);
+        let way_out: Vec<_> = commands
+            .iter()
+            .filter(|(t, _)| (first.0..first.0 + 6.0 - 1e-6).contains(t))
+            .collect();
+        assert_eq!(way_out.len(), 300);
+        for (t, c) in way_out {
+            assert!(
+                (c.v_mps - straight.v_mps).abs() < 1e-9 && c.w_radps == 0.0,
+                "{c:?} at {t} s"
+            );
+        }
+    }
+
+    /// A way out may end where pursuit turns in place, the turn being clear there: beyond the
+    /// end of [`OneWayOut`]'s arc, to its left, the floor is open, and the goal lies behind.
+    #[test]
+    fn a_way_out_may_end_where_pursuit_turns_round() {
+        struct OpenLeftOfTheArc(OneWayOut);
+        impl CollisionWorld for OpenLeftOfTheArc {
+            fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
+                pose.y <= self.0.end.y - 1e-3 && self.0.is_in_collision(footprint, pose)
+            }
+        }
+        let floor = Floor::new(14.0, Pose::new(0.5, 4.0, std::f64::consts::PI));
+        let pose = Pose::new(12.0, 2.0, 0.0);
+        let world = OpenLeftOfTheArc(OneWayOut::new(pose));
+        let commands = commands_at(&floor, pose, &world, 4.0);
+        let first = commands
+            .iter()
+            .find(|(_, c)| !c.is_zero())
+            .expect("the chair is given a way out");
+        assert!(
+            (STALL_S..STALL_S + 0.1).contains(&first.0),
+            "moved at {} s",
+            first.0
+        );
+        assert_eq!(first.1, OneWayOut::ARC);
     }
 
     /// Everything collides but the forward-left arc of the way out's (radius 0.4 m) and,

@@ -8,8 +8,9 @@
 //! sequence of manoeuvres reaches poses that one command chosen per tick dithers short of:
 //! backing straight out from among a table's legs before turning, say.
 //!
-//! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded), cheap
-//! enough for the tick on which a stalled chair asks for it, and run only then.
+//! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded) and run only
+//! on the tick on which a stalled chair asks for it. [`room_to_turn`] looks farther, along one
+//! line: straight on and back to where a turn in place is clear.
 
 use std::collections::{HashSet, VecDeque};
 
@@ -67,6 +68,40 @@ pub fn clear_along<W: CollisionWorld>(
         end = p;
     }
     Some(end)
+}
+
+/// How far straight ahead (positive) or back (negative) of `start`, within `reach_m`, lies the
+/// nearest pose from which `turn` (in place) is clear for `turn_s`, the straight move there
+/// being clear too; `None` when there is none within reach. A chair pursuit wants to turn round
+/// where its corners would touch (along a wall, out of a dead end) drives there first: the
+/// search over manoeuvres ([`way_out`]) reaches less than a metre.
+pub fn room_to_turn<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    start: &Pose,
+    turn: Twist,
+    turn_s: f64,
+    reach_m: f64,
+) -> Option<f64> {
+    let steps = (reach_m / SAMPLE_M).floor() as usize;
+    // ahead, then back: each direction searched until the footprint meets something
+    let mut open = [true, true];
+    for k in 1..=steps {
+        for (is_open, sign) in open.iter_mut().zip([1.0, -1.0]) {
+            if !*is_open {
+                continue;
+            }
+            let along_m = sign * k as f64 * SAMPLE_M;
+            let at = start.point_in_world(nalgebra::Point2::new(along_m, 0.0));
+            let at = Pose::new(at.x, at.y, start.theta);
+            if world.is_in_collision(footprint, &at) {
+                *is_open = false;
+            } else if clear_along(world, footprint, &at, turn, turn_s).is_some() {
+                return Some(along_m);
+            }
+        }
+    }
+    None
 }
 
 /// The fewest manoeuvres (of `options`, each for [`STEP_S`]) that take the footprint clear
@@ -167,6 +202,32 @@ mod tests {
             pose = clear_along(&Pocket, &footprint(), &pose, s, STEP_S).expect("clear");
         }
         assert!(out_and_turned(&pose), "{pose:?}");
+    }
+
+    /// An alley 1 m long as narrow as the chair (it turns only beyond x = 1), with a wall at
+    /// `end_m`.
+    struct Alley {
+        end_m: f64,
+    }
+
+    impl CollisionWorld for Alley {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            pose.x > self.end_m || (pose.x < 1.0 && angle_diff(pose.theta, 0.0).abs() > 1e-3)
+        }
+    }
+
+    #[test]
+    fn a_chair_that_cannot_turn_finds_room_straight_on_within_reach() {
+        let start = Pose::new(0.3, 0.0, 0.0);
+        let turn = Twist::new(0.0, 0.5);
+        let room = |end_m: f64, reach_m: f64| {
+            room_to_turn(&Alley { end_m }, &footprint(), &start, turn, 2.0, reach_m)
+        };
+        // the first sample beyond x = 1, straight on (back, the alley goes on)
+        let along = room(3.0, 1.5).expect("room ahead");
+        assert!((0.7..0.7 + SAMPLE_M + 1e-9).contains(&along), "{along}");
+        assert_eq!(room(3.0, 0.6), None, "beyond the reach");
+        assert_eq!(room(0.8, 1.5), None, "a wall before the room");
     }
 
     #[test]
