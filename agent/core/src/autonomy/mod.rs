@@ -1334,23 +1334,13 @@ mod tests {
         let floor = Floor::new(7.0, Pose::new(6.0, 3.0, 0.0));
         let pose = Pose::new(2.0, 2.0, 0.0);
         let world = OneWayOut::new(pose);
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        let tick_s = floor.config.tick_s();
-        let commands: Vec<(f64, Twist)> = (0..170)
-            .map(|k| {
-                let now_s = k as f64 * tick_s;
-                (
-                    now_s,
-                    floor.drive(&mut autonomy, now_s, pose, &world).command,
-                )
-            })
-            .collect();
+        let commands = commands_at(&floor, pose, &world, 3.4);
         let first = commands
             .iter()
             .find(|(_, c)| !c.is_zero())
             .expect("the chair is given a way out");
         assert!(
-            (STALL_S..STALL_S + 2.0 * tick_s).contains(&first.0),
+            (STALL_S..STALL_S + 2.0 * floor.config.tick_s()).contains(&first.0),
             "moved at {} s",
             first.0
         );
