@@ -72,9 +72,9 @@ pub fn clear_along<W: CollisionWorld>(
 
 /// How far straight ahead (positive) or back (negative) of `start`, within `reach_m`, lies the
 /// nearest pose from which `turn` (in place) is clear for `turn_s`, the straight move there
-/// being clear too; `None` when there is none within reach. A chair pursuit wants to turn round
-/// where its corners would touch (along a wall, out of a dead end) drives there first: the
-/// search over manoeuvres ([`way_out`]) reaches less than a metre.
+/// being clear too; `None` when there is none within reach. A chair that pursuit would turn
+/// round where its corners touch (along a wall, at the end of a dead end) drives there first:
+/// the search over manoeuvres ([`way_out`]) reaches less than a metre.
 pub fn room_to_turn<W: CollisionWorld>(
     world: &W,
     footprint: &Footprint,
@@ -223,7 +223,7 @@ mod tests {
         let room = |end_m: f64, reach_m: f64| {
             room_to_turn(&Alley { end_m }, &footprint(), &start, turn, 2.0, reach_m)
         };
-        // the first sample beyond x = 1, straight on (back, the alley goes on)
+        // the first sample beyond x = 1, straight on (back, it cannot turn either)
         let along = room(3.0, 1.5).expect("room ahead");
         assert!((0.7..0.7 + SAMPLE_M + 1e-9).contains(&along), "{along}");
         assert_eq!(room(3.0, 0.6), None, "beyond the reach");
