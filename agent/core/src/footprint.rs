@@ -193,22 +193,6 @@ impl Footprint {
             .fold(beyond_box, f64::max)
     }
 
-    /// Distance from a chair-frame point to the polygon, m: 0 inside or on it, else to the
-    /// nearest edge (exact for a convex polygon, whose nearest point to an outside point lies
-    /// on one of its edges). A few multiplications per edge, no projection.
-    pub fn distance_in_chair(&self, point_in_chair: Point2<f64>) -> f64 {
-        if self.distance_lower_bound_in_chair(point_in_chair, 0.0) <= 0.0 {
-            return 0.0;
-        }
-        edges(&self.vertices)
-            .map(|(a, b)| {
-                let (ab, ap) = (b - a, point_in_chair - a);
-                let t = (ap.dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
-                (ap - ab * t).norm()
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-
     /// Signed distance from a chair-frame point to the polygon boundary: positive outside,
     /// negative inside. Exact for convex polygons.
     pub fn signed_distance_in_chair(&self, point_in_chair: Point2<f64>) -> f64 {

@@ -442,6 +442,16 @@ impl Autonomy {
 
     /// Regulated pure pursuit down the goal's field.
     fn follow_command<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> (Twist, bool) {
+        self.pursue_toward(d, leg, self.lookahead_point(d, leg))
+    }
+
+    /// Regulated pure pursuit toward `point`, pursuit's look-ahead point in the driving frame.
+    fn pursue_toward<W: CollisionWorld>(
+        &self,
+        d: &Drive<'_, W>,
+        leg: &Leg,
+        point: Point2<f64>,
+    ) -> (Twist, bool) {
         let c = &self.config;
         let remaining_m = d.field.value_at(d.pose.position());
         let remaining_m = if remaining_m.is_finite() {
@@ -460,13 +470,7 @@ impl Autonomy {
             ),
             gentle_decel_mps2: d.emergency.config().gentle_decel_mps2,
         };
-        let (cmd, rotating) = follow::pursue(
-            self.lookahead_point(d, leg),
-            leg.rotating,
-            &regulation,
-            c,
-            d.limits,
-        );
+        let (cmd, rotating) = follow::pursue(point, leg.rotating, &regulation, c, d.limits);
         (in_direction(cmd, leg.direction), rotating)
     }
 
@@ -628,7 +632,8 @@ impl Autonomy {
             };
             // where pursuit first turns in place toward its look-ahead point, that turn must be
             // clear, and then its arc
-            let (command, from) = match self.pursuit_turn(&probe(*pose), &free_leg) {
+            let point = self.lookahead_point(&probe(*pose), &free_leg);
+            let (command, from) = match self.pursuit_turn(point, &free_leg) {
                 Some((turning, turn_s)) => {
                     let Some(turned) =
                         recovery::clear_along(d.world, footprint, pose, turning, turn_s)
@@ -641,7 +646,7 @@ impl Autonomy {
                     };
                     (self.follow_command(&probe(turned), &turning_leg).0, turned)
                 }
-                None => (self.follow_command(&probe(*pose), &free_leg).0, *pose),
+                None => (self.pursue_toward(&probe(*pose), &free_leg, point).0, *pose),
             };
             let speed = command.v_mps.abs();
             speed >= CREEP_MPS
@@ -657,7 +662,8 @@ impl Autonomy {
         recovery::way_out(d.world, footprint, &d.pose, &options, can_go_on).or_else(|| {
             // pursuit turning in place where the chair's corners touch: straight on or back to
             // where the turn is clear, in whole manoeuvres no faster than the way out's speed
-            let (turning, turn_s) = self.pursuit_turn(d, &free_leg)?;
+            let (turning, turn_s) =
+                self.pursuit_turn(self.lookahead_point(d, &free_leg), &free_leg)?;
             let along_m = recovery::room_to_turn(
                 d.world,
                 footprint,
@@ -674,11 +680,10 @@ impl Autonomy {
         })
     }
 
-    /// When pursuit turns in place at `d.pose` (its look-ahead point far off the nose), the
-    /// turn at the way out's rate and for how long, s: until the point is well within the
-    /// hysteresis that ends it. `None` when pursuit drives on.
-    fn pursuit_turn<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Option<(Twist, f64)> {
-        let point = self.lookahead_point(d, leg);
+    /// When pursuit turns in place toward its look-ahead point `point` (in the driving frame,
+    /// far off the nose), the turn at the way out's rate and for how long, s: until the point
+    /// is well within the hysteresis that ends it. `None` when pursuit drives on.
+    fn pursuit_turn(&self, point: Point2<f64>, leg: &Leg) -> Option<(Twist, f64)> {
         let bearing = point.y.atan2(point.x);
         if !follow::turns_in_place(bearing, leg.rotating, &self.config) {
             return None;

@@ -102,33 +102,22 @@ pub fn footprint_clearance_m(
     if edge_cost >= LETHAL || !pose.is_finite() || !valid_cells {
         return 0.0;
     }
-    // the chair in the grid's frame (metres, axes along the grid)
-    let heading = pose.theta - geometry.origin.theta;
-    let at = geometry.origin.point_in_chair(pose.position());
-    let (sin, cos) = heading.sin_cos();
-    let in_chair = |gx: f64, gy: f64| {
-        let (dx, dy) = (gx - at.x, gy - at.y);
-        nalgebra::Point2::new(cos * dx + sin * dy, -sin * dx + cos * dy)
-    };
-    let reach_m = kernel.inscribed_radius_m() + resolution_m;
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
+    // the cells of the footprint's bounding box, grown by the reach, in grid coordinates
+    let reach_cells = (kernel.inscribed_radius_m() + resolution_m) / resolution_m;
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
     );
-    for v in footprint.vertices() {
-        let (gx, gy) = (at.x + cos * v.x - sin * v.y, at.y + sin * v.x + cos * v.y);
-        (x0, y0, x1, y1) = (x0.min(gx), y0.min(gy), x1.max(gx), y1.max(gy));
+    for v in footprint.vertices_at(pose) {
+        let (gx, gy) = geometry.grid_coords(v);
+        (lo, hi) = ((lo.0.min(gx), lo.1.min(gy)), (hi.0.max(gx), hi.1.max(gy)));
     }
-    let cells = |lo: f64, hi: f64| {
-        floor_to_i64((lo - reach_m) / resolution_m)..=floor_to_i64((hi + reach_m) / resolution_m)
-    };
+    let cells = |lo: f64, hi: f64| floor_to_i64(lo - reach_cells)..=floor_to_i64(hi + reach_cells);
     let (width, height) = (geometry.width as i64, geometry.height as i64);
     let half_diagonal_m = resolution_m * std::f64::consts::FRAC_1_SQRT_2;
     let mut least_m = kernel.inscribed_radius_m();
-    for iy in cells(y0, y1) {
-        for ix in cells(x0, x1) {
+    for iy in cells(lo.1, hi.1) {
+        for ix in cells(lo.0, hi.0) {
             let inside = (0..width).contains(&ix) && (0..height).contains(&iy);
             let cost = inside
                 .then(|| costmap.cells.get((iy * width + ix) as usize).copied())
@@ -137,16 +126,16 @@ pub fn footprint_clearance_m(
             if cost != LETHAL {
                 continue;
             }
-            let centre = in_chair(
+            let centre = geometry.origin.point_in_world(nalgebra::Point2::new(
                 (ix as f64 + 0.5) * resolution_m,
                 (iy as f64 + 0.5) * resolution_m,
-            );
-            if footprint.distance_lower_bound_in_chair(centre, least_m + half_diagonal_m)
-                >= least_m + half_diagonal_m
-            {
-                continue;
+            ));
+            let centre = pose.point_in_chair(centre);
+            let enough_m = least_m + half_diagonal_m;
+            if footprint.distance_lower_bound_in_chair(centre, enough_m) < enough_m {
+                let distance_m = footprint.signed_distance_in_chair(centre).max(0.0);
+                least_m = least_m.min((distance_m - half_diagonal_m).max(0.0));
             }
-            least_m = least_m.min((footprint.distance_in_chair(centre) - half_diagonal_m).max(0.0));
         }
     }
     least_m

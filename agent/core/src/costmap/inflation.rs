@@ -112,8 +112,11 @@ impl InflationKernel {
         } else if distance_m <= self.inscribed_radius_m {
             INSCRIBED
         } else {
-            let factor = (-self.cost_scaling_factor * (distance_m - self.inscribed_radius_m)).exp();
-            (f64::from(MAX_INFLATED) * factor) as u8
+            decayed_cost(
+                distance_m,
+                self.inscribed_radius_m,
+                self.cost_scaling_factor,
+            )
         }
     }
 
@@ -142,6 +145,13 @@ impl InflationKernel {
             .copied()
             .unwrap_or(0)
     }
+}
+
+/// Nav2's inflated cost beyond the inscribed radius: `252·exp(−k (d − r_ins))`, rounded down,
+/// of a cell `distance_m` from the nearest lethal cell (centre to centre).
+pub fn decayed_cost(distance_m: f64, inscribed_radius_m: f64, cost_scaling_factor: f64) -> u8 {
+    let factor = (-cost_scaling_factor * (distance_m - inscribed_radius_m)).exp();
+    (f64::from(MAX_INFLATED) * factor) as u8
 }
 
 /// Nav2's rule for writing an inflated cost over a master cell (`inflate_unknown: false`).

@@ -94,14 +94,18 @@ impl Clearance {
         } else {
             0.0
         };
-        let beyond_m = self.required_m + half_cell_m - self.inscribed_radius_m;
+        let distance_m = self.required_m + half_cell_m;
+        let beyond_m = distance_m - self.inscribed_radius_m;
         let decays = self.cost_scaling_factor > 0.0;
         if beyond_m.is_nan() || beyond_m <= 0.0 || !decays {
             return crate::costmap::MAX_INFLATED;
         }
-        let factor = (-self.cost_scaling_factor * beyond_m).exp();
-        // the inflation layer rounds its costs down the same way
-        (f64::from(crate::costmap::MAX_INFLATED) * factor) as u8
+        // the inflation layer's own cost at that distance
+        crate::costmap::inflation::decayed_cost(
+            distance_m,
+            self.inscribed_radius_m,
+            self.cost_scaling_factor,
+        )
     }
 }
 
