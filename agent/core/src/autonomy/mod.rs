@@ -20,8 +20,9 @@
 //! 4. **arrived**: at rest, within the tolerances (or docked at contact within
 //!    `docking_contact_m`); pushed away, it starts again. The tolerances are the drive's
 //!    [`Arrival`]: a goal's are `arrival_position_m` and `arrival_heading_rad`; a search's
-//!    viewpoint has looser ones, and its heading is turned to only where the chair can turn
-//!    (`search::explore::Explorer::arrival`).
+//!    viewpoint has looser ones, its heading is turned to only where the chair can turn, and
+//!    it is reached as soon as the chair is within them (approached into its distance, turned
+//!    into its heading, still turning; `search::explore::Explorer::arrival`).
 //!
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
@@ -191,7 +192,7 @@ impl Arrival {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Driven {
     pub command: Twist,
-    /// at the goal (within the tolerances, at rest)
+    /// at the goal (within the tolerances, at rest; a viewpoint perhaps still turning)
     pub arrived: bool,
     pub leg: Leg,
 }
@@ -817,7 +818,14 @@ fn next_phase<W: CollisionWorld>(
     heading_error: f64,
 ) -> Phase {
     let arrival = &d.arrival;
-    let settled = 0.6 * arrival.position_m;
+    // a goal is approached well within its tolerance; a viewpoint only into it: the last
+    // centimetres beside furniture were crept at, and a chair the emergency layer let creep but
+    // not come nearer stood within the viewpoint's tolerance until the search gave it up
+    let settled = if arrival.viewpoint {
+        arrival.position_m
+    } else {
+        0.6 * arrival.position_m
+    };
     match leg.phase {
         Phase::Arrived => {
             if distance_m > 2.0 * arrival.position_m.max(c.docking_contact_m)
@@ -829,11 +837,18 @@ fn next_phase<W: CollisionWorld>(
             }
         }
         Phase::Align => {
+            // a goal is reached settled well within its heading; a viewpoint as soon as its
+            // heading is within the tolerance the search judges it by, still turning: the
+            // detector looks all the way, and the gentle end of a turn in place
+            // (`gentle_decel_radps2`) took seconds at every pose of a search
+            let aligned = if arrival.viewpoint {
+                heading_error.abs() <= arrival.heading_rad
+            } else {
+                heading_error.abs() <= 0.5 * arrival.heading_rad && d.velocity.w_radps.abs() < 0.05
+            };
             if distance_m > 2.0 * arrival.position_m && !leg.docking {
                 Phase::Approach
-            } else if heading_error.abs() <= 0.5 * arrival.heading_rad
-                && d.velocity.w_radps.abs() < 0.05
-            {
+            } else if aligned {
                 Phase::Arrived
             } else {
                 Phase::Align
@@ -1004,12 +1019,25 @@ mod tests {
             world: &impl CollisionWorld,
             arrival: Arrival,
         ) -> Driven {
+            self.drive_at(autonomy, now_s, pose, Twist::ZERO, world, arrival)
+        }
+
+        /// [`Floor::drive_to`] with the chair moving at `velocity`.
+        fn drive_at(
+            &self,
+            autonomy: &mut Autonomy,
+            now_s: f64,
+            pose: Pose,
+            velocity: Twist,
+            world: &impl CollisionWorld,
+            arrival: Arrival,
+        ) -> Driven {
             let arcs = ArcMemo::default();
             autonomy.drive(&Drive {
                 now_s,
                 tick_s: self.config.tick_s(),
                 pose,
-                velocity: Twist::ZERO,
+                velocity,
                 goal: self.field.goal(),
                 field: &self.field,
                 costmap: self.layered.master(),
@@ -1134,6 +1162,57 @@ mod tests {
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let _ = floor.drive(&mut autonomy, 0.0, near, &Open);
         assert!(!floor.drive(&mut autonomy, tick_s, near, &Open).arrived);
+    }
+
+    /// Within a viewpoint's distance, the chair turns onto its heading where a goal with the
+    /// same tolerances is approached further; turning in place onto the heading, it has
+    /// arrived once the heading is within the viewpoint's tolerance, still turning, where the
+    /// goal is turned to until the chair has settled well within its own.
+    #[test]
+    fn a_viewpoint_is_reached_once_within_its_tolerances_a_goal_is_settled_within_them() {
+        let goal = Pose::new(3.0, 2.5, 0.0);
+        let floor = Floor::new(7.0, goal);
+        let tick_s = floor.config.tick_s();
+        let as_goal = Arrival {
+            viewpoint: false,
+            ..VIEWPOINT
+        };
+        // 0.9 times the distance short, facing the goal's heading
+        let short = Pose::new(3.0 - 0.9 * VIEWPOINT.position_m, 2.5, 0.0);
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let viewpoint = floor.drive_to(&mut autonomy, 0.0, short, &Open, VIEWPOINT);
+        assert_eq!(viewpoint.leg.phase, Phase::Align, "{viewpoint:?}");
+        assert!(
+            floor
+                .drive_to(&mut autonomy, tick_s, short, &Open, VIEWPOINT)
+                .arrived
+        );
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let goal = floor.drive_to(&mut autonomy, 0.0, short, &Open, as_goal);
+        assert_eq!(goal.leg.phase, Phase::Approach, "{goal:?}");
+        assert!(goal.command.v_mps > 0.0, "{goal:?}");
+
+        let turning = Twist::new(0.0, -0.3);
+        // at the position, turning onto the heading: 1.2 times the tolerance off, then 0.8
+        // times (more than half: off by that, a goal of the user's is not reached)
+        let inside = 0.8 * VIEWPOINT.heading_rad;
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let far_off = Pose::new(3.02, 2.5, 1.2 * VIEWPOINT.heading_rad);
+        let first = floor.drive_at(&mut autonomy, 0.0, far_off, turning, &Open, VIEWPOINT);
+        assert_eq!(first.leg.phase, Phase::Align, "{first:?}");
+        assert!(!first.arrived && first.command.w_radps < 0.0, "{first:?}");
+        let pose = Pose::new(3.02, 2.5, inside);
+        let reached = floor.drive_at(&mut autonomy, tick_s, pose, turning, &Open, VIEWPOINT);
+        assert!(reached.arrived && reached.command.is_zero(), "{reached:?}");
+        // the goal turns on
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let _ = floor.drive_at(&mut autonomy, 0.0, far_off, turning, &Open, as_goal);
+        let pose = Pose::new(3.02, 2.5, inside);
+        let not_yet = floor.drive_at(&mut autonomy, tick_s, pose, turning, &Open, as_goal);
+        assert!(
+            !not_yet.arrived && not_yet.command.w_radps < 0.0,
+            "{not_yet:?}"
+        );
     }
 
     /// Down a corridor whose walls are `gap_m` from the padded footprint on either side, the
