@@ -134,7 +134,8 @@ impl Controller {
     }
 
     /// Explore mode's command: autonomous driving toward the search's next pose; braking to
-    /// rest while there is none yet.
+    /// rest while there is none yet, and while a detection waits for its confirmation
+    /// ([`Explorer::confirming`]).
     pub(super) fn explore_drive(
         &mut self,
         now_s: f64,
@@ -150,7 +151,7 @@ impl Controller {
             .and_then(|t| fields.get(SEARCH_GOAL).filter(|f| f.goal() == t.pose));
         let target = self.explorer.target_at(now_s, pose, fresh).cloned();
         self.tell_search_events();
-        let Some(target) = target else {
+        let Some(target) = target.filter(|_| !self.explorer.confirming()) else {
             self.autonomy.reset();
             let e = &self.config.emergency;
             let tick_s = self.config.tick_s();
@@ -199,5 +200,82 @@ impl Controller {
             self.pending_events.push(event);
         }
         self.tell_mode_changes();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::controller::Inputs;
+    use crate::map::{GridGeometry, OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
+    use crate::supervisor::ModeName;
+
+    /// A room of 8 m × 6 m, walls on the border.
+    fn room() -> OccupancyGrid {
+        let geometry = GridGeometry {
+            width: 160,
+            height: 120,
+            resolution_m: 0.05,
+            origin: Pose::new(0.0, 0.0, 0.0),
+        };
+        let mut map = OccupancyGrid::filled(geometry, OCCUPANCY_FREE);
+        for iy in 0..geometry.height {
+            for ix in 0..geometry.width {
+                if ix == 0 || iy == 0 || ix == geometry.width - 1 || iy == geometry.height - 1 {
+                    map.data[geometry.index(ix, iy)] = OCCUPANCY_OCCUPIED;
+                }
+            }
+        }
+        map
+    }
+
+    /// Driving to its next pose, the chair brakes on a detection that waits for its
+    /// confirmation, and drives on once a miss has ended the wait.
+    #[test]
+    fn the_chair_holds_still_while_a_detection_waits_for_its_confirmation() {
+        let mut c = Controller::new(Config::default(), &room());
+        c.set_mode(ModeName::Explore, None).expect("explore mode");
+        let pose = Pose::new(1.0, 1.0, 0.0);
+        let moving = Twist::new(0.5, 0.0);
+        let tick = |c: &mut Controller, now_s: f64| {
+            c.step(&Inputs {
+                now_s,
+                joystick: None,
+                scan: None,
+                pose,
+                velocity: moving,
+            })
+            .cmd_assisted
+        };
+        tick(&mut c, 0.0);
+        let request = c.search_request().expect("a request");
+        c.install_search(request.run(), 0.0);
+        let target = c.explorer().target().expect("a next pose").pose;
+        let look = |c: &mut Controller, stamp_s: f64, detected: bool| {
+            c.detect(&Detection {
+                stamp_s,
+                pose,
+                detected,
+            })
+        };
+        let driving = tick(&mut c, 0.02);
+        assert!(!driving.is_zero(), "drives to its next pose: {driving:?}");
+        look(&mut c, 0.03, true);
+        let held = tick(&mut c, 0.04);
+        let tick_s = c.config().tick_s();
+        let e = c.config().emergency;
+        assert!(
+            (held.v_mps - (moving.v_mps - e.brake_decel_mps2 * tick_s)).abs() < 1e-9,
+            "brakes: {held:?}"
+        );
+        assert_eq!(c.explorer().target().map(|t| t.pose), Some(target));
+        look(&mut c, 0.53, false);
+        let again = tick(&mut c, 0.54);
+        assert!(!again.is_zero(), "drives on: {again:?}");
+        assert!(
+            again.v_mps > held.v_mps || again.w_radps != 0.0,
+            "{again:?}"
+        );
     }
 }

@@ -4,7 +4,8 @@
 //! [`SearchRequest`], pure, that the caller runs where the planner's requests run, and
 //! [`Explorer::install`] takes its result, with the field that leads there), and the object is
 //! found when a detection leaves the belief within the view above `search.found_threshold`
-//! after `search.confirmations` detections in a row (one false alarm never stops the chair).
+//! after `search.confirmations` detections in a row (one false alarm never stops the chair,
+//! but it holds the chair still for the next look: [`Explorer::confirming`]).
 //!
 //! Strategies: `pomdp` ([`super::pomdp`]) or `frontier`, the nearest-frontier baseline with the
 //! same detector and belief (the chair drives to the nearest frontier of the known map; on a
@@ -344,6 +345,15 @@ impl Explorer {
             found: self.found,
             exhausted: self.exhausted,
         }
+    }
+
+    /// Whether a detection waits for its confirmation: fewer than `search.confirmations` in a
+    /// row so far, the object not found. The chair holds still meanwhile, so that the next look
+    /// (at `search.rate_hz`) sees the same place: driving on, its view moved off the object
+    /// between two looks and the find waited for another pass, if the search came back at all.
+    /// At most `confirmations − 1` looks long.
+    pub fn confirming(&self) -> bool {
+        self.found.is_none() && self.streak > 0 && self.streak < self.config.confirmations
     }
 
     /// Whether the search is over: the object found, or nothing left to see.
@@ -713,19 +723,39 @@ mod tests {
             pose: Pose::new(3.0, 2.0, 0.0),
             detected,
         };
+        assert!(!e.confirming());
         assert_eq!(e.observe(&map, &at(0.0, true)), None, "a false alarm alone");
+        assert!(e.confirming(), "one detection waits for its confirmation");
         assert!(e.observe(&map, &at(0.5, false)).is_none());
+        assert!(!e.confirming(), "a miss ends the wait");
         assert!(
             e.observe(&map, &at(1.0, true)).is_none(),
             "the streak restarted"
         );
+        assert!(e.confirming());
         let found = e.observe(&map, &at(1.5, true)).expect("two in a row");
+        assert!(!e.confirming(), "found");
         assert!(found.belief >= config.found_threshold);
         assert!(matches!(
             e.take_events().as_slice(),
             [SearchEvent::Found(_)]
         ));
         assert!(e.observe(&map, &at(2.0, true)).is_none(), "found once");
+
+        // the default view, a sector of the room, and a threshold two in a row do not reach:
+        // the chair waits no longer (it finds on a later look, or not)
+        let strict = SearchConfig {
+            found_threshold: 0.9999,
+            ..SearchConfig::default()
+        };
+        let mut e = Explorer::new(strict, Strategy::Pomdp, &map);
+        assert!(e.observe(&map, &at(0.0, true)).is_none());
+        assert!(e.confirming());
+        assert!(
+            e.observe(&map, &at(0.5, true)).is_none(),
+            "below the threshold"
+        );
+        assert!(!e.confirming(), "confirmed, not found");
     }
 
     #[test]
