@@ -151,7 +151,7 @@ impl Controller {
             .and_then(|t| fields.get(SEARCH_GOAL).filter(|f| f.goal() == t.pose));
         let target = self.explorer.target_at(now_s, pose, fresh).cloned();
         self.tell_search_events();
-        let Some(target) = target.filter(|_| !self.explorer.confirming()) else {
+        let Some(target) = target.filter(|_| !self.explorer.confirming(now_s)) else {
             self.autonomy.reset();
             let e = &self.config.emergency;
             let tick_s = self.config.tick_s();

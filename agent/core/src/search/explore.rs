@@ -202,6 +202,10 @@ pub const SNAPSHOT_GIVEN_UP: usize = 64;
 /// (`search.progress_timeout_s`), m (Nav2's progress checker asks 0.5 m of movement in 10 s).
 pub const PROGRESS_M: f64 = 0.5;
 
+/// How many detector periods a detection waits for its confirming look
+/// ([`Explorer::confirming`]): the next look is due after one.
+pub const CONFIRMING_PERIODS: f64 = 2.0;
+
 /// A distance to go that grows by more than this is a way that changed (walls found on a map
 /// being built, a person in a door): progress is counted from there, m.
 pub const REPLANNED_M: f64 = 1.0;
@@ -347,13 +351,18 @@ impl Explorer {
         }
     }
 
-    /// Whether a detection waits for its confirmation: fewer than `search.confirmations` in a
-    /// row so far, the object not found. The chair holds still meanwhile, so that the next look
-    /// (at `search.rate_hz`) sees the same place: driving on, its view moved off the object
-    /// between two looks and the find waited for another pass, if the search came back at all.
-    /// At most `confirmations − 1` looks long.
-    pub fn confirming(&self) -> bool {
-        self.found.is_none() && self.streak > 0 && self.streak < self.config.confirmations
+    /// Whether a detection waits for its confirmation at `now_s`: fewer than
+    /// `search.confirmations` in a row so far, the object not found, and the last look no more
+    /// than [`CONFIRMING_PERIODS`] detector periods (`search.rate_hz`) old. The chair holds
+    /// still meanwhile, so that the next look sees the same place: driving on, its view moved
+    /// off the object between two looks and the find waited for another pass, if the search
+    /// came back at all. At most `confirmations − 1` looks long, and a detector that fell
+    /// silent holds the chair no longer than the periods.
+    pub fn confirming(&self, now_s: f64) -> bool {
+        let recent = self
+            .last_stamp_s
+            .is_some_and(|t| now_s - t <= CONFIRMING_PERIODS / self.config.rate_hz);
+        self.found.is_none() && self.streak > 0 && self.streak < self.config.confirmations && recent
     }
 
     /// Whether the search is over: the object found, or nothing left to see.
@@ -723,18 +732,22 @@ mod tests {
             pose: Pose::new(3.0, 2.0, 0.0),
             detected,
         };
-        assert!(!e.confirming());
+        assert!(!e.confirming(0.0));
         assert_eq!(e.observe(&map, &at(0.0, true)), None, "a false alarm alone");
-        assert!(e.confirming(), "one detection waits for its confirmation");
+        assert!(
+            e.confirming(0.25),
+            "one detection waits for its confirmation"
+        );
+        assert!(!e.confirming(1.1), "not for a detector fallen silent");
         assert!(e.observe(&map, &at(0.5, false)).is_none());
-        assert!(!e.confirming(), "a miss ends the wait");
+        assert!(!e.confirming(0.75), "a miss ends the wait");
         assert!(
             e.observe(&map, &at(1.0, true)).is_none(),
             "the streak restarted"
         );
-        assert!(e.confirming());
+        assert!(e.confirming(1.25));
         let found = e.observe(&map, &at(1.5, true)).expect("two in a row");
-        assert!(!e.confirming(), "found");
+        assert!(!e.confirming(1.75), "found");
         assert!(found.belief >= config.found_threshold);
         assert!(matches!(
             e.take_events().as_slice(),
@@ -750,12 +763,12 @@ mod tests {
         };
         let mut e = Explorer::new(strict, Strategy::Pomdp, &map);
         assert!(e.observe(&map, &at(0.0, true)).is_none());
-        assert!(e.confirming());
+        assert!(e.confirming(0.25));
         assert!(
             e.observe(&map, &at(0.5, true)).is_none(),
             "below the threshold"
         );
-        assert!(!e.confirming(), "confirmed, not found");
+        assert!(!e.confirming(0.75), "confirmed, not found");
     }
 
     #[test]
