@@ -208,33 +208,14 @@ mod tests {
     use super::*;
     use crate::config::Config;
     use crate::controller::Inputs;
-    use crate::map::{GridGeometry, OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OccupancyGrid};
+    use crate::search::explore::tests::open_room;
     use crate::supervisor::ModeName;
-
-    /// A room of 8 m × 6 m, walls on the border.
-    fn room() -> OccupancyGrid {
-        let geometry = GridGeometry {
-            width: 160,
-            height: 120,
-            resolution_m: 0.05,
-            origin: Pose::new(0.0, 0.0, 0.0),
-        };
-        let mut map = OccupancyGrid::filled(geometry, OCCUPANCY_FREE);
-        for iy in 0..geometry.height {
-            for ix in 0..geometry.width {
-                if ix == 0 || iy == 0 || ix == geometry.width - 1 || iy == geometry.height - 1 {
-                    map.data[geometry.index(ix, iy)] = OCCUPANCY_OCCUPIED;
-                }
-            }
-        }
-        map
-    }
 
     /// Driving to its next pose, the chair brakes on a detection that waits for its
     /// confirmation, and drives on once a miss has ended the wait.
     #[test]
     fn the_chair_holds_still_while_a_detection_waits_for_its_confirmation() {
-        let mut c = Controller::new(Config::default(), &room());
+        let mut c = Controller::new(Config::default(), &open_room());
         c.set_mode(ModeName::Explore, None).expect("explore mode");
         let pose = Pose::new(1.0, 1.0, 0.0);
         let moving = Twist::new(0.5, 0.0);

@@ -589,7 +589,7 @@ impl Explorer {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::Config;
     use crate::costmap::LayeredCostmap;
@@ -650,7 +650,8 @@ mod tests {
         e.target().expect("a next pose").pose
     }
 
-    fn open_room() -> OccupancyGrid {
+    /// A room of 6 m × 4 m on a 5 cm grid, walls on the border.
+    pub(crate) fn open_room() -> OccupancyGrid {
         let mut m = OccupancyGrid::filled(
             GridGeometry {
                 width: 120,
