@@ -186,6 +186,31 @@ impl Arrival {
             viewpoint: false,
         }
     }
+
+    /// How near the final approach brings the chair before it turns onto the heading, m: a
+    /// goal well within its distance; a viewpoint only into it (the last centimetres beside
+    /// furniture were crept at, and a chair the emergency layer let creep but not come nearer
+    /// stood within the viewpoint's distance until the search gave it up).
+    fn settled_m(&self) -> f64 {
+        if self.viewpoint {
+            self.position_m
+        } else {
+            0.6 * self.position_m
+        }
+    }
+
+    /// Whether turning in place has reached the heading, off by `heading_error` rad and
+    /// turning at `turn_rate_radps`: a goal settled well within its tolerance; a viewpoint as
+    /// soon as it is within the tolerance the search judges it by, still turning (the detector
+    /// looks all the way, and the gentle end of a turn, `gentle_decel_radps2`, took seconds at
+    /// every pose of a search).
+    fn aligned(&self, heading_error: f64, turn_rate_radps: f64) -> bool {
+        if self.viewpoint {
+            heading_error.abs() <= self.heading_rad
+        } else {
+            heading_error.abs() <= 0.5 * self.heading_rad && turn_rate_radps.abs() < 0.05
+        }
+    }
 }
 
 /// What autonomous driving decided on one tick.
@@ -818,14 +843,7 @@ fn next_phase<W: CollisionWorld>(
     heading_error: f64,
 ) -> Phase {
     let arrival = &d.arrival;
-    // a goal is approached well within its tolerance; a viewpoint only into it: the last
-    // centimetres beside furniture were crept at, and a chair the emergency layer let creep but
-    // not come nearer stood within the viewpoint's tolerance until the search gave it up
-    let settled = if arrival.viewpoint {
-        arrival.position_m
-    } else {
-        0.6 * arrival.position_m
-    };
+    let settled = arrival.settled_m();
     match leg.phase {
         Phase::Arrived => {
             if distance_m > 2.0 * arrival.position_m.max(c.docking_contact_m)
@@ -837,18 +855,9 @@ fn next_phase<W: CollisionWorld>(
             }
         }
         Phase::Align => {
-            // a goal is reached settled well within its heading; a viewpoint as soon as its
-            // heading is within the tolerance the search judges it by, still turning: the
-            // detector looks all the way, and the gentle end of a turn in place
-            // (`gentle_decel_radps2`) took seconds at every pose of a search
-            let aligned = if arrival.viewpoint {
-                heading_error.abs() <= arrival.heading_rad
-            } else {
-                heading_error.abs() <= 0.5 * arrival.heading_rad && d.velocity.w_radps.abs() < 0.05
-            };
             if distance_m > 2.0 * arrival.position_m && !leg.docking {
                 Phase::Approach
-            } else if aligned {
+            } else if arrival.aligned(heading_error, d.velocity.w_radps) {
                 Phase::Arrived
             } else {
                 Phase::Align
