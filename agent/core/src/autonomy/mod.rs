@@ -635,7 +635,12 @@ impl Autonomy {
     }
 
     /// The fewest manoeuvres ([`recovery::way_out`]) that take a stalled chair where pursuit's
-    /// arc is clear for [`WAY_OUT_CLEAR_M`] along the field.
+    /// arc is clear for [`WAY_OUT_CLEAR_M`] along the field; else straight on or back to room
+    /// to turn ([`recovery::room_to_turn`]); else the manoeuvres to the reachable pose nearest
+    /// along the field, at least [`STALL_PROGRESS_M`] nearer than the chair
+    /// ([`recovery::downhill`]): a chair wedged where pursuit cannot go on from any pose within
+    /// reach (a table leg at a front corner, a wall behind) moves on its way, a stall at a
+    /// time, rather than standing still until its goal is given up.
     fn find_way_out<W: CollisionWorld>(&self, d: &Drive<'_, W>, leg: &Leg) -> Option<Vec<Twist>> {
         let ahead = match leg.direction {
             Direction::Forward => 1.0,
@@ -685,25 +690,31 @@ impl Autonomy {
                 )
                 .is_some()
         };
-        recovery::way_out(d.world, footprint, &d.pose, &options, can_go_on).or_else(|| {
-            // pursuit turning in place where the chair's corners touch: straight on or back to
-            // where the turn is clear, in whole manoeuvres no faster than the way out's speed
-            let (turning, turn_s) =
-                self.pursuit_turn(self.lookahead_point(d, &free_leg), &free_leg)?;
-            let along_m = recovery::room_to_turn(
-                d.world,
-                footprint,
-                &d.pose,
-                turning,
-                turn_s,
-                ROOM_TO_TURN_M,
-            )?;
-            let steps = (along_m.abs() / (WAY_OUT_MPS * recovery::STEP_S))
-                .ceil()
-                .max(1.0);
-            let straight = Twist::new(along_m / (steps * recovery::STEP_S), 0.0);
-            Some(vec![straight; steps as usize])
-        })
+        recovery::way_out(d.world, footprint, &d.pose, &options, can_go_on)
+            .or_else(|| {
+                // pursuit turning in place where the chair's corners touch: straight on or back to
+                // where the turn is clear, in whole manoeuvres no faster than the way out's speed
+                let (turning, turn_s) =
+                    self.pursuit_turn(self.lookahead_point(d, &free_leg), &free_leg)?;
+                let along_m = recovery::room_to_turn(
+                    d.world,
+                    footprint,
+                    &d.pose,
+                    turning,
+                    turn_s,
+                    ROOM_TO_TURN_M,
+                )?;
+                let steps = (along_m.abs() / (WAY_OUT_MPS * recovery::STEP_S))
+                    .ceil()
+                    .max(1.0);
+                let straight = Twist::new(along_m / (steps * recovery::STEP_S), 0.0);
+                Some(vec![straight; steps as usize])
+            })
+            .or_else(|| {
+                let value = |p: &Pose| d.field.value_at(p.position());
+                let below = value(&d.pose) - STALL_PROGRESS_M;
+                recovery::downhill(d.world, footprint, &d.pose, &options, value, below)
+            })
     }
 
     /// When pursuit turns in place toward its look-ahead point `point` (in the driving frame,
@@ -1444,5 +1455,40 @@ mod tests {
                 "{c:?} at {t} s"
             );
         }
+    }
+
+    /// A chair wedged where it can neither turn nor back (a table leg at a front corner, a
+    /// wall behind), its goal ahead to the left: pursuit's arc is blocked from every pose
+    /// within reach, so there is no way out, but straight on is open for 0.5 m and nearer
+    /// along the field. Once stalled, it drives straight on rather than standing still.
+    #[test]
+    fn a_wedged_chair_with_no_way_out_moves_nearer_along_its_field() {
+        struct Wedge;
+        impl CollisionWorld for Wedge {
+            fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+                !(2.0 - 1e-6..=2.5).contains(&pose.x) || angle_diff(pose.theta, 0.0).abs() > 1e-3
+            }
+        }
+        let floor = Floor::new(7.0, Pose::new(5.0, 4.0, 0.0));
+        let start = Pose::new(2.0, 2.0, 0.0);
+        let commands = commands_at(&floor, start, &Wedge, 6.0);
+        let first = commands
+            .iter()
+            .find(|(_, c)| !c.is_zero())
+            .expect("the chair moves");
+        assert!(
+            (STALL_S..STALL_S + 0.1).contains(&first.0),
+            "moved at {} s: {:?}",
+            first.0,
+            first.1
+        );
+        // straight on at the way out's speed, on every tick from then on (the chair held where
+        // it stalled, for the test: its two manoeuvres, then the last command the layer passes)
+        let straight = Twist::new(WAY_OUT_MPS, 0.0);
+        for (t, c) in commands.iter().filter(|(t, _)| *t >= first.0) {
+            assert_eq!(*c, straight, "at {t} s");
+        }
+        let nearer = |x: f64| floor.field.value_at(Pose::new(x, 2.0, 0.0).position());
+        assert!(nearer(2.4) < nearer(2.0) - STALL_PROGRESS_M);
     }
 }

@@ -117,6 +117,51 @@ pub fn way_out<W: CollisionWorld>(
     if done(start) {
         return None;
     }
+    let (nodes, found) = reach(world, footprint, start, options, done);
+    found.map(|at| steps_to(&nodes, at))
+}
+
+/// The manoeuvres (of `options`, within the same bounds as [`way_out`]) to the pose of least
+/// `value` that the footprint reaches clear from `start`, when that value is below `below`;
+/// the fewest manoeuvres among equal values. For a chair with no way out: nearer along its
+/// field, though pursuit cannot go on from there yet, rather than standing still.
+pub fn downhill<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    start: &Pose,
+    options: &[Twist],
+    value: impl Fn(&Pose) -> f64,
+    below: f64,
+) -> Option<Vec<Twist>> {
+    let (nodes, _) = reach(world, footprint, start, options, |_| false);
+    let (at, least) = nodes
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, n)| (i, value(&n.pose)))
+        .filter(|(_, v)| v.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (least < below).then(|| steps_to(&nodes, at))
+}
+
+/// A pose the search reached: from which node, by which manoeuvre, after how many.
+struct Node {
+    pose: Pose,
+    from: usize,
+    by: Twist,
+    depth: usize,
+}
+
+/// The poses `options` reach clear from `start` breadth first (told apart on the lattice of
+/// the module docs, within its bounds), `start` first, until `stop` holds at one: every pose
+/// reached, and the one where `stop` held.
+fn reach<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    start: &Pose,
+    options: &[Twist],
+    mut stop: impl FnMut(&Pose) -> bool,
+) -> (Vec<Node>, Option<usize>) {
     let key = |p: &Pose| {
         let turn = (p.theta / std::f64::consts::TAU * LATTICE_HEADINGS).round() as i64;
         (
@@ -125,13 +170,17 @@ pub fn way_out<W: CollisionWorld>(
             turn.rem_euclid(LATTICE_HEADINGS as i64),
         )
     };
-    // each pose reached: the pose it came from, the manoeuvre that got it there, its depth
-    let mut nodes: Vec<(Pose, usize, Twist, usize)> = vec![(*start, usize::MAX, Twist::ZERO, 0)];
+    let mut nodes = vec![Node {
+        pose: *start,
+        from: usize::MAX,
+        by: Twist::ZERO,
+        depth: 0,
+    }];
     let mut seen = HashSet::from([key(start)]);
     let mut queue = VecDeque::from([0usize]);
     let mut expanded = 0;
     while let Some(n) = queue.pop_front() {
-        let (pose, _, _, depth) = nodes[n];
+        let (pose, depth) = (nodes[n].pose, nodes[n].depth);
         if depth >= MAX_DEPTH || expanded >= MAX_NODES {
             break;
         }
@@ -143,21 +192,31 @@ pub fn way_out<W: CollisionWorld>(
             if !seen.insert(key(&end)) {
                 continue;
             }
-            nodes.push((end, n, option, depth + 1));
-            if done(&end) {
-                let mut steps = Vec::with_capacity(depth + 1);
-                let mut at = nodes.len() - 1;
-                while at != 0 {
-                    steps.push(nodes[at].2);
-                    at = nodes[at].1;
-                }
-                steps.reverse();
-                return Some(steps);
+            nodes.push(Node {
+                pose: end,
+                from: n,
+                by: option,
+                depth: depth + 1,
+            });
+            if stop(&end) {
+                let at = nodes.len() - 1;
+                return (nodes, Some(at));
             }
             queue.push_back(nodes.len() - 1);
         }
     }
-    None
+    (nodes, None)
+}
+
+/// The manoeuvres that led from the start to node `at`, in order.
+fn steps_to(nodes: &[Node], mut at: usize) -> Vec<Twist> {
+    let mut steps = Vec::with_capacity(nodes[at].depth);
+    while at != 0 {
+        steps.push(nodes[at].by);
+        at = nodes[at].from;
+    }
+    steps.reverse();
+    steps
 }
 
 #[cfg(test)]
@@ -243,6 +302,21 @@ mod tests {
         assert_eq!(
             way_out(&Pocket, &footprint(), &out, &options, out_and_turned),
             None
+        );
+    }
+
+    #[test]
+    fn with_no_way_out_the_chair_goes_where_its_value_is_least_if_below_the_bound() {
+        let options = manoeuvres(1.0, 0.2, 0.5);
+        let deep = Pose::new(0.1, 0.0, 0.0);
+        // nearer the pocket's mouth is better: four steps on straight reach x = 0.9
+        let value = |p: &Pose| -p.x;
+        let steps = downhill(&Pocket, &footprint(), &deep, &options, value, -0.3).expect("steps");
+        assert_eq!(steps, vec![Twist::new(0.2, 0.0); 4]);
+        assert_eq!(
+            downhill(&Pocket, &footprint(), &deep, &options, value, -0.95),
+            None,
+            "nothing reachable below the bound"
         );
     }
 }
