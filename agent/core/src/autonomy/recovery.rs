@@ -10,7 +10,9 @@
 //!
 //! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded) and run only
 //! on the tick on which a stalled chair asks for it. [`room_to_turn`] looks farther, along one
-//! line: straight on and back to where a turn in place is clear.
+//! line: straight on and back to where a turn in place is clear. Where neither finds anything,
+//! [`downhill`] takes the same search's reachable pose of least value to the caller (nearest
+//! along the goal's field): a step on the way, though pursuit cannot go on from there yet.
 
 use std::collections::{HashSet, VecDeque};
 
