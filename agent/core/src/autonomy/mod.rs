@@ -267,6 +267,12 @@ impl Progress {
         afresh
     }
 
+    /// Whether `to_go_m` is a way that grew by more than `reset_m` above the least so far
+    /// (what [`Progress::watch`] would count afresh as a changed way, not as progress).
+    pub fn lengthened(&self, to_go_m: f64, reset_m: f64) -> bool {
+        to_go_m.is_finite() && to_go_m > self.best_m + reset_m
+    }
+
     /// When the distance to go last fell by a step (or was counted afresh), s.
     pub fn since_s(&self) -> f64 {
         self.since_s

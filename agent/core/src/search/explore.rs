@@ -292,6 +292,10 @@ pub struct Explorer {
     exhausted: bool,
     requested: u64,
     installed: u64,
+    /// the way to the target lengthened: a fresh choice is wanted ([`Explorer::target_at`])
+    lengthened: bool,
+    /// the request made to choose afresh while driving to a target, if one is out
+    rechoosing: Option<u64>,
     events: Vec<SearchEvent>,
 }
 
@@ -310,6 +314,8 @@ impl Explorer {
             exhausted: false,
             requested: 0,
             installed: 0,
+            lengthened: false,
+            rechoosing: None,
             events: Vec::new(),
         }
     }
@@ -426,10 +432,11 @@ impl Explorer {
             .is_none_or(|t| now_s - t >= 1.0 / self.config.rate_hz - 1e-9)
     }
 
-    /// Whether a next pose is needed: no target, none requested since the last install, not
-    /// found, not exhausted.
+    /// Whether a next pose is needed: no target, or one whose way lengthened (a fresh choice,
+    /// [`Explorer::target_at`]); none requested since the last install, not found, not
+    /// exhausted.
     pub fn wants_request(&self) -> bool {
-        self.target.is_none()
+        (self.target.is_none() || self.lengthened)
             && self.found.is_none()
             && !self.exhausted
             && self.requested <= self.installed
@@ -448,6 +455,8 @@ impl Explorer {
             return None;
         }
         self.requested += 1;
+        self.lengthened = false;
+        self.rechoosing = self.target.is_some().then_some(self.requested);
         Some(SearchRequest {
             sequence: self.requested,
             strategy: self.strategy,
@@ -462,19 +471,57 @@ impl Explorer {
         })
     }
 
-    /// Takes the result of a request made at `now_s` or before.
+    /// Takes the result of a request made at `now_s` or before. A fresh choice made while
+    /// driving to a target ([`Explorer::target_at`]) replaces it with the pose chosen, and
+    /// keeps its time limits when that pose is the target's place again (within half
+    /// `search.spacing_m`); it keeps the target when nothing is chosen, and is dropped when
+    /// the target was reached or given up meanwhile (a choice from there follows).
     pub fn install(&mut self, plan: SearchPlan, now_s: f64) {
         if plan.sequence <= self.installed {
             return;
         }
         self.installed = plan.sequence;
+        let rechosen = self.rechoosing.take_if(|s| *s == plan.sequence).is_some();
         for p in plan.unreachable {
             self.give_up(Pose::new(p.x, p.y, 0.0), "unreachable");
         }
         if self.found.is_some() {
             return;
         }
-        match plan.next {
+        if !rechosen {
+            self.install_next(plan.next, now_s);
+            return;
+        }
+        // a fresh choice for a target whose way lengthened; nothing chosen: drive on
+        let (Some(t), Some((state, field))) = (&self.target, plan.next) else {
+            return;
+        };
+        let same_place =
+            (state.pose.position() - t.pose.position()).norm() < 0.5 * self.config.spacing_m;
+        if !same_place {
+            self.install_next(Some((state, field)), now_s);
+            return;
+        }
+        // the same place: its time limits go on
+        if state.pose != t.pose {
+            self.events.push(SearchEvent::NextPose {
+                pose: state.pose,
+                reward: state.reward,
+                value: state.value,
+            });
+        }
+        self.target = self.target.take().map(|t| Target {
+            pose: state.pose,
+            field,
+            reward: state.reward,
+            value: state.value,
+            ..t
+        });
+    }
+
+    /// A next pose chosen (its time limits start at `now_s`), or none left: exhausted.
+    fn install_next(&mut self, next: Option<(pomdp::State, Arc<CostField>)>, now_s: f64) {
+        match next {
             Some((state, field)) => {
                 self.events.push(SearchEvent::NextPose {
                     pose: state.pose,
@@ -501,7 +548,9 @@ impl Explorer {
     /// `search.pose_timeout_s`, one the chair has come no nearer to by [`PROGRESS_M`] along
     /// its field for `search.progress_timeout_s`, or one whose field (`field`, the planner's
     /// newest, else the one it came with) no longer reaches the chair, is given up (and the
-    /// next requested).
+    /// next requested). A way that lengthened by more than [`REPLANNED_M`] (walls found where
+    /// the map was unknown, a person in a door) asks for a fresh choice while the chair drives
+    /// on: the pose was chosen for a way it no longer has ([`Explorer::install`]).
     pub fn target_at(
         &mut self,
         now_s: f64,
@@ -517,6 +566,7 @@ impl Explorer {
         // by more than REPLANNED_M counts afresh from there.
         let to_go_m = field.value_at(pose.position());
         let t = self.target.as_mut()?;
+        let lengthened = t.progress.lengthened(to_go_m, REPLANNED_M);
         t.progress.watch(now_s, to_go_m, PROGRESS_M, REPLANNED_M);
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
@@ -533,6 +583,7 @@ impl Explorer {
             self.give_up(p, why);
             return None;
         }
+        self.lengthened |= lengthened;
         self.target.as_ref()
     }
 
@@ -580,6 +631,8 @@ impl Explorer {
         self.target = None;
         self.exhausted = false;
         self.installed = self.requested;
+        self.lengthened = false;
+        self.rechoosing = None;
     }
 
     fn give_up(&mut self, pose: Pose, why: &'static str) {
@@ -945,5 +998,99 @@ pub(crate) mod tests {
             e.target_at(1.97 * timeout, &from, Some(&longer)).is_none(),
             "then given up"
         );
+    }
+
+    /// A way that lengthens asks for a fresh choice while the chair drives on to its pose. The
+    /// choice replaces the pose with another place without giving it up; the same place keeps
+    /// its time limits; a choice that comes after the pose was reached is dropped for a new one.
+    #[test]
+    fn a_way_that_lengthens_asks_for_a_fresh_choice_while_the_chair_drives_on() {
+        let map = Arc::new(open_room());
+        let config = Config::default();
+        let costmap = master(&map, &config);
+        let mut e = Explorer::new(SearchConfig::default(), Strategy::Pomdp, &map);
+        let pose = choose(
+            &mut e,
+            &map,
+            &costmap,
+            Pose::new(3.0, 2.0, 0.0),
+            &config,
+            0.0,
+        );
+        e.take_events();
+        let from = farthest_corner(&pose);
+        // the same pose's field where the room's floor is unknown and passable: a longer way
+        let mut unknown_floor = (*map).clone();
+        for v in unknown_floor.data.iter_mut().filter(|v| **v == 0) {
+            *v = -1;
+        }
+        let mut passable = config.clone();
+        passable.costmap.unknown_is_lethal = false;
+        let longer = CostField::compute(master(&unknown_floor, &passable), pose, &config.planner);
+        let target = e.target().expect("a target").clone();
+        let (was, is) = (
+            target.field.value_at(from.position()),
+            longer.value_at(from.position()),
+        );
+        assert!(
+            is > was + REPLANNED_M && is.is_finite(),
+            "{was} m then {is} m"
+        );
+
+        assert!(e.target_at(1.0, &from, None).is_some());
+        assert!(!e.wants_request(), "the way as it was");
+        assert!(
+            e.target_at(2.0, &from, Some(&longer)).is_some(),
+            "drives on"
+        );
+        assert!(e.wants_request(), "a fresh choice");
+        // the same place chosen again: its time limits go on, nothing is given up
+        let req = request(&mut e, &map, &costmap, from, &config).expect("a request");
+        assert!(!e.wants_request(), "one at a time");
+        assert!(e.target().is_some(), "the chair drives on meanwhile");
+        let mut plan = req.run();
+        plan.next = plan.next.map(|(s, _)| {
+            let again = pomdp::State { pose, ..s };
+            (again, Arc::new(longer.clone()))
+        });
+        e.install(plan, 3.0);
+        let kept = e.target().expect("kept");
+        assert_eq!((kept.pose, kept.since_s), (pose, 0.0));
+        assert_eq!(
+            kept.field.value_at(from.position()),
+            is,
+            "with the new field"
+        );
+        assert!(e.take_events().is_empty(), "the same pose: no event");
+
+        // another place chosen: it replaces the pose, which is not given up
+        assert!(e.target_at(4.0, &from, Some(&longer)).is_some());
+        assert!(!e.wants_request(), "no longer than the way just chosen for");
+        let other = Pose::new(from.x + 0.5 * (pose.x - from.x).signum(), from.y, 0.0);
+        let other_field = CostField::compute(Arc::clone(&costmap), other, &config.planner);
+        e.lengthened = true; // as a way that lengthened again would
+        let req = request(&mut e, &map, &costmap, from, &config).expect("a request");
+        let mut plan = req.run();
+        plan.next = plan.next.map(|(s, _)| {
+            let moved = pomdp::State { pose: other, ..s };
+            (moved, Arc::new(other_field.clone()))
+        });
+        e.install(plan, 5.0);
+        let replaced = e.target().expect("a target");
+        assert_eq!((replaced.pose, replaced.since_s), (other, 5.0));
+        assert!(matches!(
+            e.take_events().as_slice(),
+            [SearchEvent::NextPose { pose: p, .. }] if *p == other
+        ));
+        assert!(e.snapshot().given_up.is_empty(), "replaced, not given up");
+
+        // a fresh choice that comes after the pose was reached is dropped for a new one
+        e.lengthened = true;
+        let req = request(&mut e, &map, &costmap, from, &config).expect("a request");
+        e.arrived(&other);
+        assert!(e.target().is_none());
+        e.install(req.run(), 6.0);
+        assert!(e.target().is_none(), "dropped");
+        assert!(e.wants_request(), "a choice from where the chair is");
     }
 }
