@@ -6,7 +6,9 @@
 //! 3 cm or 0.05 rad, about as the emergency layer checks an arc); poses are told apart on a
 //! 5 cm, 1/32-turn lattice so that the search does not come back where it has been. A
 //! sequence of manoeuvres reaches poses that one command chosen per tick dithers short of:
-//! backing straight out from among a table's legs before turning, say.
+//! backing straight out from among a table's legs before turning, say. From a pose where no
+//! manoeuvre is clear for its whole step (boxed in), each goes as far as it is clear, at least
+//! [`MIN_SHARE`] of its arc.
 //!
 //! The search is bounded ([`MAX_DEPTH`] manoeuvres, [`MAX_NODES`] poses expanded) and run only
 //! on the tick on which a stalled chair asks for it. [`room_to_turn`] looks farther, along one
@@ -31,6 +33,8 @@ pub const MAX_NODES: usize = 300;
 const SAMPLE_M: f64 = 0.03;
 /// … or radians, whichever gives more poses.
 const SAMPLE_RAD: f64 = 0.05;
+/// A manoeuvre cut short where the chair is boxed in goes at least this share of its arc.
+pub const MIN_SHARE: f64 = 0.2;
 /// The lattice that tells poses apart: metres, and headings per turn.
 const LATTICE_M: f64 = 0.05;
 const LATTICE_HEADINGS: f64 = 32.0;
@@ -70,6 +74,25 @@ pub fn clear_along<W: CollisionWorld>(
         end = p;
     }
     Some(end)
+}
+
+/// The share of `command`'s arc over `duration_s` that the footprint travels clear of `world`
+/// from `pose` (sampled as [`clear_along`] samples it, the start excluded), and the last clear
+/// pose; `None` when the first sample already collides.
+fn clear_share<W: CollisionWorld>(
+    world: &W,
+    footprint: &Footprint,
+    pose: &Pose,
+    command: Twist,
+    duration_s: f64,
+) -> Option<(f64, Pose)> {
+    let sampling = ArcSampling::new(command, duration_s, SAMPLE_M, SAMPLE_RAD);
+    let clear = sampling
+        .poses(*pose, command)
+        .enumerate()
+        .take_while(|(_, p)| !world.is_in_collision(footprint, p))
+        .last()?;
+    Some(((clear.0 + 1) as f64 / sampling.steps as f64, clear.1))
 }
 
 /// How far straight ahead (positive) or back (negative) of `start`, within `reach_m`, lies the
@@ -156,7 +179,9 @@ struct Node {
 
 /// The poses `options` reach clear from `start` breadth first (told apart on the lattice of
 /// the module docs, within its bounds), `start` first, until `stop` holds at one: every pose
-/// reached, and the one where `stop` held.
+/// reached, and the one where `stop` held. From a pose where no manoeuvre is clear for its
+/// whole [`STEP_S`] (boxed in: a table leg at a front corner, a wall behind), each goes as far
+/// as it is clear, at least [`MIN_SHARE`] of it: the same arc, slower, for [`STEP_S`].
 fn reach<W: CollisionWorld>(
     world: &W,
     footprint: &Footprint,
@@ -187,17 +212,29 @@ fn reach<W: CollisionWorld>(
             break;
         }
         expanded += 1;
-        for &option in options {
-            let Some(end) = clear_along(world, footprint, &pose, option, STEP_S) else {
-                continue;
-            };
+        let whole: Vec<_> = options
+            .iter()
+            .filter_map(|&o| clear_along(world, footprint, &pose, o, STEP_S).map(|end| (o, end)))
+            .collect();
+        let moves = if whole.is_empty() {
+            options
+                .iter()
+                .filter_map(|&o| {
+                    let (share, end) = clear_share(world, footprint, &pose, o, STEP_S)?;
+                    (share >= MIN_SHARE).then(|| (o.scaled(share), end))
+                })
+                .collect()
+        } else {
+            whole
+        };
+        for (by, end) in moves {
             if !seen.insert(key(&end)) {
                 continue;
             }
             nodes.push(Node {
                 pose: end,
                 from: n,
-                by: option,
+                by,
                 depth: depth + 1,
             });
             if stop(&end) {
@@ -320,5 +357,32 @@ mod tests {
             None,
             "nothing reachable below the bound"
         );
+    }
+
+    /// Boxed in: 0.1 m of floor ahead, none behind, no turning; no manoeuvre is clear for its
+    /// whole second (0.2 m on straight).
+    struct Box;
+
+    impl CollisionWorld for Box {
+        fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+            !(-1e-9..=0.1).contains(&pose.x) || angle_diff(pose.theta, 0.0).abs() > 1e-3
+        }
+    }
+
+    #[test]
+    fn a_boxed_in_chair_goes_as_far_as_a_manoeuvre_is_clear() {
+        let options = manoeuvres(1.0, 0.2, 0.5);
+        let start = Pose::new(0.0, 0.0, 0.0);
+        assert!(
+            options
+                .iter()
+                .all(|&o| clear_along(&Box, &footprint(), &start, o, STEP_S).is_none())
+        );
+        let value = |p: &Pose| -p.x;
+        let steps = downhill(&Box, &footprint(), &start, &options, value, -0.05).expect("steps");
+        // the samples within 0.1 m of the 0.2 m on straight: 3 of 7, at 3/7 of the speed
+        assert_eq!(steps, vec![Twist::new(0.2, 0.0).scaled(3.0 / 7.0)]);
+        let end = clear_along(&Box, &footprint(), &start, steps[0], STEP_S).expect("clear");
+        assert!((0.08..=0.1).contains(&end.x), "{end:?}");
     }
 }
