@@ -671,6 +671,18 @@ pub(crate) mod tests {
         )
     }
 
+    /// The field of `pose` over `map` with its floor unknown and passable: every way there
+    /// costs the planner's `unknown_factor` times more.
+    fn over_unknown_floor(map: &OccupancyGrid, config: &Config, pose: Pose) -> CostField {
+        let mut unknown_floor = map.clone();
+        for v in unknown_floor.data.iter_mut().filter(|v| **v == 0) {
+            *v = -1;
+        }
+        let mut passable = config.clone();
+        passable.costmap.unknown_is_lethal = false;
+        CostField::compute(master(&unknown_floor, &passable), pose, &config.planner)
+    }
+
     /// The events taken, when they are one pose given up: why.
     fn given_up_why(e: &mut Explorer) -> Option<&'static str> {
         match e.take_events().as_slice() {
@@ -970,14 +982,7 @@ pub(crate) mod tests {
         let from = farthest_corner(&target.pose);
         // the same pose's field where the room's floor is unknown and passable: every way
         // there costs the planner's `unknown_factor` times more
-        let mut unknown_floor = (*map).clone();
-        for v in unknown_floor.data.iter_mut().filter(|v| **v == 0) {
-            *v = -1;
-        }
-        let mut passable = config.clone();
-        passable.costmap.unknown_is_lethal = false;
-        let unknown = master(&unknown_floor, &passable);
-        let longer = CostField::compute(unknown, target.pose, &config.planner);
+        let longer = over_unknown_floor(&map, &config, target.pose);
         let (was, is) = (
             target.field.value_at(from.position()),
             longer.value_at(from.position()),
@@ -1020,13 +1025,7 @@ pub(crate) mod tests {
         e.take_events();
         let from = farthest_corner(&pose);
         // the same pose's field where the room's floor is unknown and passable: a longer way
-        let mut unknown_floor = (*map).clone();
-        for v in unknown_floor.data.iter_mut().filter(|v| **v == 0) {
-            *v = -1;
-        }
-        let mut passable = config.clone();
-        passable.costmap.unknown_is_lethal = false;
-        let longer = CostField::compute(master(&unknown_floor, &passable), pose, &config.planner);
+        let longer = over_unknown_floor(&map, &config, pose);
         let target = e.target().expect("a target").clone();
         let (was, is) = (
             target.field.value_at(from.position()),
