@@ -361,9 +361,9 @@ mod tests {
 
     /// Boxed in: 0.1 m of floor ahead, none behind, no turning; no manoeuvre is clear for its
     /// whole second (0.2 m on straight).
-    struct Box;
+    struct Boxed;
 
-    impl CollisionWorld for Box {
+    impl CollisionWorld for Boxed {
         fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
             !(-1e-9..=0.1).contains(&pose.x) || angle_diff(pose.theta, 0.0).abs() > 1e-3
         }
@@ -376,13 +376,13 @@ mod tests {
         assert!(
             options
                 .iter()
-                .all(|&o| clear_along(&Box, &footprint(), &start, o, STEP_S).is_none())
+                .all(|&o| clear_along(&Boxed, &footprint(), &start, o, STEP_S).is_none())
         );
         let value = |p: &Pose| -p.x;
-        let steps = downhill(&Box, &footprint(), &start, &options, value, -0.05).expect("steps");
+        let steps = downhill(&Boxed, &footprint(), &start, &options, value, -0.05).expect("steps");
         // the samples within 0.1 m of the 0.2 m on straight: 3 of 7, at 3/7 of the speed
         assert_eq!(steps, vec![Twist::new(0.2, 0.0).scaled(3.0 / 7.0)]);
-        let end = clear_along(&Box, &footprint(), &start, steps[0], STEP_S).expect("clear");
+        let end = clear_along(&Boxed, &footprint(), &start, steps[0], STEP_S).expect("clear");
         assert!((0.08..=0.1).contains(&end.x), "{end:?}");
     }
 }
