@@ -234,6 +234,15 @@ pub struct Autonomy {
     way_out: Option<WayOut>,
 }
 
+/// Why [`Progress::watch`] counted afresh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Afresh {
+    /// the distance to go fell by a step: progress
+    Nearer,
+    /// it grew by more than the reset: a way that changed under the chair
+    Lengthened,
+}
+
 /// Progress along a field: the least distance to go so far, and when it last fell by a step.
 /// A distance to go that grows by more than a reset is a way that changed under the chair
 /// (walls found on a map being built), and progress is counted afresh from there. Autonomy's
@@ -252,25 +261,26 @@ impl Progress {
         }
     }
 
-    /// Takes the distance to go at `now_s`: `true` when it fell by `step_m` below the least so
-    /// far or grew by more than `reset_m` above it (counted afresh from now). An infinite
-    /// distance is ignored.
-    pub fn watch(&mut self, now_s: f64, to_go_m: f64, step_m: f64, reset_m: f64) -> bool {
-        let afresh = to_go_m.is_finite()
-            && (to_go_m < self.best_m - step_m || to_go_m > self.best_m + reset_m);
-        if afresh {
+    /// Takes the distance to go at `now_s`: counted afresh from now when it fell by `step_m`
+    /// below the least so far ([`Afresh::Nearer`]) or grew by more than `reset_m` above it
+    /// ([`Afresh::Lengthened`]); `None` otherwise. An infinite distance is ignored.
+    pub fn watch(&mut self, now_s: f64, to_go_m: f64, step_m: f64, reset_m: f64) -> Option<Afresh> {
+        let afresh = if !to_go_m.is_finite() {
+            None
+        } else if to_go_m < self.best_m - step_m {
+            Some(Afresh::Nearer)
+        } else if to_go_m > self.best_m + reset_m {
+            Some(Afresh::Lengthened)
+        } else {
+            None
+        };
+        if afresh.is_some() {
             *self = Self {
                 best_m: to_go_m,
                 since_s: now_s,
             };
         }
         afresh
-    }
-
-    /// Whether `to_go_m` is a way that grew by more than `reset_m` above the least so far
-    /// (what [`Progress::watch`] would count afresh as a changed way, not as progress).
-    pub fn lengthened(&self, to_go_m: f64, reset_m: f64) -> bool {
-        to_go_m.is_finite() && to_go_m > self.best_m + reset_m
     }
 
     /// When the distance to go last fell by a step (or was counted afresh), s.
@@ -300,6 +310,7 @@ impl Stall {
         if self
             .progress
             .watch(now_s, to_go_m, STALL_PROGRESS_M, STALL_RESET_M)
+            .is_some()
         {
             self.blocked = false;
         }

@@ -66,19 +66,14 @@ pub fn clear_along<W: CollisionWorld>(
     command: Twist,
     duration_s: f64,
 ) -> Option<Pose> {
-    let mut end = *pose;
-    for p in ArcSampling::new(command, duration_s, SAMPLE_M, SAMPLE_RAD).poses(*pose, command) {
-        if world.is_in_collision(footprint, &p) {
-            return None;
-        }
-        end = p;
-    }
-    Some(end)
+    clear_share(world, footprint, pose, command, duration_s)
+        .and_then(|(share, end)| (share == 1.0).then_some(end))
 }
 
 /// The share of `command`'s arc over `duration_s` that the footprint travels clear of `world`
-/// from `pose` (sampled as [`clear_along`] samples it, the start excluded), and the last clear
-/// pose; `None` when the first sample already collides.
+/// from `pose` (sampled as [`clear_along`] samples it, the start excluded, up to the first
+/// sample in collision), and the last clear pose; `None` when the first sample collides.
+/// Exactly 1 when the whole arc is clear.
 fn clear_share<W: CollisionWorld>(
     world: &W,
     footprint: &Footprint,
@@ -212,22 +207,19 @@ fn reach<W: CollisionWorld>(
             break;
         }
         expanded += 1;
-        let whole: Vec<_> = options
+        let cleared: Vec<_> = options
             .iter()
-            .filter_map(|&o| clear_along(world, footprint, &pose, o, STEP_S).map(|end| (o, end)))
+            .filter_map(|&o| {
+                let (share, end) = clear_share(world, footprint, &pose, o, STEP_S)?;
+                Some((o.scaled(share), share, end))
+            })
             .collect();
-        let moves = if whole.is_empty() {
-            options
-                .iter()
-                .filter_map(|&o| {
-                    let (share, end) = clear_share(world, footprint, &pose, o, STEP_S)?;
-                    (share >= MIN_SHARE).then(|| (o.scaled(share), end))
-                })
-                .collect()
-        } else {
-            whole
-        };
-        for (by, end) in moves {
+        // whole manoeuvres where there are any; else each as far as it goes
+        let boxed_in = cleared.iter().all(|&(_, share, _)| share < 1.0);
+        let moves = cleared
+            .into_iter()
+            .filter(|&(_, share, _)| share == 1.0 || (boxed_in && share >= MIN_SHARE));
+        for (by, _, end) in moves {
             if !seen.insert(key(&end)) {
                 continue;
             }

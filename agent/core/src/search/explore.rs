@@ -22,7 +22,7 @@ use super::config::SearchConfig;
 use super::detector::{Detection, visible_cells};
 use super::frontier::{FrontierConfig, nearest_frontier};
 use super::pomdp::{self, Problem};
-use crate::autonomy::{Arrival, Progress};
+use crate::autonomy::{Afresh, Arrival, Progress};
 use crate::costmap::Costmap;
 use crate::footprint::Footprint;
 use crate::geometry::Pose;
@@ -566,8 +566,7 @@ impl Explorer {
         // by more than REPLANNED_M counts afresh from there.
         let to_go_m = field.value_at(pose.position());
         let t = self.target.as_mut()?;
-        let lengthened = t.progress.lengthened(to_go_m, REPLANNED_M);
-        t.progress.watch(now_s, to_go_m, PROGRESS_M, REPLANNED_M);
+        let afresh = t.progress.watch(now_s, to_go_m, PROGRESS_M, REPLANNED_M);
         let why = if now_s - t.since_s > self.config.pose_timeout_s {
             Some("not reached in time")
         } else if !reachable {
@@ -583,7 +582,7 @@ impl Explorer {
             self.give_up(p, why);
             return None;
         }
-        self.lengthened |= lengthened;
+        self.lengthened |= afresh == Some(Afresh::Lengthened);
         self.target.as_ref()
     }
 
