@@ -539,6 +539,14 @@ mod tests {
             }
             let pose = Pose::new(x, y, theta);
             let g = costmap.geometry;
+            // off the grid counts as unknown (the module docs), which the brute force below
+            // does not see: footprints on the grid only
+            prop_assume!(footprint.vertices_at(&pose).all(|v| {
+                let inside = |c: f64, origin: f64, cells: usize| {
+                    c > origin + g.resolution_m && c < origin + (cells - 1) as f64 * g.resolution_m
+                };
+                inside(v.x, g.origin.x, g.width) && inside(v.y, g.origin.y, g.height)
+            }));
             // A cell meets the polygon when the polygon overlaps the cell's square.
             let expected = (0..g.cell_count())
                 .filter(|&i| {
