@@ -304,6 +304,7 @@ impl Controller {
         informative: bool,
         arcs: &ArcMemo,
     ) -> (Twist, Option<Assisted>, Option<Leg>) {
+        self.autonomy.record(*pose);
         // Each goal is seen once per tick (its targets are the costly part); prediction,
         // assistance and autonomous driving share what was seen.
         let fields = Arc::clone(self.replanner.fields());

@@ -38,8 +38,14 @@
 //! metre, after the turn in place toward its look-ahead point where it first turns, that turn
 //! clear too ([`recovery::way_out`]) —; failing that, where pursuit would turn in place but the
 //! chair's corners touch (along a wall, in a dead end), straight on or back, within 1.5 m, to
-//! where the turn is clear ([`recovery::room_to_turn`]). It drives them while the emergency
-//! layer lets it.
+//! where the turn is clear ([`recovery::room_to_turn`]); failing that, back the way it came
+//! (its [`recovery::Trail`], recorded every tick whoever drives) to the first pose where
+//! pursuit can go on ([`recovery::retrace`]): a chair that drove into a passage narrowing to
+//! less than its length backs out of it; failing that, nearer along the field
+//! ([`recovery::downhill`]). It drives them while the emergency layer lets it, moving on to the
+//! next manoeuvre where it already is at the end of one (the layer, looking beyond a manoeuvre
+//! that ends near furniture, stops it a sample short); a way out the layer stops short is
+//! looked for again from there at once, before pursuit undoes what it got.
 
 pub mod config;
 pub mod follow;
@@ -54,6 +60,7 @@ use crate::costmap::footprint_cost::{footprint_clearance_m, footprint_edge_cost_
 use crate::costmap::inflation::InflationKernel;
 use crate::costmap::{Costmap, FREE, LETHAL};
 use crate::geometry::{Pose, Twist, angle_diff};
+use crate::kinematics::transition;
 use crate::planner::field::CostField;
 use crate::planner::targets::pose_along;
 use crate::safety::collision::CollisionWorld;
@@ -232,6 +239,8 @@ pub struct Autonomy {
     holding: Option<(Twist, f64)>,
     stall: Stall,
     way_out: Option<WayOut>,
+    /// the way the chair came, for a way out back along it
+    trail: recovery::Trail,
 }
 
 /// Why [`Progress::watch`] counted afresh.
@@ -321,15 +330,33 @@ impl Stall {
     }
 }
 
-/// A way out under way: its manoeuvres, each for [`recovery::STEP_S`].
+/// A way out under way: its manoeuvres, each for [`recovery::STEP_S`], and where each ends.
 #[derive(Debug, Clone)]
 struct WayOut {
     steps: Vec<Twist>,
+    ends: Vec<Pose>,
     index: usize,
     until_s: f64,
 }
 
 impl WayOut {
+    /// The manoeuvres `steps` from `start` at `now_s`.
+    fn new(steps: Vec<Twist>, start: Pose, now_s: f64) -> Self {
+        let ends = steps
+            .iter()
+            .scan(start, |at, &step| {
+                *at = transition(*at, step, recovery::STEP_S);
+                Some(*at)
+            })
+            .collect();
+        Self {
+            steps,
+            ends,
+            index: 0,
+            until_s: now_s + recovery::STEP_S,
+        }
+    }
+
     /// The manoeuvre of `now_s`; `None` once the last is done.
     fn command_at(&mut self, now_s: f64) -> Option<Twist> {
         while now_s >= self.until_s {
@@ -337,6 +364,22 @@ impl WayOut {
             self.until_s += recovery::STEP_S;
         }
         self.steps.get(self.index).copied()
+    }
+
+    /// Whether the chair at `pose` is where the manoeuvre under way ends, within what the
+    /// emergency layer tells apart (`spacing`: metres, radians): the layer stops a manoeuvre
+    /// that far from its end, since held on it would touch. The next then starts at `now_s`.
+    fn move_on_if_at_end(&mut self, pose: &Pose, spacing: (f64, f64), now_s: f64) -> bool {
+        let Some(end) = self.ends.get(self.index) else {
+            return false;
+        };
+        let at_end = (pose.position() - end.position()).norm() <= spacing.0
+            && angle_diff(pose.theta, end.theta).abs() <= spacing.1;
+        if at_end {
+            self.index += 1;
+            self.until_s = now_s + recovery::STEP_S;
+        }
+        at_end
     }
 }
 
@@ -349,6 +392,7 @@ impl Autonomy {
             holding: None,
             stall: Stall::new(0.0),
             way_out: None,
+            trail: recovery::Trail::default(),
         }
     }
 
@@ -367,6 +411,12 @@ impl Autonomy {
         self.holding = None;
         self.last_command = Twist::ZERO;
         self.way_out = None;
+    }
+
+    /// The chair is at `pose`: every tick, whoever drives, so that a way out can go back the
+    /// way it came ([`recovery::Trail`]).
+    pub fn record(&mut self, pose: Pose) {
+        self.trail.record(pose);
     }
 
     /// The command of one tick toward `d.goal` (module docs).
@@ -597,11 +647,27 @@ impl Autonomy {
         };
         // a way out goes on while the layer lets it, to its last manoeuvre
         if let Some(way_out) = &mut self.way_out {
-            match way_out.command_at(d.now_s).and_then(&passed) {
+            let e = d.emergency.config();
+            let spacing = (e.pose_spacing_m, e.pose_spacing_rad);
+            let command = way_out.command_at(d.now_s).and_then(&passed).or_else(|| {
+                way_out
+                    .move_on_if_at_end(&d.pose, spacing, d.now_s)
+                    .then(|| way_out.command_at(d.now_s).and_then(&passed))
+                    .flatten()
+            });
+            match command {
                 Some(command) => return (command, false),
                 None => {
+                    let cut_short = way_out.index < way_out.steps.len();
                     self.way_out = None;
                     self.stall = Stall::new(d.now_s);
+                    if cut_short && leg.phase == Phase::Follow {
+                        // stopped short (its arcs planned a few millimetres off): another from
+                        // here, before pursuit undoes what it got
+                        if let Some(command) = self.take_way_out(d, leg, passed) {
+                            return (command, false);
+                        }
+                    }
                 }
             }
         }
@@ -614,16 +680,8 @@ impl Autonomy {
         self.stall.blocked = true;
         if leg.phase == Phase::Follow && self.stall.is_stalled(d.now_s) {
             self.stall = Stall::new(d.now_s);
-            if let Some(steps) = self.find_way_out(d, leg) {
-                let mut way_out = WayOut {
-                    steps,
-                    index: 0,
-                    until_s: d.now_s + recovery::STEP_S,
-                };
-                if let Some(command) = way_out.command_at(d.now_s).and_then(&passed) {
-                    self.way_out = Some(way_out);
-                    return (command, false);
-                }
+            if let Some(command) = self.take_way_out(d, leg, passed) {
+                return (command, false);
             }
         }
         let back = match leg.direction {
@@ -651,9 +709,25 @@ impl Autonomy {
         (Twist::ZERO, true)
     }
 
+    /// Starts on a way out ([`Autonomy::find_way_out`]) if there is one whose first command
+    /// the emergency layer `passed`: that command.
+    fn take_way_out<W: CollisionWorld>(
+        &mut self,
+        d: &Drive<'_, W>,
+        leg: &Leg,
+        passed: impl Fn(Twist) -> Option<Twist>,
+    ) -> Option<Twist> {
+        let steps = self.find_way_out(d, leg)?;
+        let mut way_out = WayOut::new(steps, d.pose, d.now_s);
+        let command = way_out.command_at(d.now_s).and_then(passed)?;
+        self.way_out = Some(way_out);
+        Some(command)
+    }
+
     /// The fewest manoeuvres ([`recovery::way_out`]) that take a stalled chair where pursuit's
     /// arc is clear for [`WAY_OUT_CLEAR_M`] along the field; else straight on or back to room
-    /// to turn ([`recovery::room_to_turn`]); else the manoeuvres to the reachable pose nearest
+    /// to turn ([`recovery::room_to_turn`]); else back along its trail to where pursuit can go
+    /// on ([`recovery::retrace`]); else the manoeuvres to the reachable pose nearest
     /// along the field, at least [`STALL_PROGRESS_M`] nearer than the chair
     /// ([`recovery::downhill`]): a chair wedged where pursuit cannot go on from any pose within
     /// reach (a table leg at a front corner, a wall behind) moves on its way, a stall at a
@@ -707,7 +781,7 @@ impl Autonomy {
                 )
                 .is_some()
         };
-        recovery::way_out(d.world, footprint, &d.pose, &options, can_go_on)
+        recovery::way_out(d.world, footprint, &d.pose, &options, &can_go_on)
             .or_else(|| {
                 // pursuit turning in place where the chair's corners touch: straight on or back to
                 // where the turn is clear, in whole manoeuvres no faster than the way out's speed
@@ -726,6 +800,17 @@ impl Autonomy {
                     .max(1.0);
                 let straight = Twist::new(along_m / (steps * recovery::STEP_S), 0.0);
                 Some(vec![straight; steps as usize])
+            })
+            .or_else(|| {
+                recovery::retrace(
+                    d.world,
+                    footprint,
+                    &d.pose,
+                    &self.trail,
+                    WAY_OUT_MPS,
+                    WAY_OUT_RADPS,
+                    &can_go_on,
+                )
             })
             .or_else(|| {
                 let value = |p: &Pose| d.field.value_at(p.position());
@@ -1507,5 +1592,144 @@ mod tests {
         }
         let nearer = |x: f64| floor.field.value_at(Pose::new(x, 2.0, 0.0).position());
         assert!(nearer(2.4) < nearer(2.0) - STALL_PROGRESS_M);
+    }
+
+    /// A chair that drove a quarter turn of radius 1 m into a groove just its size, which
+    /// ends there, its goal behind it to the left: pursuit would turn round, and nothing the way
+    /// out's manoeuvres, room to turn or downhill try leaves the groove (none of them is an arc
+    /// of 1 m). Once stalled, it backs out the way it came, to the floor it came from.
+    #[test]
+    fn a_stalled_chair_backs_out_of_a_groove_the_way_it_came() {
+        use std::f64::consts::FRAC_PI_2;
+        // the groove: centred on (1, 1.5), from (1, 0.5) heading 0 to (2, 1.5) heading π/2
+        let centre = Point2::new(1.0, 1.5);
+        let on_groove = |phi: f64| Pose::new(1.0 + phi.sin(), 1.5 - phi.cos(), phi);
+        struct Groove(Point2<f64>);
+        impl CollisionWorld for Groove {
+            fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+                let out = pose.position() - self.0;
+                let phi = out.x.atan2(-out.y);
+                pose.x >= 1.0
+                    && ((out.norm() - 1.0).abs() > 0.01
+                        || angle_diff(pose.theta, phi).abs() > 0.02
+                        || phi > FRAC_PI_2 + 1e-6)
+            }
+        }
+        let floor = Floor::new(7.0, Pose::new(0.3, 4.0, FRAC_PI_2));
+        let tick_s = floor.config.tick_s();
+        let drive_out = |trail: bool| {
+            let mut autonomy = Autonomy::new(floor.config.autonomy);
+            if trail {
+                // along the floor to the groove, and round it
+                for k in 0..50 {
+                    autonomy.record(Pose::new(0.5 + k as f64 * 0.01, 0.5, 0.0));
+                }
+                for k in 0..=157 {
+                    autonomy.record(on_groove(k as f64 * 0.01));
+                }
+            }
+            let (mut pose, mut velocity) = (on_groove(FRAC_PI_2), Twist::ZERO);
+            for k in 0..(30.0 / tick_s).round() as usize {
+                let now_s = k as f64 * tick_s;
+                autonomy.record(pose);
+                let arrival = Arrival::of(&floor.config.autonomy);
+                let driven = floor.drive_at(
+                    &mut autonomy,
+                    now_s,
+                    pose,
+                    velocity,
+                    &Groove(centre),
+                    arrival,
+                );
+                velocity = driven.command;
+                pose = crate::kinematics::transition(pose, velocity, tick_s);
+                assert!(
+                    !Groove(centre).is_in_collision(&floor.emergency.footprint().clone(), &pose),
+                    "{pose:?}"
+                );
+                if pose.x < 1.0 - 0.05 {
+                    return Some(now_s);
+                }
+            }
+            None
+        };
+        // a quarter turn of 1 m (1.57 m) at the way out's speed: the stall, and 8 s or more
+        let out_s = drive_out(true).expect("out of the groove");
+        assert!(
+            (STALL_S + 8.0..STALL_S + 15.0).contains(&out_s),
+            "out at {out_s} s"
+        );
+        assert_eq!(
+            drive_out(false),
+            None,
+            "without the trail the chair stays in"
+        );
+    }
+
+    #[test]
+    fn a_way_out_moves_on_where_its_manoeuvre_ends_before_its_time() {
+        let (on, turn) = (Twist::new(0.2, 0.0), Twist::new(0.0, 0.5));
+        let mut way_out = WayOut::new(vec![on, turn], Pose::new(0.0, 0.0, 0.0), 0.0);
+        let spacing = (0.03, 0.035);
+        assert_eq!(way_out.command_at(0.5), Some(on));
+        // 5 cm short of where the first ends: not there yet; 2 cm short: there
+        assert!(!way_out.move_on_if_at_end(&Pose::new(0.15, 0.0, 0.0), spacing, 0.5));
+        assert_eq!(way_out.command_at(0.6), Some(on));
+        assert!(way_out.move_on_if_at_end(&Pose::new(0.18, 0.0, 0.01), spacing, 0.6));
+        // the second, for a whole step from then
+        assert_eq!(way_out.command_at(0.6), Some(turn));
+        assert_eq!(way_out.command_at(1.59), Some(turn));
+        // it ends at (0.2, 0) turned by 0.5 rad: not 0.1 rad short of that, but 0.02
+        assert!(!way_out.move_on_if_at_end(&Pose::new(0.2, 0.0, 0.4), spacing, 1.59));
+        assert!(way_out.move_on_if_at_end(&Pose::new(0.2, 0.0, 0.48), spacing, 1.59));
+        assert_eq!(way_out.command_at(1.59), None, "the last is done");
+    }
+
+    /// A way out the emergency layer stops short (here: a wall come up ahead of it) is looked
+    /// for again from where the chair is, at once, rather than after another stall: in a
+    /// corridor where the chair cannot turn for 1 m either way, its goal to the left, the way
+    /// out goes straight on to where it can turn; when the wall comes, straight back.
+    #[test]
+    fn a_way_out_stopped_short_is_looked_for_again_at_once() {
+        use std::cell::Cell;
+        struct Corridor {
+            wall_ahead: Cell<bool>,
+        }
+        impl CollisionWorld for Corridor {
+            fn is_in_collision(&self, _: &Footprint, pose: &Pose) -> bool {
+                let along = pose.x - 3.5;
+                (self.wall_ahead.get() && along > 0.02)
+                    || along.abs() > 3.0
+                    || (along.abs() < 1.0 && angle_diff(pose.theta, 0.0).abs() > 1e-3)
+            }
+        }
+        let corridor = Corridor {
+            wall_ahead: Cell::new(false),
+        };
+        let floor = Floor::new(7.0, Pose::new(3.5, 4.5, std::f64::consts::FRAC_PI_2));
+        let start = Pose::new(3.5, 2.5, 0.0);
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let tick_s = floor.config.tick_s();
+        let commands: Vec<(f64, Twist)> = (0..(5.0 / tick_s).round() as usize)
+            .map(|k| {
+                let now_s = k as f64 * tick_s;
+                corridor.wall_ahead.set(now_s >= 4.0);
+                let command = floor.drive(&mut autonomy, now_s, start, &corridor).command;
+                (now_s, command)
+            })
+            .collect();
+        // 1.02 m (the first sample past 1 m) in six manoeuvres of a second, on and then back
+        let speed = 1.02 / 6.0;
+        let is = |c: Twist, v: f64| (c.v_mps - v).abs() < 1e-9 && c.w_radps == 0.0;
+        let on: Vec<_> = commands
+            .iter()
+            .filter(|(t, _)| (STALL_S + 0.1..4.0 - 1e-6).contains(t))
+            .collect();
+        assert!(on.iter().all(|(_, c)| is(*c, speed)), "{on:?}");
+        let (t, back) = commands
+            .iter()
+            .find(|(t, _)| *t >= 4.0)
+            .expect("a tick after the wall");
+        assert!(is(*back, -speed), "at {t} s: {back:?}");
     }
 }
