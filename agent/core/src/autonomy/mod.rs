@@ -44,8 +44,9 @@
 //! less than its length backs out of it; failing that, nearer along the field
 //! ([`recovery::downhill`]). It drives them while the emergency layer lets it, moving on to the
 //! next manoeuvre where it already is at the end of one (the layer, looking beyond a manoeuvre
-//! that ends near furniture, stops it a sample short); a way out the layer stops short is
-//! looked for again from there at once, before pursuit undoes what it got.
+//! that ends near furniture, stops it a sample short); a way out the layer stops short, after
+//! half a manoeuvre or more on it, is looked for again from there at once, before pursuit
+//! undoes what it got.
 
 pub mod config;
 pub mod follow;
@@ -337,6 +338,8 @@ struct WayOut {
     ends: Vec<Pose>,
     index: usize,
     until_s: f64,
+    /// when it started, s
+    since_s: f64,
 }
 
 impl WayOut {
@@ -354,6 +357,7 @@ impl WayOut {
             ends,
             index: 0,
             until_s: now_s + recovery::STEP_S,
+            since_s: now_s,
         }
     }
 
@@ -658,15 +662,19 @@ impl Autonomy {
             match command {
                 Some(command) => return (command, false),
                 None => {
-                    let cut_short = way_out.index < way_out.steps.len();
+                    // stopped short of its end (the chair a few millimetres off the arcs
+                    // planned) after a while on it: another from here, before pursuit undoes
+                    // what it got; one stopped at once waits for the next stall (no search on
+                    // every tick)
+                    let cut_short = way_out.index < way_out.steps.len()
+                        && d.now_s - way_out.since_s >= 0.5 * recovery::STEP_S;
                     self.way_out = None;
                     self.stall = Stall::new(d.now_s);
-                    if cut_short && leg.phase == Phase::Follow {
-                        // stopped short (its arcs planned a few millimetres off): another from
-                        // here, before pursuit undoes what it got
-                        if let Some(command) = self.take_way_out(d, leg, passed) {
-                            return (command, false);
-                        }
+                    if cut_short
+                        && leg.phase == Phase::Follow
+                        && let Some(command) = self.take_way_out(d, leg, passed)
+                    {
+                        return (command, false);
                     }
                 }
             }
@@ -1685,8 +1693,9 @@ mod tests {
         assert_eq!(way_out.command_at(1.59), None, "the last is done");
     }
 
-    /// A way out the emergency layer stops short (here: a wall come up ahead of it) is looked
-    /// for again from where the chair is, at once, rather than after another stall: in a
+    /// A way out the emergency layer stops short (here: a wall come up ahead of it) after half a
+    /// manoeuvre on it is looked for again from where the chair is, at once, rather than after
+    /// another stall: in a
     /// corridor where the chair cannot turn for 1 m either way, its goal to the left, the way
     /// out goes straight on to where it can turn; when the wall comes, straight back.
     #[test]
@@ -1708,28 +1717,40 @@ mod tests {
         };
         let floor = Floor::new(7.0, Pose::new(3.5, 4.5, std::f64::consts::FRAC_PI_2));
         let start = Pose::new(3.5, 2.5, 0.0);
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
         let tick_s = floor.config.tick_s();
-        let commands: Vec<(f64, Twist)> = (0..(5.0 / tick_s).round() as usize)
-            .map(|k| {
-                let now_s = k as f64 * tick_s;
-                corridor.wall_ahead.set(now_s >= 4.0);
-                let command = floor.drive(&mut autonomy, now_s, start, &corridor).command;
-                (now_s, command)
-            })
-            .collect();
+        // the commands with the wall up from `wall_s` on
+        let commands = |wall_s: f64| -> Vec<(f64, Twist)> {
+            let mut autonomy = Autonomy::new(floor.config.autonomy);
+            (0..(5.0 / tick_s).round() as usize)
+                .map(|k| {
+                    let now_s = k as f64 * tick_s;
+                    corridor.wall_ahead.set(now_s >= wall_s);
+                    let command = floor.drive(&mut autonomy, now_s, start, &corridor).command;
+                    (now_s, command)
+                })
+                .collect()
+        };
         // 1.02 m (the first sample past 1 m) in six manoeuvres of a second, on and then back
         let speed = 1.02 / 6.0;
         let is = |c: Twist, v: f64| (c.v_mps - v).abs() < 1e-9 && c.w_radps == 0.0;
-        let on: Vec<_> = commands
+        let after = |commands: &[(f64, Twist)], wall_s: f64| {
+            *commands
+                .iter()
+                .find(|(t, _)| *t >= wall_s)
+                .expect("a tick after the wall")
+        };
+        let late = commands(4.0);
+        let on: Vec<_> = late
             .iter()
             .filter(|(t, _)| (STALL_S + 0.1..4.0 - 1e-6).contains(t))
             .collect();
         assert!(on.iter().all(|(_, c)| is(*c, speed)), "{on:?}");
-        let (t, back) = commands
-            .iter()
-            .find(|(t, _)| *t >= 4.0)
-            .expect("a tick after the wall");
-        assert!(is(*back, -speed), "at {t} s: {back:?}");
+        let (t, back) = after(&late, 4.0);
+        assert!(is(back, -speed), "at {t} s: {back:?}");
+        // stopped 0.2 s after it started: no search again until the next stall (the creeping
+        // fallback meanwhile), so that a way out stopped at once is not searched every tick
+        let early = commands(STALL_S + 0.2);
+        let (t, creep) = after(&early, STALL_S + 0.2);
+        assert!(is(creep, -CREEP_MPS), "at {t} s: {creep:?}");
     }
 }
