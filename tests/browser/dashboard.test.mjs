@@ -375,6 +375,20 @@ for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280
         latestInList: [...document.querySelectorAll("#events li:nth-child(-n+2)")].every((li) => { const r = li.getBoundingClientRect(), l = document.getElementById("events").getBoundingClientRect(); return r.top >= l.top - 1 && r.bottom <= l.bottom + 1; }),
       };
     });
+    // the most the panel is made for, whatever the run's events were: the two latest of two
+    // lines each (their words made longer until each wraps once, then put back)
+    const twoLinesInList = await page.evaluate(() => {
+      const list = document.getElementById("events"), rows = [...list.querySelectorAll("li:nth-child(-n+2)")];
+      const line = rows[0].querySelector(".t").getBoundingClientRect().height, was = rows.map((li) => li.querySelector(".m").textContent);
+      for (const li of rows) {
+        const m = li.querySelector(".m");
+        while (m.getBoundingClientRect().height < 1.5 * line && m.textContent.length < 400) m.textContent += " and then";
+      }
+      const l = list.getBoundingClientRect();
+      const fit = rows.every((li) => { const r = li.getBoundingClientRect(); return r.top >= l.top - 1 && r.bottom <= l.bottom + 1; });
+      rows.forEach((li, i) => { li.querySelector(".m").textContent = was[i]; });
+      return fit;
+    });
     await page.screenshot({ path: path.join(ARTEFACTS, `tablet-${width}x${height}.png`) });
     const [w, h] = layout.inner;
     assert.ok(layout.scroll[0] <= w && layout.scroll[1] <= h, `the document scrolls: ${layout.scroll} in ${layout.inner}`);
@@ -384,6 +398,7 @@ for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280
     assert.deepEqual(cut.map((o) => `${o.what}: ${o.cut}`), [], "elements whose text is cut");
     assert.ok(layout.goalsInList, "every goal is in view in its list, none scrolled away");
     assert.ok(layout.latestInList, "the two latest events are in view in their list");
+    assert.ok(twoLinesInList, "the two latest events, of two lines each, are in view in their list");
     const map = layout.shown.find((o) => o.what === "#map[0]").box, events = layout.shown.find((o) => o.what === ".panel.grow[0]").box;
     assert.ok(map.width >= 300 && map.height >= 250, `the map is ${map.width} × ${map.height}`);
     assert.ok(events.height >= 100, `the events panel is ${events.height} px high`);
