@@ -1695,9 +1695,9 @@ mod tests {
 
     /// A way out the emergency layer stops short (here: a wall come up ahead of it) after half a
     /// manoeuvre on it is looked for again from where the chair is, at once, rather than after
-    /// another stall: in a
-    /// corridor where the chair cannot turn for 1 m either way, its goal to the left, the way
-    /// out goes straight on to where it can turn; when the wall comes, straight back.
+    /// another stall: in a corridor where the chair cannot turn for 1 m either way, its goal to
+    /// the left, the way out goes straight on to where it can turn; when the wall comes,
+    /// straight back.
     #[test]
     fn a_way_out_stopped_short_is_looked_for_again_at_once() {
         use std::cell::Cell;
