@@ -379,10 +379,12 @@ for (const [width, height] of [[1024, 600], [600, 1024], [1280, 800], [800, 1280
     // lines each (their words made longer until each wraps once, then put back)
     const twoLinesInList = await page.evaluate(() => {
       const list = document.getElementById("events"), rows = [...list.querySelectorAll("li:nth-child(-n+2)")];
-      const line = rows[0].querySelector(".t").getBoundingClientRect().height, was = rows.map((li) => li.querySelector(".m").textContent);
+      // the lines a row's words take: their line boxes (the span's own box stretches to the row)
+      const lines = (m) => { const r = document.createRange(); r.selectNodeContents(m); return new Set([...r.getClientRects()].map((b) => Math.round(b.top))).size; };
+      const was = rows.map((li) => li.querySelector(".m").textContent);
       for (const li of rows) {
         const m = li.querySelector(".m");
-        while (m.getBoundingClientRect().height < 1.5 * line && m.textContent.length < 400) m.textContent += " and then";
+        while (lines(m) < 2 && m.textContent.length < 400) m.textContent += " and then";
       }
       const l = list.getBoundingClientRect();
       const fit = rows.every((li) => { const r = li.getBoundingClientRect(); return r.top >= l.top - 1 && r.bottom <= l.bottom + 1; });
