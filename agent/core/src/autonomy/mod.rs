@@ -636,7 +636,12 @@ impl Autonomy {
             self.holding = None;
         }
         // A command the layer would slow is sent slowed; checked once more, since the slower
-        // arc is sampled anew and may come out a sample shorter.
+        // arc is sampled anew and may come out a sample shorter. What is sent has itself been
+        // assessed, and not as a stop, so the final check (which finds its arc in `d.arcs`)
+        // never brakes hard on it: the command slowed twice where the layer passes it as it
+        // is, else the command slowed once, which the final check slows once more. (Sent
+        // unassessed, the twice-slowed arc could be sampled a step short of the stop it needs
+        // and be braked in full.)
         let passed = |a: Twist| -> Option<Twist> {
             let first = assess(a);
             if first.intervention == Intervention::Stop || !moves(first.command) {
@@ -646,8 +651,13 @@ impl Autonomy {
                 return Some(first.command);
             }
             let again = assess(first.command);
-            (again.intervention != Intervention::Stop && moves(again.command))
-                .then_some(again.command)
+            if again.intervention == Intervention::Stop || !moves(again.command) {
+                return None;
+            }
+            if again.is_clear() || assess(again.command).is_clear() {
+                return Some(again.command);
+            }
+            Some(first.command)
         };
         // a way out goes on while the layer lets it, to its last manoeuvre
         if let Some(way_out) = &mut self.way_out {
@@ -1225,6 +1235,77 @@ mod tests {
         assert!(viewpoint.command.is_zero());
         let goal = Arrival::of(&floor.config.autonomy);
         assert_eq!(floor.arrives_within(250, pose, &world, goal), None);
+    }
+
+    /// Whatever autonomy sends, the emergency layer's final check of it (the same tick, the same
+    /// world) never brakes in full: a command autonomy has slowed for an obstacle has been
+    /// assessed as sent. Swept over a chair coming at a wall the costmap does not know (a
+    /// laser's obstacle) at distances, headings and speeds — turning in place included, the
+    /// case in which a slowed arc sampled anew came out too short to stop on.
+    #[test]
+    fn the_final_check_never_brakes_hard_on_what_autonomy_sends() {
+        /// A wall across the floor at `x_m`.
+        struct WallAt {
+            x_m: f64,
+        }
+        impl CollisionWorld for WallAt {
+            fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
+                footprint.vertices_at(pose).any(|v| v.x >= self.x_m)
+            }
+        }
+        let floor = Floor::new(7.0, Pose::new(6.5, 2.5, 0.0));
+        let world = WallAt { x_m: 4.0 };
+        let tick_s = floor.config.tick_s();
+        let (mut sent, mut near, mut braked) = (0, 0, Vec::new());
+        for gap_cm in 1..=100 {
+            for heading in (-6..=6).map(|k| f64::from(k) * 0.15) {
+                for (v, w) in [0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+                    .into_iter()
+                    .flat_map(|w| [(0.0, w), (0.0, -w)])
+                    .chain([(0.1, 0.1), (0.25, 0.2), (0.25, -0.2)])
+                    .chain([0.2, 0.4, 0.6, 0.8].map(|v| (v, 0.0)))
+                {
+                    let mut pose = Pose::new(0.0, 2.5, heading);
+                    let nose = floor
+                        .emergency
+                        .footprint()
+                        .vertices_at(&pose)
+                        .map(|p| p.x)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    pose.x = world.x_m - f64::from(gap_cm) / 100.0 - nose;
+                    let velocity = Twist::new(v, w);
+                    let mut autonomy = Autonomy::new(floor.config.autonomy);
+                    let arrival = Arrival::of(&floor.config.autonomy);
+                    let command = floor
+                        .drive_at(&mut autonomy, 10.0, pose, velocity, &world, arrival)
+                        .command;
+                    if command.is_zero() {
+                        continue;
+                    }
+                    sent += 1;
+                    let check = floor
+                        .emergency
+                        .check(&world, &pose, velocity, command, tick_s);
+                    // the wall on the command's arc within the layer's horizon
+                    if check.collision_pose.is_some() {
+                        near += 1;
+                    }
+                    if check.intervention == Intervention::Stop {
+                        braked.push((gap_cm, heading, velocity, command));
+                    }
+                }
+            }
+        }
+        assert!(
+            sent > 1_000 && near > 500,
+            "{sent} commands sent, {near} toward the wall"
+        );
+        assert!(
+            braked.is_empty(),
+            "{} of {sent} braked in full: {:?}",
+            braked.len(),
+            &braked[..braked.len().min(5)]
+        );
     }
 
     /// Nothing moves the chair but where it stands.
