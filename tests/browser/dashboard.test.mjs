@@ -132,6 +132,18 @@ async function pressDrag(page, [x, y], dxPx, dyPx) {
   await page.mouse.up();
 }
 
+// The belief's colour map (as record/rerun.rs's `heat_color` draws it, and the page): a value
+// 0..=254 (linear in p / p_max) from dark purple through red and orange to yellow, more opaque
+// where likelier; 255 (outside the belief's support) transparent.
+const BELIEF_COLOURS = [[40, 11, 84], [120, 28, 109], [200, 60, 70], [245, 140, 30], [250, 230, 90]];
+/** The colour of belief value `v` drawn at 75 % of its opacity over `under` ([r, g, b, …]). */
+function beliefOver(v, under) {
+  if (v === 255) return under.slice(0, 3);
+  const x = (v / 254) * (BELIEF_COLOURS.length - 1), i = Math.min(Math.floor(x), BELIEF_COLOURS.length - 2), f = x - i;
+  const a = (0.75 * Math.round(70 + (150 * v) / 254)) / 255;
+  return [0, 1, 2].map((k) => a * Math.round(BELIEF_COLOURS[i][k] + f * (BELIEF_COLOURS[i + 1][k] - BELIEF_COLOURS[i][k])) + (1 - a) * under[k]);
+}
+
 const pose = (page) => page.evaluate(() => window.__dash.data.state.pose);
 let clinician;
 
@@ -482,26 +494,44 @@ test("a chair in explore mode: the belief heat map over the map, the next pose a
   await until("the search's state", 10, async () => /^Searching \(pomdp\) · next pose \(/.test(await page_text(clinician, "#search-state")));
   assert.equal(await clinician.isVisible("#belief-layer"), true);
   await clinician.screenshot({ path: path.join(ARTEFACTS, "explore.png") });
-  // the right-hand room, not yet seen, is the likeliest: tinted by the heat map, its free cells
-  // white without it (the Belief toggle)
+  // the heat map drawn is the belief of the frame drawn, whatever that belief is by the time
+  // it is read: the right-hand room, not yet seen, is the likeliest only until the detector
+  // reports something from the left room (a false alarm, at about 6 s of this chair's seeded
+  // run, makes the cells it saw the likeliest for a while). So each point of the right-hand
+  // room (free cells, in the belief's support; at the centre of the belief's cell) is read in
+  // the same task as the frame drawn, with the frame's value there. Without the heat map (the
+  // Belief toggle) it is the map's white; with it, the belief's colour of that value
+  // (BELIEF_COLOURS) at 75 % over that white, and warm where the frame has it among the likeliest
   const sample = () => clinician.evaluate(() => {
     const S = window.__dash, c = document.getElementById("map"), g = c.getContext("2d"), r = c.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
     window.__dashDraw();
-    const out = [];
+    const s = S.data.search, geo = s.geometry, heat = atob(s.heat_base64), points = [];
     for (let x = 8; x <= 11; x += 0.5) for (let y = 1.5; y <= 5.5; y += 0.5) {
-      const [px, py] = S.worldToScreen(x, y);
-      out.push([...g.getImageData(Math.round((px - r.left) * dpr), Math.round((py - r.top) * dpr), 1, 1).data]);
+      const ix = Math.floor((x - geo.origin[0]) / geo.resolution_m + 1e-6), iy = Math.floor((y - geo.origin[1]) / geo.resolution_m + 1e-6);
+      const [px, py] = S.worldToScreen(geo.origin[0] + (ix + 0.5) * geo.resolution_m, geo.origin[1] + (iy + 0.5) * geo.resolution_m);
+      points.push({ at: [x, y], value: heat.charCodeAt(iy * geo.width + ix), px: [...g.getImageData(Math.round((px - r.left) * dpr), Math.round((py - r.top) * dpr), 1, 1).data] });
     }
-    return out;
+    return { search: s, drawn: S.drawnSearch, points };
   });
   const shown = await sample();
+  const drawnFrame = clinician.frames.search.find((m) => m.chair === "chair-5" && m.msg.tick === shown.search.tick);
+  assert.ok(drawnFrame, `no search frame of tick ${shown.search.tick} among ${clinician.frames.search.length}`);
+  assert.deepEqual(shown.search, drawnFrame.msg);
+  assert.ok(shown.drawn && shown.drawn.tick === shown.search.tick && shown.drawn.heat, `drawn: ${JSON.stringify(shown.drawn)}`);
   await clinician.click("#belief-layer");
   assert.equal(await clinician.getAttribute("#belief-layer", "aria-pressed"), "false");
   const hidden = await sample();
   assert.equal(await clinician.evaluate(() => document.getElementById("map").dataset.searchHeat), "");
-  const warm = shown.filter(([r, , b]) => r > 200 && b < 170).length, white = hidden.filter(([r, g, b]) => r > 240 && g > 240 && b > 240).length;
-  assert.ok(warm >= shown.length * 0.8, `heat map over ${warm} of ${shown.length} points: ${JSON.stringify(shown.slice(0, 4))}`);
-  assert.ok(white >= hidden.length * 0.8, `map alone at ${white} of ${hidden.length} points: ${JSON.stringify(hidden.slice(0, 4))}`);
+  const what = (list) => `tick ${shown.search.tick}, values ${[...new Set(shown.points.map((p) => p.value))].join(" ")}: ${JSON.stringify(list.slice(0, 4))}`;
+  assert.deepEqual(shown.points.filter((p) => p.value === 255), [], "points of the right-hand room outside the belief's support");
+  const white = hidden.points.filter((p) => p.px[0] > 240 && p.px[1] > 240 && p.px[2] > 240).length;
+  assert.ok(white >= hidden.points.length * 0.8, `map alone at ${white} of ${hidden.points.length} points: ${JSON.stringify(hidden.points.slice(0, 4))}`);
+  const expected = shown.points.map((p, i) => beliefOver(p.value, hidden.points[i].px));
+  const off = shown.points.filter((p, i) => p.px.slice(0, 3).some((v, k) => Math.abs(v - expected[i][k]) > 10));
+  assert.ok(off.length <= shown.points.length * 0.2, `heat map as its values at ${shown.points.length - off.length} of ${shown.points.length} points (${what(off.map((p) => ({ ...p, expected: expected[shown.points.indexOf(p)].map(Math.round) })))})`);
+  const likeliest = shown.points.filter((p) => p.value >= 200), warm = likeliest.filter(({ px: [r, , b] }) => r > 200 && b < 170).length;
+  assert.ok(warm >= likeliest.length * 0.8, `warm at ${warm} of the ${likeliest.length} likeliest points (${what(likeliest)})`);
+  console.log(`# heat map of tick ${shown.search.tick} as its values at ${shown.points.length - off.length} of ${shown.points.length} points, ${likeliest.length} of them among the likeliest`);
   await clinician.click("#belief-layer");
   // the next pose marker: a search fed in with a pose in the empty right-hand room is a magenta
   // diamond there
