@@ -379,9 +379,19 @@ impl Bus {
             .await
             .map_err(|e| format!("cannot send the request: {e}"))?;
         let wait = timeout + Duration::from_millis(500);
+        let asked = Instant::now();
         let reply = match tokio::time::timeout(wait, replies.recv_async()).await {
             Ok(Ok(r)) => r,
-            _ => {
+            // the query was closed without a single reply (not even Zenoh's timeout error):
+            // nothing answering `k` was reached, which is not the same as a slow chair
+            Ok(Err(_)) => {
+                return Err(format!(
+                    "chair {chair} did not answer: the request ended after {:.1} s without a \
+                     reply (nothing answers {k})",
+                    asked.elapsed().as_secs_f64()
+                ));
+            }
+            Err(_) => {
                 return Err(format!(
                     "chair {chair} did not answer within {} s",
                     timeout.as_secs_f64()
@@ -399,6 +409,47 @@ impl Bus {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A request that nothing answers ends at once, and says so: it is not reported as a chair
+    /// that took the whole timeout (which is what a slow chair gets).
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_request_nothing_answers_says_so_at_once() {
+        let mut config = zenoh::Config::default();
+        for (k, v) in [
+            ("mode", r#""peer""#),
+            ("scouting/multicast/enabled", "false"),
+            ("listen/endpoints", "[]"),
+        ] {
+            config
+                .insert_json5(k, v)
+                .unwrap_or_else(|e| panic!("{k}: {e}"));
+        }
+        let session = tokio::time::timeout(Duration::from_secs(10), zenoh::open(config))
+            .await
+            .expect("zenoh to open in time")
+            .expect("a zenoh session");
+        let bus = Bus::start(session, Duration::from_secs(3))
+            .await
+            .expect("the bus");
+        let chair = ChairId::parse("nobody").expect("a chair id");
+        let asked = Instant::now();
+        let err = tokio::time::timeout(
+            Duration::from_secs(10),
+            bus.request(&chair, suffix::CTL_GOALS, b"{}".to_vec()),
+        )
+        .await
+        .expect("an answer in time")
+        .expect_err("nothing answers");
+        assert!(
+            asked.elapsed() < Duration::from_secs(2),
+            "took {:?}",
+            asked.elapsed()
+        );
+        assert!(
+            err.contains("without a reply") && err.contains("wheelchair/nobody/ctl/goals"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn only_telemetry_keys_of_valid_chairs_are_forwarded() {
