@@ -638,10 +638,9 @@ impl Autonomy {
         // A command the layer would slow is sent slowed; checked once more, since the slower
         // arc is sampled anew and may come out a sample shorter. What is sent has itself been
         // assessed, and not as a stop, so the final check (which finds its arc in `d.arcs`)
-        // never brakes hard on it: the command slowed twice where the layer passes it as it
-        // is, else the command slowed once, which the final check slows once more. (Sent
-        // unassessed, the twice-slowed arc could be sampled a step short of the stop it needs
-        // and be braked in full.)
+        // never brakes hard on it: the command slowed twice, unless its own arc, sampled anew,
+        // comes out too short to stop on; then the command slowed once, which the final check
+        // slows the same way again.
         let passed = |a: Twist| -> Option<Twist> {
             let first = assess(a);
             if first.intervention == Intervention::Stop || !moves(first.command) {
@@ -654,7 +653,7 @@ impl Autonomy {
             if again.intervention == Intervention::Stop || !moves(again.command) {
                 return None;
             }
-            if again.is_clear() || assess(again.command).is_clear() {
+            if again.is_clear() || assess(again.command).intervention != Intervention::Stop {
                 return Some(again.command);
             }
             Some(first.command)
