@@ -1243,17 +1243,9 @@ mod tests {
     /// case in which a slowed arc sampled anew came out too short to stop on.
     #[test]
     fn the_final_check_never_brakes_hard_on_what_autonomy_sends() {
-        /// A wall across the floor at `x_m`.
-        struct WallAt {
-            x_m: f64,
-        }
-        impl CollisionWorld for WallAt {
-            fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
-                footprint.vertices_at(pose).any(|v| v.x >= self.x_m)
-            }
-        }
+        use crate::safety::emergency::tests::WallAtX;
         let floor = Floor::new(7.0, Pose::new(6.5, 2.5, 0.0));
-        let world = WallAt { x_m: 4.0 };
+        let world = WallAtX(4.0);
         let tick_s = floor.config.tick_s();
         let (mut sent, mut near, mut braked) = (0, 0, Vec::new());
         for gap_cm in 1..=100 {
@@ -1271,7 +1263,7 @@ mod tests {
                         .vertices_at(&pose)
                         .map(|p| p.x)
                         .fold(f64::NEG_INFINITY, f64::max);
-                    pose.x = world.x_m - f64::from(gap_cm) / 100.0 - nose;
+                    pose.x = world.0 - f64::from(gap_cm) / 100.0 - nose;
                     let velocity = Twist::new(v, w);
                     let mut autonomy = Autonomy::new(floor.config.autonomy);
                     let arrival = Arrival::of(&floor.config.autonomy);

@@ -632,7 +632,7 @@ impl EmergencyLayer {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::Config;
     use nalgebra::Point2;
@@ -650,7 +650,7 @@ mod tests {
     }
 
     /// Everything at `x ≥ wall_x` is solid: exact for a convex polygon by its vertices.
-    struct WallAtX(f64);
+    pub(crate) struct WallAtX(pub(crate) f64);
 
     impl CollisionWorld for WallAtX {
         fn is_in_collision(&self, footprint: &Footprint, pose: &Pose) -> bool {
