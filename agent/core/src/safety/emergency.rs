@@ -109,6 +109,32 @@ struct SimulatedArc {
     check: ArcCheck,
 }
 
+/// The times along an arc, s, of its last clear point and its first colliding one: a sample
+/// step apart as the walk finds them, within `1 / 2^BOUNDARY_BISECTIONS` of a step once
+/// refined ([`EmergencyLayer::refine`]).
+#[derive(Debug, Clone, Copy)]
+struct Boundary {
+    safe_s: f64,
+    hit_s: f64,
+}
+
+impl Boundary {
+    /// Between the sample before `first_hit` and `first_hit`.
+    fn at_sample(sampling: ArcSampling, first_hit: usize) -> Self {
+        Self {
+            safe_s: sampling.dt_s * (first_hit - 1) as f64,
+            hit_s: sampling.dt_s * first_hit as f64,
+        }
+    }
+}
+
+/// How many times the step before an arc's first colliding sample is halved to place the
+/// safe pose: to an eighth of a step (4 mm, 0.25°). The sample before the hit, up to a whole
+/// step short of it, was the safe pose before: on successive ticks the same obstacle came out
+/// up to a step nearer or farther as the samples moved with the chair, and a command slowed
+/// for a safe pose one step away could find it gone on the next tick — a full brake.
+const BOUNDARY_BISECTIONS: u32 = 3;
+
 /// Publish about one simulated pose per this many metres (or radians), not all of them.
 const DISPLAY_SPACING: f64 = 0.15;
 /// After a laser points margin too small to pay, the plain points test runs for this many
@@ -182,8 +208,13 @@ enum Walk {
 enum ArcCheck {
     /// no collision within the horizon (after coming clear, if it started in contact)
     Clear { escaping: bool },
-    /// sample `first_hit` (1-based: sample 0 is the start pose) is the first in collision
-    Hit { first_hit: usize, escaping: bool },
+    /// sample `first_hit` (1-based: sample 0 is the start pose) is the first in collision;
+    /// `boundary`, where within the step before it the arc meets the obstacle
+    Hit {
+        first_hit: usize,
+        boundary: Boundary,
+        escaping: bool,
+    },
     /// the padded footprint starts in collision and this arc does not bring it clear
     Stuck,
 }
@@ -271,9 +302,10 @@ impl EmergencyLayer {
         let (safe_pose, collision_pose) = match arc.check {
             ArcCheck::Clear { .. } => (None, None),
             ArcCheck::Stuck => (None, Some(*pose)),
-            ArcCheck::Hit { first_hit, .. } => {
-                (Some(sample(first_hit - 1)), Some(sample(first_hit)))
-            }
+            ArcCheck::Hit { boundary: b, .. } => (
+                Some(transition(*pose, incoming, b.safe_s)),
+                Some(transition(*pose, incoming, b.hit_s)),
+            ),
         };
         EmergencyDecision {
             command: outcome.command,
@@ -375,12 +407,28 @@ impl EmergencyLayer {
         let horizon_s = (2.0 * t_v.max(t_w)).max(c.min_horizon_s);
         let sampling = ArcSampling::new(incoming, horizon_s, c.pose_spacing_m, c.pose_spacing_rad);
         let sample = |i: usize| transition(*pose, incoming, sampling.dt_s * i as f64);
-        let check = match walk {
+        let mut check = match walk {
             Walk::Margins => self.check_arc(world, pose, sampling, &sample),
             #[cfg(test)]
             Walk::Reference => self.check_arc_reference(world, pose, sampling, &sample),
         };
+        if let ArcCheck::Hit { boundary, .. } = &mut check {
+            self.refine(world, pose, incoming, boundary);
+        }
         Some(SimulatedArc { sampling, check })
+    }
+
+    /// The step of `b` (its safe point clear, its hit in collision) halved
+    /// [`BOUNDARY_BISECTIONS`] times, keeping the clear half's end as the safe point.
+    fn refine(&self, world: &impl CollisionWorld, pose: &Pose, incoming: Twist, b: &mut Boundary) {
+        for _ in 0..BOUNDARY_BISECTIONS {
+            let mid_s = 0.5 * (b.safe_s + b.hit_s);
+            if world.is_in_collision(&self.padded, &transition(*pose, incoming, mid_s)) {
+                b.hit_s = mid_s;
+            } else {
+                b.safe_s = mid_s;
+            }
+        }
     }
 
     /// SPEC §9 step 3: pass, cap on the same arc, or full brake.
@@ -402,18 +450,17 @@ impl EmergencyLayer {
             intervention: Intervention::Stop,
             reason: Some(reason),
         };
-        let (first_hit, escaping) = match arc.check {
+        let (boundary, escaping) = match arc.check {
             ArcCheck::Clear { escaping } => {
                 return self.limit_escape(Outcome::passed(incoming), escaping);
             }
             ArcCheck::Stuck => return stop(InterventionReason::InContact),
             ArcCheck::Hit {
-                first_hit,
-                escaping,
-            } => (first_hit, escaping),
+                boundary, escaping, ..
+            } => (boundary, escaping),
         };
-        // Arc length and turned angle to the safe pose (the sample before the first hit).
-        let elapsed_s = arc.sampling.dt_s * (first_hit - 1) as f64;
+        // Arc length and turned angle to the safe pose (the last clear point before the hit).
+        let elapsed_s = boundary.safe_s;
         let d_s = vc * elapsed_s;
         let theta_s = wc * elapsed_s;
         let translating = vc > EPSILON;
@@ -425,18 +472,30 @@ impl EmergencyLayer {
 
         // Cap each component so the chair can always stop at the safe pose: the thesis'
         // constant deceleration from the current speed (eq. 7.7, 7.8) or the gentle profile
-        // `√(2·a_g·d_s)`, whichever is larger, never above the incoming command. Both
+        // `√(2·a_g·d)`, whichever is larger, never above the incoming command. Both
         // components are scaled by the same factor so the chair stays on the same arc.
+        // The caps aim a whole sample step short of the safe pose (`d` = the distance to the
+        // safe pose less a step). The safe pose is known to within an eighth of a step, and
+        // from one tick to the next it moves by up to that as the samples move with the
+        // chair: aimed at the safe pose itself, a chair slowing as told found it nearer than
+        // its stopping distance on the next tick, and most approaches that ended at rest
+        // ended in a full brake at a creep. A step short, the stopping distance of the gentle
+        // profile (half of what is left) stays short of it. And a chair that stopped a step
+        // from what it stopped at keeps room to turn or back away on the arcs it is offered.
+        let aim_s = (boundary.safe_s - arc.sampling.dt_s).max(0.0);
         let cap = |current: f64, remaining: f64, gentle: f64| -> f64 {
+            if remaining <= 0.0 {
+                return 0.0;
+            }
             let thesis = current - current * current / (2.0 * remaining) * tick_s;
             thesis.max((2.0 * gentle * remaining).sqrt())
         };
         let mut factor: f64 = 1.0;
         if translating {
-            factor = factor.min(cap(v0, d_s, c.gentle_decel_mps2) / vc);
+            factor = factor.min(cap(v0, vc * aim_s, c.gentle_decel_mps2) / vc);
         }
         if rotating {
-            factor = factor.min(cap(w0, theta_s, c.gentle_decel_radps2) / wc);
+            factor = factor.min(cap(w0, wc * aim_s, c.gentle_decel_radps2) / wc);
         }
         let factor = factor.clamp(0.0, 1.0);
         let outcome = if factor < 1.0 {
@@ -530,6 +589,7 @@ impl EmergencyLayer {
             if !clear {
                 return ArcCheck::Hit {
                     first_hit: i,
+                    boundary: Boundary::at_sample(sampling, i),
                     escaping,
                 };
             }
@@ -595,6 +655,7 @@ impl EmergencyLayer {
             if collides {
                 return ArcCheck::Hit {
                     first_hit: i,
+                    boundary: Boundary::at_sample(sampling, i),
                     escaping,
                 };
             }
@@ -683,9 +744,14 @@ pub(crate) mod tests {
         assert_eq!(d.intervention, Intervention::Stop);
         assert_eq!(d.reason, Some(InterventionReason::CannotStopInTime));
         let safe = d.safe_pose.expect("a safe pose");
-        // the padded front (0.53) may reach the wall at x = 0.55; the safe pose is the sample before
-        assert!(safe.x < 0.55 && safe.x > 0.55 - 0.031, "safe pose {safe:?}");
-        assert!(d.collision_pose.expect("collision pose").x >= 0.55);
+        // the padded front (0.53) may reach the wall at x = 0.55; the safe pose is within an
+        // eighth of a 3 cm sample step before, the collision pose as far after
+        assert!(safe.x < 0.55 && safe.x > 0.55 - 0.004, "safe pose {safe:?}");
+        let hit = d.collision_pose.expect("collision pose");
+        assert!(
+            hit.x >= 0.55 && hit.x < 0.55 + 0.004,
+            "collision pose {hit:?}"
+        );
     }
 
     #[test]
@@ -775,6 +841,77 @@ pub(crate) mod tests {
             step(velocity.v_mps, cmd.v_mps, l.accel_limit_mps2),
             step(velocity.w_radps, cmd.w_radps, l.angular_accel_limit_radps2),
         )
+    }
+
+    /// A chair that starts at rest and does what the layer lets it (within its acceleration
+    /// limits), pushed at a wall with a command held — straight, on arcs, turning in place
+    /// with a corner toward the wall — is never braked in full, and one pushed straight at it
+    /// comes to rest within 5 cm of it: in a world that stands still, the layer's
+    /// own caps always leave the chair room to stop gently. (With the safe pose a whole sample
+    /// short of the hit and the caps aimed at it, the wall came out up to a sample nearer from
+    /// one tick to the next, and most approaches that ended at rest ended in a full brake.)
+    #[test]
+    fn a_chair_that_follows_the_caps_is_never_braked_in_full() {
+        let (layer, config) = layer();
+        let dt = config.tick_s();
+        let (mut runs, mut full_brakes, mut first) = (0, 0, None);
+        for gap_cm in [5, 12, 25, 40, 70, 100] {
+            for &(v, w) in &[
+                (1.0, 0.0),
+                (0.6, 0.0),
+                (0.3, 0.0),
+                (0.1, 0.0),
+                (0.05, 0.0),
+                (0.6, 0.3),
+                (0.3, -0.4),
+                (0.15, 0.2),
+                (0.0, 0.8),
+                (0.0, 0.4),
+                (0.0, 0.15),
+                (0.0, 0.06),
+            ] {
+                for th in [0.0, 0.3, -0.6, 1.2] {
+                    // the padded footprint's farthest vertex `gap` from the wall
+                    let start = Pose::new(0.0, 0.0, th);
+                    let front = |p: &Pose| {
+                        layer
+                            .footprint()
+                            .vertices_at(p)
+                            .map(|v| v.x)
+                            .fold(f64::MIN, f64::max)
+                    };
+                    let world = WallAtX(front(&start) + gap_cm as f64 / 100.0);
+                    let (mut pose, mut velocity) = (start, Twist::ZERO);
+                    let mut braked = false;
+                    for k in 0..(8.0 / dt) as usize {
+                        let d = layer.check(&world, &pose, velocity, Twist::new(v, w), dt);
+                        if d.reason == Some(InterventionReason::CannotStopInTime) && !braked {
+                            braked = true;
+                            full_brakes += 1;
+                            first.get_or_insert(format!(
+                                "gap {gap_cm} cm, ({v}, {w}) at {th} rad: tick {k}, {velocity:?}"
+                            ));
+                        }
+                        velocity = follow(&config, velocity, d.command, dt);
+                        pose = transition(pose, velocity, dt);
+                        assert!(!world.is_in_collision(layer.footprint(), &pose), "{pose:?}");
+                    }
+                    runs += 1;
+                    // straight on, with time to get there at the command's speed
+                    if w == 0.0 && v * 6.0 * th.cos() > gap_cm as f64 / 100.0 {
+                        let left = world.0 - front(&pose);
+                        assert!(
+                            velocity.is_zero() && left < 0.05,
+                            "gap {gap_cm} cm at {v} m/s, {th} rad: {velocity:?}, {left} m left"
+                        );
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            full_brakes, 0,
+            "{full_brakes} of {runs} runs braked in full, first: {first:?}"
+        );
     }
 
     proptest! {
