@@ -413,17 +413,35 @@ impl EmergencyLayer {
             Walk::Reference => self.check_arc_reference(world, pose, sampling, &sample),
         };
         if let ArcCheck::Hit { boundary, .. } = &mut check {
-            self.refine(world, pose, incoming, boundary);
+            self.refine(world, pose, incoming, walk, boundary);
         }
         Some(SimulatedArc { sampling, check })
     }
 
     /// The step of `b` (its safe point clear, its hit in collision) halved
     /// [`BOUNDARY_BISECTIONS`] times, keeping the clear half's end as the safe point.
-    fn refine(&self, world: &impl CollisionWorld, pose: &Pose, incoming: Twist, b: &mut Boundary) {
+    ///
+    /// Each midpoint lies within a sample step (less than a map cell and 2°) of the safe point,
+    /// which is clear: so the walk with margins asks the question of a pose near a clear one
+    /// ([`CollisionWorld::margin_after_clear`]: the footprint's edges only, on a grid), which
+    /// has the same answer as the whole test for a third fewer instructions per refinement,
+    /// and the reference walk asks the whole test.
+    fn refine(
+        &self,
+        world: &impl CollisionWorld,
+        pose: &Pose,
+        incoming: Twist,
+        walk: Walk,
+        b: &mut Boundary,
+    ) {
+        let collides = |p: &Pose| match walk {
+            Walk::Margins => world.margin_after_clear(&self.padded, p).is_none(),
+            #[cfg(test)]
+            Walk::Reference => world.is_in_collision(&self.padded, p),
+        };
         for _ in 0..BOUNDARY_BISECTIONS {
             let mid_s = 0.5 * (b.safe_s + b.hit_s);
-            if world.is_in_collision(&self.padded, &transition(*pose, incoming, mid_s)) {
+            if collides(&transition(*pose, incoming, mid_s)) {
                 b.hit_s = mid_s;
             } else {
                 b.safe_s = mid_s;
