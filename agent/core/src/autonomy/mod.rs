@@ -27,8 +27,10 @@
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
 //! by the first of a few fallbacks it lets move the chair (the previous arc, the same arc
-//! slower, turning only, creeping on with a gentler turn, creeping back), else the chair
-//! waits. The layer still checks what leaves; a hard stop in autonomous driving is a
+//! slower, turning only, creeping on with a gentler turn, creeping back; on a viewpoint's final
+//! approach only those that do not back away from it, so that a viewpoint the chair cannot
+//! get nearer ends where it is, instead of the chair backing off and coming at it again), else
+//! the chair waits. The layer still checks what leaves; a hard stop in autonomous driving is a
 //! surprise (a person), not the plan.
 //!
 //! A chair following its path whose distance to go along the field has not fallen by 0.2 m
@@ -67,6 +69,28 @@ use crate::planner::targets::pose_along;
 use crate::safety::collision::CollisionWorld;
 use crate::safety::emergency::{ArcMemo, EmergencyLayer, Intervention};
 use follow::Regulation;
+
+/// The commands a blocked one may be replaced by ([`Autonomy::feasible`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fallbacks {
+    /// none: the chair waits
+    None,
+    /// every fallback
+    All,
+    /// those that do not take the chair farther from this point, in the chair's frame:
+    /// turning in place, or driving with the end of the chair that faces the point leading
+    Toward(Point2<f64>),
+}
+
+impl Fallbacks {
+    fn allow(self, command: Twist) -> bool {
+        match self {
+            Fallbacks::None => false,
+            Fallbacks::All => true,
+            Fallbacks::Toward(point) => command.v_mps * point.x >= 0.0,
+        }
+    }
+}
 
 /// Which end of the chair leads on a leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -466,11 +490,16 @@ impl Autonomy {
             }
         };
         // docking ends where the padding touches: no fallback that would back it off; nor
-        // one that would take the chair off a viewpoint it cannot turn on
-        let may_fall_back = match leg.phase {
-            Phase::Dock => !leg.docking,
-            Phase::Align => !(leg.docking || d.arrival.viewpoint),
-            _ => true,
+        // one that would take the chair off a viewpoint it cannot turn on; a viewpoint's final
+        // approach falls back only on commands that do not back away from it (backing off
+        // and coming straight back would dither to and fro: blocked, it ends where it is)
+        let fallbacks = match leg.phase {
+            Phase::Dock if leg.docking => Fallbacks::None,
+            Phase::Align if leg.docking || d.arrival.viewpoint => Fallbacks::None,
+            Phase::Approach if d.arrival.viewpoint => {
+                Fallbacks::Toward(d.pose.point_in_chair(d.goal.position()))
+            }
+            _ => Fallbacks::All,
         };
         if leg.phase == Phase::Stage && stage_is_done(d, &leg) {
             leg.phase = Phase::Dock;
@@ -478,7 +507,7 @@ impl Autonomy {
         let (command, blocked) = if primary.is_zero() {
             (Twist::ZERO, false)
         } else {
-            self.feasible(d, primary, &leg, may_fall_back)
+            self.feasible(d, primary, &leg, fallbacks)
         };
         // docked: the padding touches where the goal is (or within the contact tolerance)
         if leg.docking && blocked && matches!(leg.phase, Phase::Dock | Phase::Follow) {
@@ -611,14 +640,14 @@ impl Autonomy {
     }
 
     /// `primary` as the emergency layer would pass it (already slowed where it would slow
-    /// it), or (when `may_fall_back`) the first fallback it lets move the chair; `true` when
+    /// it), or the first of the `fallbacks` allowed that it lets move the chair; `true` when
     /// none does (the chair waits).
     fn feasible<W: CollisionWorld>(
         &mut self,
         d: &Drive<'_, W>,
         primary: Twist,
         leg: &Leg,
-        may_fall_back: bool,
+        fallbacks: Fallbacks,
     ) -> (Twist, bool) {
         let assess = |a: Twist| {
             d.emergency
@@ -691,7 +720,7 @@ impl Autonomy {
         if let Some(command) = passed(primary) {
             return (command, false);
         }
-        if !may_fall_back {
+        if fallbacks == Fallbacks::None {
             return (Twist::ZERO, true);
         }
         self.stall.blocked = true;
@@ -705,19 +734,19 @@ impl Autonomy {
             Direction::Forward => -CREEP_MPS,
             Direction::Reverse => CREEP_MPS,
         };
-        let fallbacks = [
+        let options = [
             self.last_command,
             primary.scaled(0.5),
             Twist::new(0.0, primary.w_radps),
             Twist::new(-back, primary.w_radps.clamp(-0.3, 0.3)),
             Twist::new(back, 0.0),
         ];
-        for (k, option) in fallbacks.into_iter().enumerate() {
-            if option.is_zero() || !moves(option) {
+        for (k, option) in options.into_iter().enumerate() {
+            if option.is_zero() || !moves(option) || !fallbacks.allow(option) {
                 continue;
             }
             if let Some(command) = passed(option) {
-                if k == fallbacks.len() - 1 {
+                if k == options.len() - 1 {
                     self.holding = Some((option, d.now_s + FALLBACK_HOLD_S));
                 }
                 return (command, false);
@@ -1330,6 +1359,84 @@ mod tests {
         let far = Pose::new(2.0, 2.5, 0.0);
         let world = Boxed { at: far };
         assert_eq!(floor.arrives_within(250, far, &world, VIEWPOINT), None);
+    }
+
+    /// 0.45 m short of a viewpoint, facing it, the nose 3 cm from a wall between (a viewpoint
+    /// placed where the field says the chair fits, not at this heading), the chair free to
+    /// back off: driven in closed loop, it creeps as near as the layer lets it and ends there.
+    /// It never backs away (backing off and coming straight back dithered to and fro until
+    /// the search gave the viewpoint up), and a goal of the user's is not ended this way.
+    #[test]
+    fn a_viewpoint_beyond_a_wall_ahead_ends_where_the_chair_gets_nearest() {
+        use crate::safety::emergency::tests::WallAtX;
+        let goal = Pose::new(3.0, 2.5, std::f64::consts::FRAC_PI_2);
+        let floor = Floor::new(7.0, goal);
+        let mut pose = Pose::new(2.55, 2.5, 0.0);
+        let nose = floor
+            .emergency
+            .footprint()
+            .vertices_at(&pose)
+            .map(|p| p.x)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let world = WallAtX(nose + 0.03);
+        let tick_s = floor.config.tick_s();
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let mut velocity = Twist::ZERO;
+        let mut nearest = goal.distance_to(&pose);
+        let mut arrived_at = None;
+        for k in 0..500 {
+            let driven = floor.drive_at(
+                &mut autonomy,
+                k as f64 * tick_s,
+                pose,
+                velocity,
+                &world,
+                VIEWPOINT,
+            );
+            assert_eq!(
+                driven.leg.phase == Phase::Approach,
+                !driven.arrived,
+                "{:?}",
+                driven.leg
+            );
+            if driven.arrived {
+                arrived_at = Some(k);
+                break;
+            }
+            velocity = driven.command;
+            pose = crate::kinematics::transition(pose, velocity, tick_s);
+            assert!(!world.is_in_collision(floor.emergency.footprint(), &pose));
+            let distance = goal.distance_to(&pose);
+            assert!(
+                distance <= nearest + 1e-9,
+                "backed away at tick {k}: {distance:.4} m from the viewpoint, was {nearest:.4} m"
+            );
+            nearest = distance;
+        }
+        let arrived_at = arrived_at.expect("the viewpoint ends");
+        assert!(
+            (arrived_at as f64) * tick_s < 2.0,
+            "ended after {:.2} s",
+            arrived_at as f64 * tick_s
+        );
+        // as near as the layer lets it: the nose within 2 cm of the wall
+        let nose_now = floor
+            .emergency
+            .footprint()
+            .vertices_at(&pose)
+            .map(|p| p.x)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            world.0 - nose_now < 0.02,
+            "{:.3} m from the wall",
+            world.0 - nose_now
+        );
+        let at_rest = pose;
+        let goal_arrival = Arrival::of(&floor.config.autonomy);
+        assert_eq!(
+            floor.arrives_within(250, at_rest, &world, goal_arrival),
+            None
+        );
     }
 
     /// Where the chair can turn, a viewpoint is turned to: not reached while the heading is
