@@ -20,9 +20,11 @@
 //! 4. **arrived**: at rest, within the tolerances (or docked at contact within
 //!    `docking_contact_m`); pushed away, it starts again. The tolerances are the drive's
 //!    [`Arrival`]: a goal's are `arrival_position_m` and `arrival_heading_rad`; a search's
-//!    viewpoint has looser ones, its heading is turned to only where the chair can turn, and
-//!    it is reached as soon as the chair is within them (approached into its distance, turned
-//!    into its heading, still turning; `search::explore::Explorer::arrival`).
+//!    viewpoint has looser ones, its heading is turned to only where the chair can turn and
+//!    the turn leaves it room (not across a passage little wider than the chair:
+//!    `turn_wedges`), and it is reached as soon as the chair is within them (approached into
+//!    its distance, turned into its heading, still turning;
+//!    `search::explore::Explorer::arrival`).
 //!
 //! Every command is first put to the emergency layer ([`EmergencyLayer::assess`]): a command it
 //! would slow is sent already slowed (the layer then passes it), one it would stop is replaced
@@ -120,6 +122,11 @@ pub enum Phase {
 const ESTIMATED_TURN_RADPS: f64 = 0.4;
 /// The share of the top speed used to estimate the time along a path.
 const ESTIMATED_SPEED_SHARE: f64 = 0.8;
+/// A viewpoint's heading is not turned to where the turn takes the chair nearer obstacles
+/// than this, m ([`turn_wedges`]), …
+const VIEWPOINT_TURN_CLEARANCE_M: f64 = 0.15;
+/// … looking this far ahead along the turn, rad.
+const VIEWPOINT_TURN_LOOKAHEAD_RAD: f64 = 0.15;
 /// A fallback that backs off is held this long, s (no dithering back and forth).
 const FALLBACK_HOLD_S: f64 = 0.5;
 /// The speed of the creeping fallbacks, m/s.
@@ -506,6 +513,8 @@ impl Autonomy {
         }
         let (command, blocked) = if primary.is_zero() {
             (Twist::ZERO, false)
+        } else if leg.phase == Phase::Align && d.arrival.viewpoint && turn_wedges(d, primary) {
+            (Twist::ZERO, true)
         } else {
             self.feasible(d, primary, &leg, fallbacks)
         };
@@ -1045,6 +1054,22 @@ fn next_phase<W: CollisionWorld>(
     }
 }
 
+/// Whether turning in place by `turn` toward a viewpoint's heading would take the chair into
+/// less room than it has, where it has little ([`VIEWPOINT_TURN_CLEARANCE_M`]): the footprint
+/// turned on by [`VIEWPOINT_TURN_LOOKAHEAD_RAD`] nearer the costmap's obstacles than it is
+/// now and than that. A chair turned across a passage little wider than itself to face a
+/// viewpoint's way is wedged there, with no room to turn on toward the next; the detector
+/// looks from where it stands instead.
+fn turn_wedges<W: CollisionWorld>(d: &Drive<'_, W>, turn: Twist) -> bool {
+    let clearance =
+        |pose: &Pose| footprint_clearance_m(d.costmap, d.emergency.footprint(), pose, d.inflation);
+    let now_m = clearance(&d.pose);
+    let mut turned = d.pose;
+    turned.theta += turn.w_radps.signum() * VIEWPOINT_TURN_LOOKAHEAD_RAD;
+    let turned_m = clearance(&turned);
+    turned_m < VIEWPOINT_TURN_CLEARANCE_M && turned_m < now_m
+}
+
 /// The pose whose forward is the leading end of the chair.
 fn driving_pose(pose: &Pose, direction: Direction) -> Pose {
     match direction {
@@ -1436,6 +1461,63 @@ mod tests {
         assert_eq!(
             floor.arrives_within(250, at_rest, &world, goal_arrival),
             None
+        );
+    }
+
+    /// On a viewpoint in a corridor 1.3 m wide (walls the layer does not see: only the
+    /// costmap's clearance stops the turn), its heading across the corridor: the chair turns
+    /// toward it only while the turn keeps 0.15 m to the walls, and the viewpoint ends there.
+    /// Turned on to within the heading's tolerance, a corner would come within 5 cm of a wall:
+    /// wedged across a passage, with no room to turn on toward the next pose (willow_garage).
+    #[test]
+    fn a_viewpoint_across_a_corridor_is_turned_to_only_while_the_turn_leaves_room() {
+        let mut map = Floor::map(7.0);
+        let g = map.geometry;
+        for ix in 0..g.width {
+            // cells centred at y = 1.825 and 3.175: a corridor 1.3 m wide between them
+            for iy in [36, 63] {
+                map.data[g.index(ix, iy)] = 100;
+            }
+        }
+        let goal = Pose::new(3.0, 2.5, std::f64::consts::FRAC_PI_2);
+        let floor = Floor::on(&map, goal);
+        let clearance = |pose: &Pose| {
+            footprint_clearance_m(
+                floor.layered.master(),
+                floor.emergency.footprint(),
+                pose,
+                floor.layered.inflation(),
+            )
+        };
+        let mut pose = Pose::new(3.0, 2.5, 0.0);
+        assert!(clearance(&pose) > 0.3, "{}", clearance(&pose));
+        let tick_s = floor.config.tick_s();
+        let mut autonomy = Autonomy::new(floor.config.autonomy);
+        let mut velocity = Twist::ZERO;
+        let arrived = (0..500).any(|k| {
+            let driven = floor.drive_at(
+                &mut autonomy,
+                k as f64 * tick_s,
+                pose,
+                velocity,
+                &Open,
+                VIEWPOINT,
+            );
+            velocity = driven.command;
+            pose = crate::kinematics::transition(pose, velocity, tick_s);
+            driven.arrived
+        });
+        assert!(arrived);
+        assert!(
+            pose.theta > 0.2 && pose.theta < std::f64::consts::FRAC_PI_2 - VIEWPOINT.heading_rad,
+            "turned to {:.3} rad",
+            pose.theta
+        );
+        assert!(
+            clearance(&pose) >= VIEWPOINT_TURN_CLEARANCE_M - 0.01,
+            "{:.3} m from the walls at {:.3} rad",
+            clearance(&pose),
+            pose.theta
         );
     }
 
