@@ -1169,6 +1169,15 @@ mod tests {
             }
         }
 
+        /// The padded footprint's farthest point along x at `pose` (its nose, facing +x).
+        fn nose_x(&self, pose: &Pose) -> f64 {
+            self.emergency
+                .footprint()
+                .vertices_at(pose)
+                .map(|p| p.x)
+                .fold(f64::NEG_INFINITY, f64::max)
+        }
+
         /// One tick at rest at `pose`, `now_s`, among `world`'s obstacles.
         fn drive(
             &self,
@@ -1311,13 +1320,7 @@ mod tests {
                     .chain([0.2, 0.4, 0.6, 0.8].map(|v| (v, 0.0)))
                 {
                     let mut pose = Pose::new(0.0, 2.5, heading);
-                    let nose = floor
-                        .emergency
-                        .footprint()
-                        .vertices_at(&pose)
-                        .map(|p| p.x)
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    pose.x = world.0 - f64::from(gap_cm) / 100.0 - nose;
+                    pose.x = world.0 - f64::from(gap_cm) / 100.0 - floor.nose_x(&pose);
                     let velocity = Twist::new(v, w);
                     let mut autonomy = Autonomy::new(floor.config.autonomy);
                     let arrival = Arrival::of(&floor.config.autonomy);
@@ -1397,13 +1400,7 @@ mod tests {
         let goal = Pose::new(3.0, 2.5, std::f64::consts::FRAC_PI_2);
         let floor = Floor::new(7.0, goal);
         let mut pose = Pose::new(2.55, 2.5, 0.0);
-        let nose = floor
-            .emergency
-            .footprint()
-            .vertices_at(&pose)
-            .map(|p| p.x)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let world = WallAtX(nose + 0.03);
+        let world = WallAtX(floor.nose_x(&pose) + 0.03);
         let tick_s = floor.config.tick_s();
         let mut autonomy = Autonomy::new(floor.config.autonomy);
         let mut velocity = Twist::ZERO;
@@ -1445,17 +1442,8 @@ mod tests {
             arrived_at as f64 * tick_s
         );
         // as near as the layer lets it: the nose within 2 cm of the wall
-        let nose_now = floor
-            .emergency
-            .footprint()
-            .vertices_at(&pose)
-            .map(|p| p.x)
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!(
-            world.0 - nose_now < 0.02,
-            "{:.3} m from the wall",
-            world.0 - nose_now
-        );
+        let gap_m = world.0 - floor.nose_x(&pose);
+        assert!(gap_m < 0.02, "{gap_m:.3} m from the wall");
         let at_rest = pose;
         let goal_arrival = Arrival::of(&floor.config.autonomy);
         assert_eq!(
