@@ -1063,11 +1063,10 @@ fn next_phase<W: CollisionWorld>(
 fn turn_wedges<W: CollisionWorld>(d: &Drive<'_, W>, turn: Twist) -> bool {
     let clearance =
         |pose: &Pose| footprint_clearance_m(d.costmap, d.emergency.footprint(), pose, d.inflation);
-    let now_m = clearance(&d.pose);
     let mut turned = d.pose;
     turned.theta += turn.w_radps.signum() * VIEWPOINT_TURN_LOOKAHEAD_RAD;
     let turned_m = clearance(&turned);
-    turned_m < VIEWPOINT_TURN_CLEARANCE_M && turned_m < now_m
+    turned_m < VIEWPOINT_TURN_CLEARANCE_M && turned_m < clearance(&d.pose)
 }
 
 /// The pose whose forward is the leading end of the chair.
@@ -1176,6 +1175,34 @@ mod tests {
                 .vertices_at(pose)
                 .map(|p| p.x)
                 .fold(f64::NEG_INFINITY, f64::max)
+        }
+
+        /// A fresh autonomy driving in closed loop from `start` at rest, the chair following
+        /// each tick's command exactly, for at most `ticks` ticks or until it says it has
+        /// arrived: each tick's pose with what was driven from it.
+        fn drive_closed_loop(
+            &self,
+            start: Pose,
+            world: &impl CollisionWorld,
+            arrival: Arrival,
+            ticks: usize,
+        ) -> Vec<(Pose, Driven)> {
+            let tick_s = self.config.tick_s();
+            let mut autonomy = Autonomy::new(self.config.autonomy);
+            let (mut pose, mut velocity) = (start, Twist::ZERO);
+            let mut driven = Vec::new();
+            for k in 0..ticks {
+                let now_s = k as f64 * tick_s;
+                let tick = self.drive_at(&mut autonomy, now_s, pose, velocity, world, arrival);
+                let arrived = tick.arrived;
+                velocity = tick.command;
+                driven.push((pose, tick));
+                if arrived {
+                    break;
+                }
+                pose = crate::kinematics::transition(pose, velocity, tick_s);
+            }
+            driven
         }
 
         /// One tick at rest at `pose`, `now_s`, among `world`'s obstacles.
@@ -1399,57 +1426,28 @@ mod tests {
         use crate::safety::emergency::tests::WallAtX;
         let goal = Pose::new(3.0, 2.5, std::f64::consts::FRAC_PI_2);
         let floor = Floor::new(7.0, goal);
-        let mut pose = Pose::new(2.55, 2.5, 0.0);
-        let world = WallAtX(floor.nose_x(&pose) + 0.03);
-        let tick_s = floor.config.tick_s();
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        let mut velocity = Twist::ZERO;
-        let mut nearest = goal.distance_to(&pose);
-        let mut arrived_at = None;
-        for k in 0..500 {
-            let driven = floor.drive_at(
-                &mut autonomy,
-                k as f64 * tick_s,
-                pose,
-                velocity,
-                &world,
-                VIEWPOINT,
-            );
-            assert_eq!(
-                driven.leg.phase == Phase::Approach,
-                !driven.arrived,
-                "{:?}",
-                driven.leg
-            );
-            if driven.arrived {
-                arrived_at = Some(k);
-                break;
-            }
-            velocity = driven.command;
-            pose = crate::kinematics::transition(pose, velocity, tick_s);
-            assert!(!world.is_in_collision(floor.emergency.footprint(), &pose));
-            let distance = goal.distance_to(&pose);
+        let start = Pose::new(2.55, 2.5, 0.0);
+        let world = WallAtX(floor.nose_x(&start) + 0.03);
+        let driven = floor.drive_closed_loop(start, &world, VIEWPOINT, 500);
+        let (pose, last) = driven.last().expect("500 ticks");
+        assert!(last.arrived, "the viewpoint ends: {:?}", last.leg);
+        let ended_s = (driven.len() - 1) as f64 * floor.config.tick_s();
+        assert!(ended_s < 2.0, "ended after {ended_s:.2} s");
+        for (k, pair) in driven.windows(2).enumerate() {
+            let ((before, tick), (after, _)) = (&pair[0], &pair[1]);
+            assert_eq!(tick.leg.phase, Phase::Approach, "{:?}", tick.leg);
+            assert!(!world.is_in_collision(floor.emergency.footprint(), after));
+            let (was, is) = (goal.distance_to(before), goal.distance_to(after));
             assert!(
-                distance <= nearest + 1e-9,
-                "backed away at tick {k}: {distance:.4} m from the viewpoint, was {nearest:.4} m"
+                is <= was + 1e-9,
+                "backed away at tick {k}: {is:.4} m from the viewpoint, was {was:.4} m"
             );
-            nearest = distance;
         }
-        let arrived_at = arrived_at.expect("the viewpoint ends");
-        assert!(
-            (arrived_at as f64) * tick_s < 2.0,
-            "ended after {:.2} s",
-            arrived_at as f64 * tick_s
-        );
         // as near as the layer lets it: the nose within 2 cm of the wall
-        let gap_m = world.0 - floor.nose_x(&pose);
+        let gap_m = world.0 - floor.nose_x(pose);
         assert!(gap_m < 0.02, "{gap_m:.3} m from the wall");
-        let at_rest = pose;
         let goal_arrival = Arrival::of(&floor.config.autonomy);
-        assert_eq!(
-            floor.arrives_within(250, at_rest, &world, goal_arrival),
-            None
-        );
+        assert_eq!(floor.arrives_within(250, *pose, &world, goal_arrival), None);
     }
 
     /// On a viewpoint in a corridor 1.3 m wide (walls the layer does not see: only the
@@ -1477,34 +1475,20 @@ mod tests {
                 floor.layered.inflation(),
             )
         };
-        let mut pose = Pose::new(3.0, 2.5, 0.0);
-        assert!(clearance(&pose) > 0.3, "{}", clearance(&pose));
-        let tick_s = floor.config.tick_s();
-        let mut autonomy = Autonomy::new(floor.config.autonomy);
-        let mut velocity = Twist::ZERO;
-        let arrived = (0..500).any(|k| {
-            let driven = floor.drive_at(
-                &mut autonomy,
-                k as f64 * tick_s,
-                pose,
-                velocity,
-                &Open,
-                VIEWPOINT,
-            );
-            velocity = driven.command;
-            pose = crate::kinematics::transition(pose, velocity, tick_s);
-            driven.arrived
-        });
-        assert!(arrived);
+        let start = Pose::new(3.0, 2.5, 0.0);
+        assert!(clearance(&start) > 0.3, "{}", clearance(&start));
+        let driven = floor.drive_closed_loop(start, &Open, VIEWPOINT, 500);
+        let (pose, last) = driven.last().expect("500 ticks");
+        assert!(last.arrived, "{:?}", last.leg);
         assert!(
             pose.theta > 0.2 && pose.theta < std::f64::consts::FRAC_PI_2 - VIEWPOINT.heading_rad,
             "turned to {:.3} rad",
             pose.theta
         );
         assert!(
-            clearance(&pose) >= VIEWPOINT_TURN_CLEARANCE_M - 0.01,
+            clearance(pose) >= VIEWPOINT_TURN_CLEARANCE_M - 0.01,
             "{:.3} m from the walls at {:.3} rad",
-            clearance(&pose),
+            clearance(pose),
             pose.theta
         );
     }
